@@ -1,0 +1,1 @@
+"""Simulation: the MuJoCo robot backend and its bundled models."""

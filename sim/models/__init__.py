@@ -1,0 +1,1 @@
+"""Bundled MJCF models (package data)."""
