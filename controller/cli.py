@@ -1,0 +1,106 @@
+"""The `servotween` command: parses arguments and wires a backend to the engine.
+
+Every subcommand lives in its own module as ``run(args) -> int``; this module only parses and maps
+errors to the exit codes of SPEC.md (a traceback is a bug).
+"""
+
+from __future__ import annotations
+
+import argparse
+import importlib
+import sys
+
+from .errors import EXIT_BAD_INPUT, EXIT_HARDWARE, EXIT_INTERRUPTED, UserError
+
+
+class _Parser(argparse.ArgumentParser):
+    def error(self, message: str):  # argparse's usage errors are bad input: exit 2, one line
+        raise UserError(f"{self.prog}: {message}")
+
+
+def _positive_float(text: str) -> float:
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a number, got {text!r}") from None
+    if not value > 0:
+        raise argparse.ArgumentTypeError(f"expected a number > 0, got {text!r}")
+    return value
+
+
+def _count(text: str) -> int:
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a whole number, got {text!r}") from None
+    if value < 0:
+        raise argparse.ArgumentTypeError(f"expected a whole number >= 0, got {text!r}")
+    return value
+
+
+def build_parser() -> argparse.ArgumentParser:
+    p = _Parser(prog="servotween", description="Play keyframed animations on servo robots.")
+    sub = p.add_subparsers(dest="command", required=True, parser_class=_Parser)
+
+    s = sub.add_parser("demo", help="play a bundled animation on the bundled simulated arm")
+    _playback_flags(s)
+
+    s = sub.add_parser("play", help="play an animation")
+    s.add_argument("animation")
+    s.add_argument("--robot", help="robot config (default: the bundled simulated arm)")
+    s.add_argument("--port", help="serial port or pyserial URL (overrides the config)")
+    _playback_flags(s)
+
+    s = sub.add_parser("bake", help="write the sampled setpoints as CSV")
+    s.add_argument("animation")
+    s.add_argument("--rate", type=_positive_float, default=100.0, help="samples per second (default 100)")
+    s.add_argument("-o", "--output", help="CSV file (default: standard output)")
+    s.add_argument("--force", action="store_true", help="overwrite an existing output file")
+
+    s = sub.add_parser("check", help="validate an animation (and its feasibility on a robot)")
+    s.add_argument("animation")
+    s.add_argument("--robot", help="robot config to check limits against")
+
+    return p
+
+
+def _playback_flags(s: argparse.ArgumentParser) -> None:
+    s.add_argument("--speed", type=_positive_float, help="playback speed factor (default: config, 1.0)")
+    s.add_argument("--loop", type=_count, default=1, help="play N times; 0 loops until stopped")
+    s.add_argument("--rate", type=_positive_float, help="control rate in Hz (default: config)")
+    s.add_argument("--telemetry", metavar="FILE.csv", help="write one CSV row per tick")
+    s.add_argument("--fast", action="store_true", help="simulation only: lock-step, as fast as possible")
+    s.add_argument("--viewer", action="store_true", help="simulation only: open MuJoCo's viewer")
+    s.add_argument("--video", metavar="FILE", help="simulation only: render a .gif or .mp4")
+    s.add_argument("--force", action="store_true", help="overwrite existing telemetry/video files")
+
+
+_COMMANDS = {"demo": "play", "play": "play", "bake": "bake", "check": "check"}
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Entry point of the console script; returns the process exit code."""
+    try:
+        args = build_parser().parse_args(argv)
+        module = importlib.import_module(f".{_COMMANDS[args.command]}", __package__)
+        return module.run(args)
+    except UserError as e:
+        print(f"servotween: {e}", file=sys.stderr)
+        return EXIT_BAD_INPUT
+    except KeyboardInterrupt:
+        print("servotween: interrupted", file=sys.stderr)
+        return EXIT_INTERRUPTED
+    except OSError as e:
+        # A file we could not read or write is bad input; a port failure arrives as BackendError.
+        print(f"servotween: {e.filename or ''}: {e.strerror or e}", file=sys.stderr)
+        return EXIT_BAD_INPUT
+    except RuntimeError as e:
+        from .backend import BackendError
+        if isinstance(e, BackendError):
+            print(f"servotween: {e}", file=sys.stderr)
+            return EXIT_HARDWARE
+        raise
+
+
+if __name__ == "__main__":
+    sys.exit(main())
