@@ -1,0 +1,64 @@
+"""Argument validation shared by the curve constructors."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from .errors import InterpolationError
+
+
+def as_times(x, min_keys: int = 1, what: str = "times") -> np.ndarray:
+    """Validate key times: 1-D, finite, strictly increasing, at least ``min_keys`` of them.
+
+    Returns:
+        float64 array of shape (n,).
+    """
+    x = np.asarray(x, dtype=float)
+    if x.ndim != 1:
+        raise InterpolationError(f"{what} must be a 1-D array, got shape {x.shape}")
+    if x.size < min_keys:
+        raise InterpolationError(f"need at least {min_keys} keys, got {x.size}")
+    bad = np.flatnonzero(~np.isfinite(x))
+    if bad.size:
+        raise InterpolationError(f"{what} must be finite: t[{bad[0]}] = {x[bad[0]]}")
+    step = np.diff(x)
+    bad = np.flatnonzero(step <= 0)
+    if bad.size:
+        i = bad[0] + 1
+        raise InterpolationError(
+            f"{what} must be strictly increasing: t[{i}] = {x[i]!r} <= t[{i - 1}] = {x[i - 1]!r}")
+    return x
+
+
+def as_values(y, n: int, what: str = "values") -> np.ndarray:
+    """Validate key values for ``n`` keys: shape (n,) or (n, D), finite.
+
+    Returns:
+        float64 array of shape (n, D).
+    """
+    y = np.asarray(y, dtype=float)
+    if y.ndim == 1:
+        y = y[:, None]
+    if y.ndim != 2 or y.shape[0] != n:
+        raise InterpolationError(f"{what} must have shape ({n},) or ({n}, D), got {y.shape}")
+    bad = np.argwhere(~np.isfinite(y))
+    if bad.size:
+        i, d = bad[0]
+        raise InterpolationError(f"{what} must be finite: key {i}, channel {d} is {y[i, d]}")
+    return y
+
+
+def as_slopes(m, n: int, d: int, what: str = "slopes") -> np.ndarray:
+    """Validate slopes for ``n`` keys and ``d`` channels; a 1-D array is one channel.
+
+    Returns:
+        float64 array of shape (n, d).
+    """
+    m = np.asarray(m, dtype=float)
+    if m.ndim == 1 and d == 1:
+        m = m[:, None]
+    if m.shape != (n, d):
+        raise InterpolationError(f"{what} must have shape ({n}, {d}), got {m.shape}")
+    if not np.all(np.isfinite(m)):
+        raise InterpolationError(f"{what} must be finite")
+    return m

@@ -1,0 +1,76 @@
+"""Hermite constructors: keys plus slopes (and, for quintics, accelerations) → PPoly coefficients.
+
+Every cubic family of this package (Catmull-Rom, cardinal, Kochanek–Bartels, PCHIP, cubic splines) is
+"choose the slopes, then call :func:`cubic_hermite`".
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from ._checks import as_slopes, as_times, as_values
+from .ppoly import PPoly
+
+# The cubic Hermite basis matrix: rows are the power-basis coefficients (u³, u², u, 1) of H0, H1, H2, H3,
+# so that p(u) = [p_i, p_{i+1}, h m_i, h m_{i+1}] · HERMITE_BASIS · [u³, u², u, 1]ᵀ with u = (t − t_i)/h.
+HERMITE_BASIS = np.array([
+    [2.0, -3.0, 0.0, 1.0],   # H0 = 2u³ − 3u² + 1
+    [-2.0, 3.0, 0.0, 0.0],   # H1 = −2u³ + 3u²
+    [1.0, -2.0, 1.0, 0.0],   # H2 = u³ − 2u² + u
+    [1.0, -1.0, 0.0, 0.0],   # H3 = u³ − u²
+])
+
+
+def cubic_hermite(x, y, m_out, m_in=None) -> PPoly:
+    """Cubic Hermite curve through keys with given slopes.
+
+    Args:
+        x: key times, shape (n,), strictly increasing, n >= 2.
+        y: key values, shape (n,) or (n, D).
+        m_out: slopes (value per second) leaving each key, shape like ``y``; the segment starting at key i
+            uses ``m_out[i]``.
+        m_in: slopes arriving at each key (the segment ending at key i + 1 uses ``m_in[i + 1]``); defaults
+            to ``m_out`` (a C1 curve). Different in/out slopes make a deliberate corner (Kochanek–Bartels).
+
+    Returns:
+        a degree-3 PPoly with n − 1 segments.
+    """
+    x = as_times(x, 2)
+    y = as_values(y, x.size)
+    m_out = as_slopes(m_out, x.size, y.shape[1], "outgoing slopes")
+    m_in = m_out if m_in is None else as_slopes(m_in, x.size, y.shape[1], "incoming slopes")
+    h = np.diff(x)[:, None]
+    # Geometry per segment: (4, m, D) = [p_i, p_{i+1}, h m_i, h m_{i+1}].
+    g = np.stack([y[:-1], y[1:], h * m_out[:-1], h * m_in[1:]])
+    cu = np.einsum("bp,bmd->pmd", HERMITE_BASIS, g)       # coefficients of u³, u², u, 1
+    scale = h[None] ** -np.arange(3, -1, -1.0)[:, None, None]  # u^j = (t − t_i)^j / h^j
+    return PPoly(cu * scale, x)
+
+
+def quintic_hermite(x, y, v, a) -> PPoly:
+    """Quintic Hermite curve: each segment matches value, slope and acceleration at both ends.
+
+    Used for transitions between known states (blend-in, loop joins) and minimum-jerk moves (zero slope
+    and acceleration at both ends gives 10u³ − 15u⁴ + 6u⁵).
+
+    Args:
+        x: times, shape (n,), strictly increasing, n >= 2.
+        y, v, a: values, slopes (per second) and accelerations (per second²), each shape (n,) or (n, D).
+
+    Returns:
+        a degree-5 PPoly with n − 1 segments.
+    """
+    x = as_times(x, 2)
+    y = as_values(y, x.size)
+    v = as_slopes(v, x.size, y.shape[1], "velocities")
+    a = as_slopes(a, x.size, y.shape[1], "accelerations")
+    h = np.diff(x)[:, None]
+    p0, p1 = y[:-1], y[1:]
+    v0, v1 = v[:-1] * h, v[1:] * h          # in u units
+    a0, a1 = a[:-1] * h * h, a[1:] * h * h
+    c5 = -6 * p0 - 3 * v0 - 0.5 * a0 + 6 * p1 - 3 * v1 + 0.5 * a1
+    c4 = 15 * p0 + 8 * v0 + 1.5 * a0 - 15 * p1 + 7 * v1 - a1
+    c3 = -10 * p0 - 6 * v0 - 1.5 * a0 + 10 * p1 - 4 * v1 + 0.5 * a1
+    cu = np.stack([c5, c4, c3, 0.5 * a0, v0, p0])
+    scale = h[None] ** -np.arange(5, -1, -1.0)[:, None, None]
+    return PPoly(cu * scale, x)

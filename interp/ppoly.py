@@ -1,0 +1,314 @@
+"""The one compiled representation: a piecewise polynomial over breakpoints, for D channels at once.
+
+Every interpolation method in this package is a constructor that computes coefficients for `PPoly`;
+evaluation, derivatives and exact extrema live here once.
+
+Layout (scipy's ``PPoly`` with a trailing channel axis): breakpoints ``x`` of shape (m + 1,), strictly
+increasing, and coefficients ``c`` of shape (k + 1, m, D), highest power first, so that on segment i
+
+    p_d(t) = sum_j c[j, i, d] * (t - x[i]) ** (k - j),   x[i] <= t < x[i + 1].
+
+Outside ``[x[0], x[m]]`` a curve holds its end values (derivatives are zero there): an animation holds its
+first pose before the first key and its last pose after the last key.
+"""
+
+from __future__ import annotations
+
+import bisect
+from dataclasses import dataclass
+
+import numpy as np
+
+from .errors import InterpolationError
+
+
+@dataclass(frozen=True)
+class Extrema:
+    """Exact per-channel extrema of a curve over an interval.
+
+    Attributes:
+        min, max: shape (D,), the smallest and largest value of each channel.
+        t_min, t_max: shape (D,), a time at which each is reached.
+    """
+
+    min: np.ndarray
+    max: np.ndarray
+    t_min: np.ndarray
+    t_max: np.ndarray
+
+
+class PPoly:
+    """Piecewise polynomial curve with D channels.
+
+    Args:
+        c: coefficients, shape (k + 1, m, D) (or (k + 1, m) for one channel), highest power first,
+            in powers of (t - x[i]).
+        x: breakpoints, shape (m + 1,), strictly increasing, finite.
+    """
+
+    __slots__ = ("c", "x", "_xl", "_seg", "_pw", "_deriv")
+
+    def __init__(self, c, x):
+        c = np.asarray(c, dtype=float)
+        x = np.asarray(x, dtype=float)
+        if c.ndim == 2:
+            c = c[:, :, None]
+        if c.ndim != 3 or c.shape[0] < 1:
+            raise InterpolationError(f"coefficients must have shape (k+1, m, D), got {c.shape}")
+        if x.ndim != 1 or x.size != c.shape[1] + 1:
+            raise InterpolationError(
+                f"breakpoints must have shape ({c.shape[1] + 1},) for {c.shape[1]} segments, got {x.shape}")
+        if not np.all(np.isfinite(x)) or np.any(np.diff(x) <= 0):
+            raise InterpolationError("breakpoints must be finite and strictly increasing")
+        if not np.all(np.isfinite(c)):
+            raise InterpolationError("coefficients must be finite")
+        self.c = c
+        self.x = x
+        self._xl = x.tolist()
+        # Per-segment contiguous (k + 1, D) blocks and the power exponents, for the one-time path.
+        self._seg = np.ascontiguousarray(np.moveaxis(c, 1, 0))
+        self._pw = np.arange(c.shape[0] - 1, -1, -1, dtype=float)
+        self._deriv: dict[int, PPoly] = {}
+
+    # ----------------------------------------------------------------------------------------- shape
+    @property
+    def degree(self) -> int:
+        """Polynomial degree k of the representation (some segments may be of lower degree)."""
+        return self.c.shape[0] - 1
+
+    @property
+    def n_segments(self) -> int:
+        return self.c.shape[1]
+
+    @property
+    def n_channels(self) -> int:
+        return self.c.shape[2]
+
+    @property
+    def span(self) -> tuple[float, float]:
+        """(first, last) breakpoint time (s)."""
+        return self._xl[0], self._xl[-1]
+
+    # ------------------------------------------------------------------------------------ evaluation
+    def __call__(self, t, nu: int = 0) -> np.ndarray:
+        """Evaluate the ``nu``-th derivative.
+
+        Args:
+            t: a scalar time, or times of shape (n,).
+            nu: derivative order, 0, 1, 2, ...
+
+        Returns:
+            shape (D,) for a scalar ``t``, else (n, D).
+        """
+        if nu:
+            return self.derivative(nu)(t)
+        t = np.asarray(t, dtype=float)
+        if t.ndim == 0:
+            return self.at(float(t))
+        tt = t.ravel()
+        tc = np.clip(tt, self._xl[0], self._xl[-1])
+        i = np.clip(np.searchsorted(self.x, tc, side="right") - 1, 0, self.n_segments - 1)
+        dt = (tc - self.x[i])[:, None]
+        c = self.c
+        y = c[0, i, :].copy()
+        for j in range(1, c.shape[0]):
+            y *= dt
+            y += c[j, i, :]
+        if self._zero_outside:
+            y[(tt < self._xl[0]) | (tt > self._xl[-1])] = 0.0
+        return y.reshape(t.shape + (self.n_channels,))
+
+    def at(self, t: float, out: np.ndarray | None = None) -> np.ndarray:
+        """Evaluate at one time: the control loop's case (no array of times is built).
+
+        Args:
+            t: time (s).
+            out: optional array of shape (D,) to write into.
+
+        Returns:
+            shape (D,).
+        """
+        xl = self._xl
+        if xl[0] < t < xl[-1]:
+            i = bisect.bisect_right(xl, t) - 1
+            dt = t - xl[i]
+        elif self._zero_outside and (t < xl[0] or t > xl[-1]):
+            if out is None:
+                return np.zeros(self.n_channels)
+            out[:] = 0.0
+            return out
+        elif t <= xl[0]:
+            i, dt = 0, 0.0
+        else:
+            i, dt = len(xl) - 2, xl[-1] - xl[-2]
+        return np.dot(dt ** self._pw, self._seg[i], out=out)
+
+    # A position curve holds its end values outside the span; its derivatives are zero there.
+    _zero_outside = False
+
+    def derivative(self, nu: int = 1) -> "PPoly":
+        """The ``nu``-th derivative as a PPoly (zero outside the span). Cached."""
+        if nu < 0:
+            raise InterpolationError(f"derivative order must be >= 0, got {nu}")
+        if nu == 0:
+            return self
+        d = self._deriv.get(nu)
+        if d is None:
+            k = self.degree
+            if nu > k:
+                c = np.zeros((1,) + self.c.shape[1:])
+            else:
+                powers = np.arange(k, nu - 1, -1)
+                factor = np.ones(k + 1 - nu)
+                for r in range(nu):
+                    factor *= powers - r
+                c = self.c[: k + 1 - nu] * factor[:, None, None]
+            d = _ZeroOutside(c, self.x)
+            self._deriv[nu] = d
+        return d
+
+    # ------------------------------------------------------------------------------------- algebra
+    def scaled(self, factors) -> "PPoly":
+        """A copy with channel d multiplied by ``factors[d]`` (shape (D,), or a scalar)."""
+        f = np.broadcast_to(np.asarray(factors, dtype=float), (self.n_channels,))
+        return PPoly(self.c * f[None, None, :], self.x)
+
+    def select(self, channels) -> "PPoly":
+        """A curve with only the given channel indices, in that order."""
+        return PPoly(self.c[:, :, list(channels)], self.x)
+
+    # ------------------------------------------------------------------------------------- extrema
+    def extrema(self, t0: float | None = None, t1: float | None = None) -> Extrema:
+        """Exact minimum and maximum of every channel over ``[t0, t1]`` (default: the span).
+
+        Candidates are the interval ends, the breakpoints inside it and the real roots of the derivative
+        inside each segment: closed form up to cubic segments, companion-matrix roots above.
+        """
+        x0, x1 = self.span
+        a = x0 if t0 is None else max(float(t0), x0)
+        b = x1 if t1 is None else min(float(t1), x1)
+        if t0 is not None and t1 is not None and t1 < t0:
+            raise InterpolationError(f"extrema interval is empty: t1 = {t1} < t0 = {t0}")
+        if b < a:  # the interval lies wholly outside the span: the curve holds one value there
+            tq = np.array([a])
+            v = self(tq)[0]
+            return Extrema(v.copy(), v.copy(), np.full(self.n_channels, a), np.full(self.n_channels, a))
+        D = self.n_channels
+        lo = np.searchsorted(self.x, a, side="right") - 1
+        hi = np.searchsorted(self.x, b, side="left")
+        lo = int(np.clip(lo, 0, self.n_segments - 1))
+        hi = int(np.clip(hi, lo + 1, self.n_segments))
+        segs = np.arange(lo, hi)
+        starts = np.maximum(self.x[segs], a)
+        ends = np.minimum(self.x[segs + 1], b)
+        # Candidate times per (candidate, channel): segment ends first, then derivative roots.
+        cand = [np.broadcast_to(starts[:, None], (segs.size, D)), np.broadcast_to(ends[:, None], (segs.size, D))]
+        cand.extend(self._critical_times(segs, starts, ends))
+        tc = np.concatenate([np.asarray(c).reshape(-1, D) for c in cand], axis=0)  # (n_cand, D)
+        seg_of = np.concatenate([np.broadcast_to(segs[:, None], (segs.size, D))] * len(cand), axis=0)
+        valid = np.isfinite(tc)
+        tcv = np.where(valid, tc, starts[0])
+        dt = tcv - self.x[seg_of]
+        chan = np.broadcast_to(np.arange(D), tc.shape)
+        val = self.c[0, seg_of, chan].copy()
+        for j in range(1, self.c.shape[0]):
+            val = val * dt + self.c[j, seg_of, chan]
+        vmin = np.where(valid, val, np.inf)
+        vmax = np.where(valid, val, -np.inf)
+        imin = np.argmin(vmin, axis=0)
+        imax = np.argmax(vmax, axis=0)
+        cols = np.arange(D)
+        return Extrema(vmin[imin, cols], vmax[imax, cols], tcv[imin, cols], tcv[imax, cols])
+
+    def _critical_times(self, segs, starts, ends) -> list[np.ndarray]:
+        """Roots of p' inside each segment: a list of arrays of shape (n_segs, D), NaN where none."""
+        k = self.degree
+        if k <= 1:
+            return []
+        c = self.c[:, segs, :]
+        x = self.x[segs][:, None]
+        s, e = starts[:, None], ends[:, None]
+
+        def inside(r):
+            t = x + r
+            return np.where((t > s) & (t < e), t, np.nan)
+
+        if k == 2:
+            a2, b2 = 2 * c[0], c[1]
+            with np.errstate(divide="ignore", invalid="ignore"):
+                r = np.where(a2 != 0, -b2 / a2, np.nan)
+            return [inside(r)]
+        if k == 3:
+            # p'(τ) = 3a τ² + 2b τ + c; stable quadratic roots.
+            A, B, C = 3 * c[0], 2 * c[1], c[2]
+            disc = B * B - 4 * A * C
+            with np.errstate(divide="ignore", invalid="ignore"):
+                sq = np.sqrt(np.where(disc >= 0, disc, np.nan))
+                q = -0.5 * (B + np.copysign(sq, B))
+                r1 = np.where(A != 0, q / A, np.where(B != 0, -C / B, np.nan))
+                r2 = np.where(A != 0, np.where(q != 0, C / q, np.nan), np.nan)
+            return [inside(r1), inside(r2)]
+        # Higher degree: roots of the derivative polynomial, per segment and channel.
+        dc = self.derivative().c[:, segs, :]
+        out = np.full((k - 1, segs.size, self.n_channels), np.nan)
+        for i in range(segs.size):
+            for d in range(self.n_channels):
+                coef = np.trim_zeros(dc[:, i, d], "f")
+                if coef.size < 2:
+                    continue
+                roots = np.roots(coef)
+                roots = roots[np.abs(roots.imag) <= 1e-9 * (1 + np.abs(roots.real))].real
+                out[: roots.size, i, d] = roots
+        return [inside(out[j]) for j in range(k - 1)]
+
+
+class _ZeroOutside(PPoly):
+    """A derivative curve: the values outside the span are zero (the position is held there)."""
+
+    __slots__ = ()
+    _zero_outside = True
+
+
+def stack(curves: list[PPoly]) -> PPoly:
+    """Join curves with their own breakpoints into one curve on the union of all breakpoints.
+
+    Each input's channels keep their meaning; a channel whose own span ends before (or starts after)
+    the union's holds its end value there, as it would alone.
+
+    Returns:
+        a PPoly with sum of the inputs' channel counts, degree the largest input degree.
+    """
+    if not curves:
+        raise InterpolationError("stack needs at least one curve")
+    x = np.unique(np.concatenate([p.x for p in curves]))
+    if x.size < 2:
+        raise InterpolationError("stacked curves span no time")
+    k = max(p.degree for p in curves)
+    starts = x[:-1]
+    blocks = []
+    for p in curves:
+        c = np.zeros((k + 1, starts.size, p.n_channels))
+        # Taylor coefficients of p at each union segment start: p^(r)(s) / r!.
+        fact = 1.0
+        x0, x1 = p.span
+        inside = (starts >= x0) & (starts < x1)
+        for r in range(p.degree + 1):
+            if r:
+                fact *= r
+            vals = _right_value(p, starts, r)
+            if r:
+                vals[~inside] = 0.0
+            c[k - r] = vals / fact
+        blocks.append(c)
+    return PPoly(np.concatenate(blocks, axis=2), x)
+
+
+def _right_value(p: PPoly, t: np.ndarray, nu: int) -> np.ndarray:
+    """``nu``-th derivative of p at times t, taken from the segment to the right of each t."""
+    q = p.derivative(nu)
+    i = np.clip(np.searchsorted(q.x, t, side="right") - 1, 0, q.n_segments - 1)
+    dt = (np.clip(t, q.x[0], q.x[-1]) - q.x[i])[:, None]
+    y = q.c[0, i, :].copy()
+    for j in range(1, q.c.shape[0]):
+        y = y * dt + q.c[j, i, :]
+    return y
