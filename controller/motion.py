@@ -1,0 +1,192 @@
+"""A compiled animation: every joint's setpoint as a function of time.
+
+`Motion` is in the animation's own units and joint order (what `bake` writes). `BoundMotion` is the
+same motion mapped onto a robot: SI units (rad, m), the robot's joint order, and joints the animation
+does not key held at a given pose. The playback engine only sees a `BoundMotion`.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import TYPE_CHECKING, Sequence
+
+import numpy as np
+
+if TYPE_CHECKING:
+    from servotween.interp.ppoly import PPoly
+    from servotween.interp.rotation_curve import RotationCurve
+
+DEG = np.pi / 180.0
+
+
+@dataclass(frozen=True)
+class RotationDrive:
+    """An orientation channel realised by three joints through an Euler sequence.
+
+    Attributes:
+        name: the channel's name in the file.
+        curve: the orientation over time.
+        seq: Euler sequence (scipy convention) mapping the orientation to the three joint angles.
+        columns: the three joints' indices in the Motion's joint order.
+        ref_t, ref_angles: a grid of times (k,) and unwrapped joint angles (k, 3) in radians; each
+            evaluation picks the 2π branch nearest the grid, so the joints never jump by a turn.
+    """
+
+    name: str
+    curve: RotationCurve
+    seq: str
+    columns: tuple[int, int, int]
+    ref_t: np.ndarray
+    ref_angles: np.ndarray
+
+    @classmethod
+    def build(cls, name: str, curve: RotationCurve, seq: str, columns, grid_dt: float = 0.01) -> "RotationDrive":
+        t0, t1 = curve.span
+        n = max(2, int(np.ceil((t1 - t0) / grid_dt)) + 1)
+        ref_t = np.linspace(t0, t1, n)
+        ref = curve.euler(ref_t, seq)  # unwrapped along the grid
+        return cls(name, curve, seq, tuple(columns), ref_t, ref)
+
+    def angles(self, t) -> np.ndarray:
+        """Joint angles in radians: shape (3,) for a scalar t, (n, 3) for times of shape (n,)."""
+        tt = np.atleast_1d(np.asarray(t, dtype=float))
+        raw = self.curve.euler(tt, self.seq)
+        ref = np.stack([np.interp(tt, self.ref_t, self.ref_angles[:, j]) for j in range(3)], axis=1)
+        out = raw + 2 * np.pi * np.round((ref - raw) / (2 * np.pi))
+        return out[0] if np.ndim(t) == 0 else out
+
+
+class Motion:
+    """Setpoints of all joints of one animation, in file units.
+
+    Args:
+        joints: output joint order, length n.
+        units: ``"deg"`` or ``"rad"`` (slide joints are metres in either).
+        tracks: one PPoly whose channels are the keyed joints.
+        track_columns: for each channel of ``tracks``, its index in ``joints``.
+        rotations: orientation channels and the joints they drive.
+        key_times: every key time of the file, sorted (for plots and reports).
+    """
+
+    def __init__(self, joints: Sequence[str], units: str, tracks: PPoly | None,
+                 track_columns: Sequence[int], rotations: Sequence[RotationDrive] = (),
+                 key_times: Sequence[float] = (), name: str = ""):
+        self.joints = tuple(joints)
+        self.units = units
+        self.name = name
+        self.tracks = tracks
+        self.track_columns = np.asarray(track_columns, dtype=int)
+        self.rotations = tuple(rotations)
+        spans = ([tracks.span] if tracks is not None else []) + [r.curve.span for r in self.rotations]
+        if not spans:
+            raise ValueError("a motion needs at least one track or rotation channel")
+        self.span = (min(s[0] for s in spans), max(s[1] for s in spans))
+        self.key_times = np.asarray(sorted(set(key_times)), dtype=float)
+        self._angle_scale = 1.0 if units == "rad" else 1.0 / DEG  # radians → file units
+
+    @property
+    def duration(self) -> float:
+        """Time from the first to the last key (s)."""
+        return self.span[1] - self.span[0]
+
+    def pose(self, t, nu: int = 0) -> np.ndarray:
+        """Positions (nu=0), velocities (1) or accelerations (2), in file units (per s, per s²).
+
+        Args:
+            t: a scalar or times of shape (m,), seconds.
+
+        Returns:
+            shape (n,) for a scalar, (m, n) for an array.
+        """
+        tt = np.atleast_1d(np.asarray(t, dtype=float))
+        out = np.zeros((tt.size, len(self.joints)))
+        if self.tracks is not None:
+            out[:, self.track_columns] = self.tracks(tt, nu)
+        for r in self.rotations:
+            out[:, list(r.columns)] = self._rotation(r, tt, nu) * self._angle_scale
+        return out[0] if np.ndim(t) == 0 else out
+
+    def velocity(self, t) -> np.ndarray:
+        return self.pose(t, 1)
+
+    def acceleration(self, t) -> np.ndarray:
+        return self.pose(t, 2)
+
+    @staticmethod
+    def _rotation(r: RotationDrive, tt: np.ndarray, nu: int, h: float = 1e-4) -> np.ndarray:
+        """Euler joint angles of a rotation channel or their derivatives (central differences, step h)."""
+        if nu == 0:
+            return r.angles(tt)
+        if nu == 1:
+            return (r.angles(tt + h) - r.angles(tt - h)) / (2 * h)
+        return (r.angles(tt + h) - 2 * r.angles(tt) + r.angles(tt - h)) / (h * h)
+
+    def bind(self, robot_joints: Sequence[str], scale: Sequence[float], hold: np.ndarray) -> "BoundMotion":
+        """Map onto a robot.
+
+        Args:
+            robot_joints: the robot's joint names, length r; every joint of this motion must be one.
+            scale: per robot joint, the factor from file units to SI (π/180 for a hinge in a degree file,
+                1 for rad files and slide joints).
+            hold: shape (r,), SI positions for robot joints the motion does not animate.
+        """
+        index = {name: i for i, name in enumerate(robot_joints)}
+        missing = [j for j in self.joints if j not in index]
+        if missing:
+            raise KeyError(missing[0])
+        cols = np.array([index[j] for j in self.joints], dtype=int)
+        return BoundMotion(self, cols, np.asarray(scale, dtype=float), np.asarray(hold, dtype=float))
+
+
+class BoundMotion:
+    """A Motion on a robot: SI units, the robot's joint order, unanimated joints held.
+
+    Use :meth:`position` per control tick (one time, no array of times built).
+    """
+
+    def __init__(self, motion: Motion, columns: np.ndarray, scale: np.ndarray, hold: np.ndarray):
+        self.motion = motion
+        self.span = motion.span
+        self._cols = columns
+        self._hold = hold.copy()
+        self._scale = scale[columns]
+        tracks = motion.tracks
+        if tracks is not None:
+            cols = columns[motion.track_columns]
+            self._tracks = tracks.scaled(scale[cols])
+            self._track_cols = cols
+        else:
+            self._tracks = None
+        self._rot = [(r, columns[list(r.columns)], scale[columns[list(r.columns)]] * motion._angle_scale)
+                     for r in motion.rotations]
+
+    @property
+    def n_joints(self) -> int:
+        return self._hold.size
+
+    @property
+    def animated(self) -> np.ndarray:
+        """Robot joint indices this motion animates, shape (k,)."""
+        return self._cols
+
+    def position(self, t: float, out: np.ndarray | None = None) -> np.ndarray:
+        """Setpoints at time t (s), shape (r,), SI."""
+        if out is None:
+            out = self._hold.copy()
+        else:
+            out[:] = self._hold
+        if self._tracks is not None:
+            out[self._track_cols] = self._tracks.at(t)
+        for r, cols, s in self._rot:
+            out[cols] = r.angles(t) * s
+        return out
+
+    def sample(self, t: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Position, velocity and acceleration at time t, each shape (r,), SI (per s, per s²)."""
+        pos = self._hold.copy()
+        vel = np.zeros_like(pos)
+        acc = np.zeros_like(pos)
+        m = self.motion
+        for nu, out in ((0, pos), (1, vel), (2, acc)):
+            out[self._cols] = m.pose(t, nu) * self._scale
+        return pos, vel, acc
