@@ -1,0 +1,1 @@
+"""Bundled robot configs and example animations (package data: robots/*.yaml, animations/*)."""
