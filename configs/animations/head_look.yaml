@@ -1,0 +1,15 @@
+# For the animatronic neck (configs/robots/head.yaml): an orientation channel interpolated on
+# quaternions (shortest-path slerp), realised exactly by the neck's Z-Y-X joints.
+name: head_look
+units: deg
+rotations:
+  gaze:
+    joints: [neck_yaw, neck_pitch, neck_roll]
+    order: ZYX
+    interpolation: slerp
+    keys:
+      - {t: 0.0, quat: [1, 0, 0, 0]}
+      - {t: 1.5, euler: [40, 15, 0]}
+      - {t: 3.0, euler: [-40, -10, 10]}
+      - {t: 4.0, euler: [-40, 20, -10]}
+      - {t: 5.5, quat: [1, 0, 0, 0]}

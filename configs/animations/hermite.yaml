@@ -1,0 +1,22 @@
+# The Hermite family: explicit tangents, Catmull-Rom, cardinal (tension) and Kochanek–Bartels (TCB).
+name: hermite
+interpolation: catmull_rom
+joints:
+  base: {interpolation: hermite}
+  shoulder: {}
+  elbow: {interpolation: {method: cardinal, tension: 0.5}}
+  wrist_pitch: {interpolation: {method: kochanek_bartels, tension: 0.2, continuity: 0.0, bias: 0.3}}
+keyframes:
+  - t: 0
+    pose: {base: 0, shoulder: 0, elbow: 0, wrist_pitch: 0}
+  - t: 1.2
+    pose: {base: 30, shoulder: 25, elbow: -40, wrist_pitch: 30}
+    tangent: {base: 0}
+  - t: 2.0
+    pose: {base: 10, shoulder: 10, elbow: -20, wrist_pitch: -10}
+    tangent: {base: -40}
+  - t: 3.5
+    pose: {base: 0, shoulder: 0, elbow: 0, wrist_pitch: 0}
+    interpolation: {shoulder: linear}
+  - t: 4.5
+    pose: {shoulder: 15}

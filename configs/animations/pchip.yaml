@@ -1,0 +1,13 @@
+# Monotone cubic (PCHIP): smooth, and never leaves the range of neighbouring keys — safe for keys that
+# sit on a joint limit.
+name: pchip
+interpolation: pchip
+keyframes:
+  - t: 0
+    pose: {shoulder: 0, elbow: 0, gripper: 0}
+  - t: 0.7
+    pose: {shoulder: 60, elbow: -30, gripper: 55}
+  - t: 1.2
+    pose: {shoulder: 60, elbow: -120, gripper: 55}
+  - t: 3.0
+    pose: {shoulder: 0, elbow: 0, gripper: 0}
