@@ -1,5 +1,6 @@
-# A rotation channel on the arm: the wrist's orientation interpolated with SQUAD, realised by
-# base, wrist_pitch and wrist_roll (ZYX). The shoulder and elbow are ordinary tracks.
+# A rotation channel on the arm: an orientation interpolated with SQUAD whose ZYX Euler angles drive
+# base, wrist_pitch and wrist_roll. (On the arm the shoulder and elbow pitch sit between those joints, so
+# the tool's orientation differs from the channel's; on the head, whose axes intersect, it is exact.)
 name: arm_look
 rotations:
   tool:
