@@ -1,0 +1,541 @@
+"""The animation document (SPEC.md, "Animation file"): parsed and validated into frozen dataclasses.
+
+No curves are built here (that is :mod:`controller.motion`); this module only guarantees that what it
+returns is well-formed: times finite and strictly increasing, poses numeric, methods and options known,
+every joint keyed, rotation channels disjoint from joint tracks. Every object keeps the ``line`` and
+``column`` (1-based) where the user wrote it, so later stages can raise a :class:`UserError` at it.
+
+All values are in the file's ``units`` (``deg`` or ``rad``; slide joints are metres either way), times
+in seconds, tangents in units per second. Choices made where SPEC.md is silent:
+
+- the default method, when the file sets none, is :data:`DEFAULT_METHOD` (``pchip``: never overshoots);
+- an ``ease`` written as a bare type (``ease: in_out``) uses :data:`DEFAULT_EASE_CURVE` (``min_jerk``);
+- key times are >= 0 s;
+- a key's ``interpolation`` or ``tangent`` may only name joints that the key poses (they apply to the
+  segment that starts at that key of that joint's track); a key's ``interpolation: {method: ...}``
+  mapping means one method for all joints the key poses, so no joint can be called ``method`` there;
+- a track whose own method is whole-track (``cubic_spline``, ``polynomial``) cannot have one of its
+  segments overridden by a key;
+- a ``periodic`` cubic spline needs its last key's value equal to its first (as scipy requires);
+- quaternions are normalised on reading (scalar first: w, x, y, z); Euler keys stay as written.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any, Literal, Mapping
+
+from .source import Field, describe, load_document, suggest, unknown
+
+Units = Literal["deg", "rad"]
+UNITS = ("deg", "rad")
+
+DEFAULT_METHOD = "pchip"
+"""Method of every track when neither the file nor the joint sets one."""
+
+EASE_TYPES = ("in", "out", "in_out")
+EASE_CURVES = ("sine", "quad", "cubic", "quint", "min_jerk")
+DEFAULT_EASE_CURVE = "min_jerk"
+"""Curve of an ``ease`` given as a bare type: 10u³ − 15u⁴ + 6u⁵, zero velocity and acceleration at the key."""
+
+ROTATION_METHODS = ("slerp", "squad")
+
+
+@dataclass(frozen=True)
+class _Option:
+    """One option of a method: a number in [minimum, maximum] or one of ``choices``; ``default`` if unset."""
+
+    default: float | str
+    choices: tuple[str, ...] = ()
+    minimum: float = -math.inf
+    maximum: float = math.inf
+
+
+_TCB = _Option(0.0, minimum=-1.0, maximum=1.0)
+
+METHODS: dict[str, dict[str, _Option]] = {
+    "step": {},
+    "linear": {},
+    "polynomial": {"solver": _Option("barycentric", ("barycentric", "vandermonde"))},
+    "cubic_spline": {"boundary": _Option("natural", ("natural", "clamped", "not-a-knot", "periodic"))},
+    "hermite": {},
+    "catmull_rom": {},
+    "cardinal": {"tension": _TCB},
+    "kochanek_bartels": {"tension": _TCB, "continuity": _TCB, "bias": _TCB},
+    "pchip": {},
+}
+"""Interpolation methods of SPEC.md and their options (numbers are limited to [-1, 1])."""
+
+WHOLE_TRACK_METHODS = ("cubic_spline", "polynomial")
+"""Methods defined by all keys of a track at once: not allowed on a key."""
+
+
+@dataclass(frozen=True)
+class MethodSpec:
+    """An interpolation method with all its options filled in (defaults included).
+
+    Attributes:
+        name: one of :data:`METHODS`.
+        options: option name -> value (float for numbers, str for choices); every option of the method.
+        line, column: where it was written (None for the built-in default).
+    """
+
+    name: str
+    options: Mapping[str, float | str] = field(default_factory=dict)
+    line: int | None = field(default=None, compare=False)
+    column: int | None = field(default=None, compare=False)
+
+    def __hash__(self) -> int:
+        return hash((self.name, tuple(sorted(self.options.items()))))
+
+    @property
+    def whole_track(self) -> bool:
+        return self.name in WHOLE_TRACK_METHODS
+
+
+@dataclass(frozen=True)
+class Ease:
+    """Slow-in/slow-out at a key: the motion arrives at (``in``), leaves (``out``) or both (``in_out``) with
+    zero velocity, following ``curve`` (one of :data:`EASE_CURVES`)."""
+
+    type: Literal["in", "out", "in_out"]
+    curve: str = DEFAULT_EASE_CURVE
+    line: int | None = field(default=None, compare=False)
+    column: int | None = field(default=None, compare=False)
+
+
+@dataclass(frozen=True)
+class Keyframe:
+    """One entry of ``keyframes``.
+
+    Attributes:
+        t: time (s), >= 0, greater than the previous key's.
+        pose: joint -> value (file units); at least one joint, values finite.
+        ease: slow-in/slow-out at this key, or None.
+        interpolation: joint -> method of the segment of that joint's track that starts here (only joints
+            in ``pose``; a bare method on the key is expanded to every joint of ``pose``).
+        tangent: joint -> slope (units/s) at this key for ``hermite`` (only joints in ``pose``).
+        line, column: where the key's mapping starts.
+    """
+
+    t: float
+    pose: Mapping[str, float]
+    ease: Ease | None = None
+    interpolation: Mapping[str, MethodSpec] = field(default_factory=dict)
+    tangent: Mapping[str, float] = field(default_factory=dict)
+    line: int | None = field(default=None, compare=False)
+    column: int | None = field(default=None, compare=False)
+
+
+@dataclass(frozen=True)
+class RotationKey:
+    """One key of a rotation channel: exactly one of ``quat`` and ``euler`` is set.
+
+    Attributes:
+        t: time (s), >= 0, strictly increasing along the channel.
+        quat: unit quaternion (w, x, y, z), normalised from what the file says, or None.
+        euler: three angles in the channel's ``order``, file units, as written, or None.
+    """
+
+    t: float
+    quat: tuple[float, float, float, float] | None = None
+    euler: tuple[float, float, float] | None = None
+    line: int | None = field(default=None, compare=False)
+    column: int | None = field(default=None, compare=False)
+
+
+@dataclass(frozen=True)
+class Rotation:
+    """An orientation channel interpolated on quaternions and realised by three joints.
+
+    Attributes:
+        name: the key under ``rotations``.
+        joints: the three distinct joints, in the order of the Euler angles.
+        order: scipy Euler sequence: three of ``xyz`` (extrinsic) or of ``XYZ`` (intrinsic), no axis twice
+            in a row.
+        interpolation: ``slerp`` (default) or ``squad``.
+        keys: at least one key.
+    """
+
+    name: str
+    joints: tuple[str, str, str]
+    order: str
+    interpolation: Literal["slerp", "squad"]
+    keys: tuple[RotationKey, ...]
+    line: int | None = field(default=None, compare=False)
+    column: int | None = field(default=None, compare=False)
+
+
+@dataclass(frozen=True)
+class Track:
+    """One joint's keys gathered from the keyframes, with the method of each segment resolved.
+
+    Attributes:
+        joint: the joint's name.
+        method: the track's method (the joint's own, else the file's default).
+        times, values: the keys that pose this joint, shape (n,), s and file units.
+        segments: method of segment i (times[i] .. times[i+1]), length n − 1: the key's override, else
+            ``method``. Never a whole-track method unless it is ``method`` itself.
+        tangents: explicit slope per key (units/s) or None, length n.
+        eases: ease per key or None, length n.
+        keys: the keyframe each key comes from (for error positions), length n.
+    """
+
+    joint: str
+    method: MethodSpec
+    times: tuple[float, ...]
+    values: tuple[float, ...]
+    segments: tuple[MethodSpec, ...]
+    tangents: tuple[float | None, ...]
+    eases: tuple[Ease | None, ...]
+    keys: tuple[Keyframe, ...]
+
+
+@dataclass(frozen=True)
+class Animation:
+    """A validated animation file.
+
+    Attributes:
+        name: ``name:``, else the file's stem.
+        units: ``deg`` or ``rad``.
+        interpolation: the file's default method.
+        joints: output order of every joint the animation drives: the ``joints:`` list (or mapping) order,
+            else first appearance in the keyframes; rotation joints not listed follow, by channel.
+        joint_interpolation: joint -> its own default method (only joints that set one).
+        keyframes: the keys in file order (= time order).
+        rotations: the orientation channels in file order.
+        source: the file it was read from.
+    """
+
+    name: str
+    units: Units
+    interpolation: MethodSpec
+    joints: tuple[str, ...]
+    joint_interpolation: Mapping[str, MethodSpec]
+    keyframes: tuple[Keyframe, ...]
+    rotations: tuple[Rotation, ...]
+    source: Path
+
+    def method(self, joint: str) -> MethodSpec:
+        """The default method of ``joint``'s track: its own, else the file's."""
+        return self.joint_interpolation.get(joint, self.interpolation)
+
+    @property
+    def track_joints(self) -> tuple[str, ...]:
+        """Joints keyed in ``keyframes`` (not by a rotation), in output order."""
+        driven = {j for r in self.rotations for j in r.joints}
+        return tuple(j for j in self.joints if j not in driven)
+
+    def tracks(self) -> tuple[Track, ...]:
+        """One :class:`Track` per joint of :attr:`track_joints`, in that order."""
+        return tuple(_track(self, j) for j in self.track_joints)
+
+    @property
+    def duration(self) -> float:
+        """Time of the last key of any track or channel (s)."""
+        times = [k.t for k in self.keyframes] + [k.t for r in self.rotations for k in r.keys]
+        return max(times)
+
+
+def _track(anim: Animation, joint: str) -> Track:
+    keys = tuple(k for k in anim.keyframes if joint in k.pose)
+    method = anim.method(joint)
+    return Track(
+        joint=joint,
+        method=method,
+        times=tuple(k.t for k in keys),
+        values=tuple(k.pose[joint] for k in keys),
+        segments=tuple(k.interpolation.get(joint, method) for k in keys[:-1]),
+        tangents=tuple(k.tangent.get(joint) for k in keys),
+        eases=tuple(k.ease for k in keys),
+        keys=keys,
+    )
+
+
+def load_animation(path: str | Path) -> Animation:
+    """Read and validate an animation file (YAML, or JSON by the .json extension).
+
+    Raises:
+        UserError: at the first problem, with file, line, column, the field's path and what was expected.
+    """
+    return parse_animation(load_document(path), Path(path))
+
+
+_TOP = ("name", "units", "interpolation", "joints", "keyframes", "rotations")
+_KEY = ("t", "pose", "ease", "interpolation", "tangent")
+_ROTATION = ("joints", "order", "interpolation", "keys")
+_ROTATION_KEY = ("t", "quat", "euler")
+
+
+def parse_animation(root: Field, source: Path) -> Animation:
+    """Validate a loaded document (see :func:`controller.source.load_document`) as an animation."""
+    top = root.mapping(_TOP)
+    name = top["name"].string() if "name" in top else source.stem
+    units = top["units"].choice(UNITS, "units") if "units" in top else "deg"
+    default = parse_method(top["interpolation"]) if "interpolation" in top else MethodSpec(DEFAULT_METHOD,
+                                                                                          _defaults(DEFAULT_METHOD))
+    listed, joint_methods = _parse_joints(top["joints"]) if "joints" in top else (None, {})
+    rotations = _parse_rotations(top["rotations"]) if "rotations" in top else ()
+    rotation_of = {j: r for r in rotations for j in r.joints}
+
+    if "keyframes" not in top and not rotations:
+        raise root.error("missing required field 'keyframes'")
+    key_fields = top["keyframes"].sequence(min_length=0 if rotations else 1) if "keyframes" in top else []
+    keys: list[Keyframe] = []
+    written: list[tuple[dict[str, Field], dict[str, Field]]] = []  # per key: pose and interpolation fields
+    first_seen: dict[str, Field] = {}  # joint -> the pose entry that first keys it
+    for i, kf in enumerate(key_fields):
+        key, pose_fields, method_fields = _parse_key(kf, keys[-1] if keys else None,
+                                                     key_fields[i - 1] if i else None)
+        written.append((pose_fields, method_fields))
+        for joint, f in pose_fields.items():
+            if joint in rotation_of:
+                r = rotation_of[joint]
+                raise f.error(f"joint {joint!r} is driven by rotation {r.name!r} (line {r.line}); "
+                              "a joint is keyed either in poses or by one rotation", at_key=True)
+            if listed is not None and joint not in listed:
+                raise f.error(f"joint {joint!r} is not in the file's joints list (line {top['joints'].line})"
+                              f"{suggest(joint, listed)}; list it there or fix the name", at_key=True)
+            first_seen.setdefault(joint, f)
+        keys.append(key)
+
+    if listed is not None:
+        for joint, f in listed.items():
+            if joint in rotation_of:
+                if joint in joint_methods:
+                    raise joint_methods[joint][1].error(
+                        f"joint {joint!r} is driven by rotation {rotation_of[joint].name!r}; "
+                        "its interpolation is the rotation's")
+            elif joint not in first_seen:
+                raise f.error(f"joint {joint!r} is listed but no keyframe sets it; "
+                              "every joint needs at least one key")
+        order = list(listed)
+    else:
+        order = list(first_seen)
+    order += [j for r in rotations for j in r.joints if j not in order]
+
+    anim = Animation(name=name, units=units, interpolation=default, joints=tuple(order),
+                     joint_interpolation={j: spec for j, (spec, _) in joint_methods.items()},
+                     keyframes=tuple(keys), rotations=rotations, source=source)
+    _check_tracks(anim, written)
+    return anim
+
+
+def _defaults(method: str) -> dict[str, float | str]:
+    return {k: o.default for k, o in METHODS[method].items()}
+
+
+def parse_method(f: Field, on_key: bool = False) -> MethodSpec:
+    """A method: a name (``pchip``) or a mapping ``{method: NAME, option: value, ...}``.
+
+    ``on_key``: the method is set on a key, where whole-track methods are not allowed.
+    """
+    if isinstance(f.value, str):
+        name_field, option_fields = f, {}
+    elif isinstance(f.value, dict):
+        entries = f.mapping(required=("method",))
+        name_field = entries.pop("method")
+        option_fields = entries
+    else:
+        raise f.expected("a method name or a mapping {method: NAME, option: value}")
+    name = name_field.choice(list(METHODS), "method")
+    if on_key and name in WHOLE_TRACK_METHODS:
+        raise name_field.error(f"{name} is a whole-track method: set it in the file's or the joint's "
+                               "interpolation, not on a key")
+    allowed = METHODS[name]
+    options = _defaults(name)
+    for key, of in option_fields.items():
+        if key not in allowed:
+            if not allowed:
+                raise of.error(f"{name} takes no options", at_key=True)
+            raise of.error(unknown(f"option of {name}", key, list(allowed)), at_key=True)
+        spec = allowed[key]
+        if spec.choices:
+            options[key] = of.choice(spec.choices, key)
+        else:
+            options[key] = of.number(spec.minimum, spec.maximum)
+    return MethodSpec(name, options, f.line, f.column)
+
+
+def parse_ease(f: Field) -> Ease:
+    """``in`` | ``out`` | ``in_out``, or ``{type: ..., curve: ...}`` (curve default :data:`DEFAULT_EASE_CURVE`)."""
+    if isinstance(f.value, dict):
+        entries = f.mapping(("type", "curve"), required=("type",))
+        kind = entries["type"].choice(EASE_TYPES, "ease type")
+        curve = entries["curve"].choice(EASE_CURVES, "ease curve") if "curve" in entries else DEFAULT_EASE_CURVE
+        return Ease(kind, curve, f.line, f.column)
+    if isinstance(f.value, str):
+        return Ease(f.choice(EASE_TYPES, "ease type"), DEFAULT_EASE_CURVE, f.line, f.column)
+    raise f.expected(f"one of {', '.join(EASE_TYPES)} or a mapping {{type: ..., curve: ...}}")
+
+
+def _parse_joints(f: Field) -> tuple[dict[str, Field], dict[str, tuple[MethodSpec, Field]]]:
+    """``joints:`` as a list of names or a mapping name -> {interpolation: ...}.
+
+    Returns (name -> its field, name -> (its own method, the method's field)).
+    """
+    listed: dict[str, Field] = {}
+    methods: dict[str, tuple[MethodSpec, Field]] = {}
+    if isinstance(f.value, list):
+        for item in f.sequence(min_length=1):
+            joint = item.name()
+            if joint in listed:
+                raise item.error(f"joint {joint!r} is listed twice (first at line {listed[joint].line})")
+            listed[joint] = item
+    elif isinstance(f.value, dict):
+        entries = f.mapping()
+        if not entries:
+            raise f.expected("at least one joint")
+        for joint, jf in entries.items():
+            listed[joint] = jf
+            if jf.value is None:
+                continue
+            settings = jf.mapping(("interpolation",))
+            if "interpolation" in settings:
+                methods[joint] = (parse_method(settings["interpolation"]), settings["interpolation"])
+    else:
+        raise f.expected("a list of joint names or a mapping joint -> {interpolation: ...}")
+    return listed, methods
+
+
+def _parse_time(f: Field) -> float:
+    t = f.number()
+    if t < 0:
+        raise f.expected("a time >= 0 s")
+    return t
+
+
+def _parse_key(kf: Field, previous: Keyframe | None, previous_field: Field | None
+               ) -> tuple[Keyframe, dict[str, Field], dict[str, Field]]:
+    """A keyframe, its pose fields and the field of each joint's method (joint -> field)."""
+    entries = kf.mapping(_KEY, required=("t", "pose"))
+    t = _parse_time(entries["t"])
+    if previous is not None and t <= previous.t:
+        raise entries["t"].error(
+            f"time {t:g} s is not after the previous key's {previous.t:g} s ({previous_field.path}, "
+            f"line {previous.line}); key times must strictly increase")
+    pose_fields = entries["pose"].mapping()
+    if not pose_fields:
+        raise entries["pose"].expected("a mapping joint -> value with at least one joint")
+    pose = {j: pf.number() for j, pf in pose_fields.items()}
+    ease = parse_ease(entries["ease"]) if "ease" in entries else None
+
+    interpolation: dict[str, MethodSpec] = {}
+    method_fields: dict[str, Field] = {}
+    if "interpolation" in entries:
+        f = entries["interpolation"]
+        if isinstance(f.value, str) or (isinstance(f.value, dict) and "method" in f.value):
+            spec = parse_method(f, on_key=True)
+            interpolation = {j: spec for j in pose}
+            method_fields = {j: f for j in pose}
+        elif isinstance(f.value, dict):
+            for joint, mf in f.mapping().items():
+                _require_posed(mf, joint, pose, "interpolation")
+                interpolation[joint] = parse_method(mf, on_key=True)
+                method_fields[joint] = mf
+        else:
+            raise f.expected("a method for every joint of the key, or a mapping joint -> method")
+
+    tangent: dict[str, float] = {}
+    if "tangent" in entries:
+        for joint, tf in entries["tangent"].mapping().items():
+            _require_posed(tf, joint, pose, "tangent")
+            tangent[joint] = tf.number()
+    key = Keyframe(t, pose, ease, interpolation, tangent, kf.line, kf.column)
+    return key, pose_fields, method_fields
+
+
+def _require_posed(f: Field, joint: str, pose: Mapping[str, float], what: str) -> None:
+    if joint not in pose:
+        raise f.error(f"joint {joint!r} has no value in this key's pose; a key's {what} applies to the "
+                      "segment of that joint's track that starts at the key", at_key=True)
+
+
+def _check_tracks(anim: Animation, written: list[tuple[dict[str, Field], dict[str, Field]]]) -> None:
+    """Cross-key rules: no key overrides a whole-track method; periodic splines end where they start."""
+    for (pose_fields, method_fields), key in zip(written, anim.keyframes):
+        for joint, mf in method_fields.items():
+            own = anim.method(joint)
+            if own.whole_track:
+                where = f"line {own.line}" if own.line else "the default"
+                raise mf.error(f"joint {joint!r} uses {own.name} ({where}), a whole-track method; "
+                               "a key cannot override one of its segments")
+    for track in anim.tracks():
+        if track.method.name == "cubic_spline" and track.method.options["boundary"] == "periodic":
+            first, last = track.values[0], track.values[-1]
+            if len(track.values) < 2 or not math.isclose(first, last, rel_tol=1e-12, abs_tol=1e-9):
+                last_key = anim.keyframes.index(track.keys[-1])
+                raise written[last_key][0][track.joint].error(
+                    f"a periodic cubic_spline needs at least two keys and the last value equal to the first "
+                    f"({first:g} at line {track.keys[0].line}), got {last:g}")
+
+
+def _parse_rotations(f: Field) -> tuple[Rotation, ...]:
+    rotations: list[Rotation] = []
+    owner: dict[str, Rotation] = {}
+    for name, rf in f.mapping().items():
+        entries = rf.mapping(_ROTATION, required=("joints", "order", "keys"))
+        joint_fields = entries["joints"].sequence()
+        if len(joint_fields) != 3:
+            raise entries["joints"].error(f"expected a list of 3 joint names, got {len(joint_fields)} items")
+        joints = tuple(j.name() for j in joint_fields)
+        for j, jf in zip(joints, joint_fields):
+            if joints.count(j) > 1:
+                raise jf.error(f"joint {j!r} appears twice; a rotation needs three distinct joints")
+            if j in owner:
+                raise jf.error(f"joint {j!r} is already driven by rotation {owner[j].name!r} "
+                               f"(line {owner[j].line}); a joint belongs to one rotation at most")
+        order = _parse_order(entries["order"])
+        method = entries["interpolation"].choice(ROTATION_METHODS, "rotation interpolation") \
+            if "interpolation" in entries else "slerp"
+        keys: list[RotationKey] = []
+        key_fields = entries["keys"].sequence(min_length=1)
+        for i, kf in enumerate(key_fields):
+            key = _parse_rotation_key(kf)
+            if keys and key.t <= keys[-1].t:
+                raise kf.mapping()["t"].error(
+                    f"time {key.t:g} s is not after the previous key's {keys[-1].t:g} s ({key_fields[i - 1].path}, "
+                    f"line {keys[-1].line}); key times must strictly increase")
+            keys.append(key)
+        rotation = Rotation(name, joints, order, method, tuple(keys), rf.line, rf.column)
+        owner.update((j, rotation) for j in joints)
+        rotations.append(rotation)
+    return tuple(rotations)
+
+
+def _parse_order(f: Field) -> str:
+    order = f.value
+    ok = (isinstance(order, str) and len(order) == 3
+          and (set(order) <= set("xyz") or set(order) <= set("XYZ"))
+          and order[0] != order[1] and order[1] != order[2])
+    if not ok:
+        raise f.expected("an Euler sequence of 3 axes, all of XYZ (intrinsic) or all of xyz (extrinsic), "
+                         "no axis twice in a row, e.g. ZYX")
+    return order
+
+
+def _parse_rotation_key(kf: Field) -> RotationKey:
+    entries = kf.mapping(_ROTATION_KEY, required=("t",))
+    t = _parse_time(entries["t"])
+    if ("quat" in entries) == ("euler" in entries):
+        raise kf.error("expected exactly one of 'quat' [w, x, y, z] and 'euler' [a, b, c]"
+                       + (", got both" if "quat" in entries else ""))
+    if "quat" in entries:
+        q = _numbers(entries["quat"], 4, "a quaternion [w, x, y, z]")
+        norm = math.sqrt(sum(c * c for c in q))
+        if not norm > 1e-9:
+            raise entries["quat"].error("the quaternion has zero length; expected [w, x, y, z] with w = 1 "
+                                        "for no rotation")
+        return RotationKey(t, quat=tuple(c / norm for c in q), line=kf.line, column=kf.column)
+    e = _numbers(entries["euler"], 3, "three Euler angles [a, b, c]")
+    return RotationKey(t, euler=tuple(e), line=kf.line, column=kf.column)
+
+
+def _numbers(f: Field, n: int, what: str) -> list[float]:
+    if not isinstance(f.value, list) or len(f.value) != n:
+        got = f"{len(f.value)} items" if isinstance(f.value, list) else describe(f.value)
+        raise f.error(f"expected {what}, got {got}")
+    return [item.number() for item in f.sequence()]
+

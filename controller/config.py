@@ -1,0 +1,318 @@
+"""The robot config (SPEC.md, "Robot config"): parsed and validated into frozen dataclasses.
+
+Every angle, velocity and acceleration is in the config's ``units`` (``deg`` or ``rad``; slide joints in
+metres), per second and per second². Paths inside the config (``sim.model``) are relative to the config
+file's directory and are returned resolved. Choices made where SPEC.md is silent:
+
+- ``name`` defaults to the file's stem, ``backend`` to ``sim``, ``rate_hz`` to 100, ``units`` to ``deg``;
+- ``sim`` and ``dynamixel`` sections are optional and always present in the result with their defaults
+  (``model: builtin``; baudrate 1000000, protocol 2, no port — the command line's ``--port`` supplies it);
+- a joint's ``id`` is required only when ``backend: dynamixel``; ids are unique when given;
+- any of ``limits``' four values may be left out (None): the backend or the MJCF supplies it;
+- ``playback`` is the live-tunable part: :func:`reload_playback` re-reads only that section and never
+  loses the values in use (see there).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Literal, Mapping
+
+from .errors import UserError
+from .source import Field, load_document
+
+Backend = Literal["sim", "dynamixel"]
+BACKENDS = ("sim", "dynamixel")
+UNITS = ("deg", "rad")
+BAUDRATES = (9600, 57600, 115200, 1000000, 2000000, 3000000, 4000000, 4500000)
+PROTOCOLS = (1, 2)
+MAX_ID = 252
+"""Largest Dynamixel ID a joint may use (253 is reserved, 254 is the broadcast ID)."""
+
+BUILTIN_MODELS = ("arm", "head")
+"""Names of the bundled MJCF models: ``model: builtin`` is ``builtin:arm``."""
+
+DEFAULT_RATE_HZ = 100.0
+DEFAULT_BAUDRATE = 1000000
+DEFAULT_PROTOCOL = 2
+
+
+@dataclass(frozen=True)
+class Limits:
+    """Joint limits in config units; None where the config leaves one out.
+
+    Attributes:
+        min, max: position range (min < max when both are given).
+        velocity: maximum speed, > 0 (units/s).
+        acceleration: maximum acceleration, > 0 (units/s²).
+    """
+
+    min: float | None = None
+    max: float | None = None
+    velocity: float | None = None
+    acceleration: float | None = None
+    line: int | None = field(default=None, compare=False)
+    column: int | None = field(default=None, compare=False)
+
+
+@dataclass(frozen=True)
+class JointConfig:
+    """One driven joint.
+
+    Attributes:
+        name: servotween's name for it (the key under ``joints``; animations key this name).
+        id: Dynamixel ID in 0..252, unique; None on a sim config that gives none.
+        model: Dynamixel model name such as ``XM430-W350``, or None (detected by ping).
+        mujoco: the joint's name in the MJCF (default: ``name``).
+        offset: config units, added to the angle before conversion to ticks.
+        direction: 1 or -1.
+        limits: see :class:`Limits`.
+    """
+
+    name: str
+    id: int | None
+    model: str | None
+    mujoco: str
+    offset: float
+    direction: Literal[1, -1]
+    limits: Limits
+    line: int | None = field(default=None, compare=False)
+    column: int | None = field(default=None, compare=False)
+
+
+@dataclass(frozen=True)
+class SimSettings:
+    """``sim:`` section.
+
+    Attributes:
+        model: ``builtin:arm`` / ``builtin:head`` (``builtin`` is ``builtin:arm``), or an absolute path to an
+            MJCF file (the config's relative path resolved against its directory; the file exists).
+        initial: joint -> start position (config units); empty: the MJCF's ``home`` keyframe, else its
+            reference pose. Names are not checked against the model here.
+    """
+
+    model: str = "builtin:arm"
+    initial: Mapping[str, float] = field(default_factory=dict)
+    line: int | None = field(default=None, compare=False)
+    column: int | None = field(default=None, compare=False)
+
+
+@dataclass(frozen=True)
+class DynamixelSettings:
+    """``dynamixel:`` section.
+
+    Attributes:
+        port: device path or pyserial URL, or None (then the command line must give ``--port``).
+        baudrate: one of :data:`BAUDRATES` (bit/s).
+        protocol: 1 or 2.
+    """
+
+    port: str | None = None
+    baudrate: int = DEFAULT_BAUDRATE
+    protocol: Literal[1, 2] = DEFAULT_PROTOCOL
+    line: int | None = field(default=None, compare=False)
+    column: int | None = field(default=None, compare=False)
+
+
+@dataclass(frozen=True)
+class PlaybackSettings:
+    """``playback:`` section, the values that may be changed while playing.
+
+    Attributes:
+        speed: playback speed factor, > 0 (1 = as authored).
+    """
+
+    speed: float = 1.0
+    line: int | None = field(default=None, compare=False)
+    column: int | None = field(default=None, compare=False)
+
+
+@dataclass(frozen=True)
+class RobotConfig:
+    """A validated robot config.
+
+    Attributes:
+        name: ``name:``, else the file's stem.
+        backend: ``sim`` or ``dynamixel``.
+        rate_hz: control rate (Hz), > 0.
+        units: ``deg`` or ``rad``: the unit of limits, offsets, initial pose, telemetry and live-tuned values.
+        sim, dynamixel: their sections (defaults when absent).
+        joints: the driven joints, in file order (= command order), at least one.
+        playback: live-tunable values as the file says at load time.
+        source: the file it was read from.
+    """
+
+    name: str
+    backend: Backend
+    rate_hz: float
+    units: Literal["deg", "rad"]
+    sim: SimSettings
+    dynamixel: DynamixelSettings
+    joints: tuple[JointConfig, ...]
+    playback: PlaybackSettings
+    source: Path
+
+    @property
+    def joint_names(self) -> tuple[str, ...]:
+        return tuple(j.name for j in self.joints)
+
+    def joint(self, name: str) -> JointConfig:
+        """The joint called ``name`` (KeyError if the config has none)."""
+        for j in self.joints:
+            if j.name == name:
+                return j
+        raise KeyError(name)
+
+
+_TOP = ("name", "backend", "rate_hz", "units", "sim", "dynamixel", "joints", "playback")
+_JOINT = ("id", "model", "mujoco", "offset", "direction", "limits")
+_LIMITS = ("min", "max", "velocity", "acceleration")
+
+
+def load_robot_config(path: str | Path) -> RobotConfig:
+    """Read and validate a robot config file (YAML, or JSON by the .json extension).
+
+    Raises:
+        UserError: at the first problem, with file, line, column, the field's path and what was expected.
+    """
+    return parse_robot_config(load_document(path), Path(path))
+
+
+def parse_robot_config(root: Field, source: Path) -> RobotConfig:
+    """Validate a loaded document (see :func:`controller.source.load_document`) as a robot config."""
+    top = root.mapping(_TOP, required=("joints",))
+    name = top["name"].string() if "name" in top else source.stem
+    backend = top["backend"].choice(BACKENDS, "backend") if "backend" in top else "sim"
+    rate_hz = top["rate_hz"].number(0, exclusive_minimum=True) if "rate_hz" in top else DEFAULT_RATE_HZ
+    units = top["units"].choice(UNITS, "units") if "units" in top else "deg"
+    sim = _parse_sim(top["sim"], source) if "sim" in top else SimSettings()
+    dynamixel = _parse_dynamixel(top["dynamixel"]) if "dynamixel" in top else DynamixelSettings()
+    joints = _parse_joints(top["joints"], id_required=backend == "dynamixel")
+    playback = parse_playback(top["playback"]) if "playback" in top else PlaybackSettings()
+    return RobotConfig(name, backend, rate_hz, units, sim, dynamixel, joints, playback, source)
+
+
+def _parse_sim(f: Field, source: Path) -> SimSettings:
+    entries = f.mapping(("model", "initial"))
+    model = "builtin:arm"
+    if "model" in entries:
+        mf = entries["model"]
+        text = mf.string()
+        if text == "builtin" or text.startswith("builtin:"):
+            which = text.partition(":")[2] or "arm"
+            if which not in BUILTIN_MODELS:
+                raise mf.error(f"unknown builtin model {which!r}; expected builtin, "
+                               + ", ".join(f"builtin:{m}" for m in BUILTIN_MODELS) + " or a path to an MJCF file")
+            model = f"builtin:{which}"
+        else:
+            resolved = (source.parent / Path(text).expanduser()).resolve()
+            if not resolved.is_file():
+                raise mf.error(f"no MJCF file at {str(resolved)!r} (paths are relative to the config file)")
+            model = str(resolved)
+    initial = {j: v.number() for j, v in entries["initial"].mapping().items()} if "initial" in entries else {}
+    return SimSettings(model, initial, f.line, f.column)
+
+
+def _parse_dynamixel(f: Field) -> DynamixelSettings:
+    entries = f.mapping(("port", "baudrate", "protocol"))
+    port = entries["port"].string() if "port" in entries else None
+    baudrate = DEFAULT_BAUDRATE
+    if "baudrate" in entries:
+        bf = entries["baudrate"]
+        baudrate = bf.integer()
+        if baudrate not in BAUDRATES:
+            raise bf.expected(f"a Dynamixel baud rate, one of {', '.join(map(str, BAUDRATES))}")
+    protocol = DEFAULT_PROTOCOL
+    if "protocol" in entries:
+        pf = entries["protocol"]
+        protocol = pf.integer()
+        if protocol not in PROTOCOLS:
+            raise pf.expected("protocol 1 (AX, MX 1.0) or 2 (X-series, MX 2.0)")
+    return DynamixelSettings(port, baudrate, protocol, f.line, f.column)
+
+
+def _parse_joints(f: Field, id_required: bool) -> tuple[JointConfig, ...]:
+    entries = f.mapping()
+    if not entries:
+        raise f.expected("a mapping joint -> settings with at least one joint")
+    joints: list[JointConfig] = []
+    owner_of_id: dict[int, JointConfig] = {}
+    for name, jf in entries.items():
+        settings = jf.mapping(_JOINT) if jf.value is not None else {}
+        if "id" in settings:
+            joint_id = settings["id"].integer(0, MAX_ID)
+            if joint_id in owner_of_id:
+                other = owner_of_id[joint_id]
+                raise settings["id"].error(f"id {joint_id} is already used by joint {other.name!r} "
+                                           f"(line {other.line}); Dynamixel IDs must be unique")
+        elif id_required:
+            raise jf.error("missing required field 'id' (the Dynamixel ID, 0..252) for backend dynamixel",
+                           at_key=True)
+        else:
+            joint_id = None
+        model = settings["model"].string() if "model" in settings else None
+        mujoco = settings["mujoco"].name() if "mujoco" in settings else name
+        offset = settings["offset"].number() if "offset" in settings else 0.0
+        direction = 1
+        if "direction" in settings:
+            df = settings["direction"]
+            direction = df.integer()
+            if direction not in (1, -1):
+                raise df.expected("1 or -1")
+        limits = _parse_limits(settings["limits"]) if "limits" in settings else Limits()
+        joint = JointConfig(name, joint_id, model, mujoco, offset, direction, limits, jf.key_mark.line,
+                            jf.key_mark.column)
+        if joint_id is not None:
+            owner_of_id[joint_id] = joint
+        joints.append(joint)
+    mujoco_names: dict[str, JointConfig] = {}
+    for joint, jf in zip(joints, entries.values()):
+        if joint.mujoco in mujoco_names:
+            other = mujoco_names[joint.mujoco]
+            raise jf.error(f"joint {joint.name!r} maps to MJCF joint {joint.mujoco!r}, as does "
+                           f"{other.name!r} (line {other.line}); each MJCF joint is driven once", at_key=True)
+        mujoco_names[joint.mujoco] = joint
+    return tuple(joints)
+
+
+def _parse_limits(f: Field) -> Limits:
+    entries = f.mapping(_LIMITS)
+    lo = entries["min"].number() if "min" in entries else None
+    hi = entries["max"].number() if "max" in entries else None
+    if lo is not None and hi is not None and not lo < hi:
+        raise entries["max"].expected(f"a number > min ({lo:g})")
+    velocity = entries["velocity"].number(0, exclusive_minimum=True) if "velocity" in entries else None
+    acceleration = (entries["acceleration"].number(0, exclusive_minimum=True)
+                    if "acceleration" in entries else None)
+    return Limits(lo, hi, velocity, acceleration, f.line, f.column)
+
+
+def parse_playback(f: Field) -> PlaybackSettings:
+    """Validate a ``playback:`` section."""
+    if f.value is None:
+        return PlaybackSettings(line=f.line, column=f.column)
+    entries = f.mapping(("speed",))
+    speed = entries["speed"].number(0, exclusive_minimum=True) if "speed" in entries else 1.0
+    return PlaybackSettings(speed, f.line, f.column)
+
+
+def reload_playback(path: str | Path, previous: PlaybackSettings
+                    ) -> tuple[PlaybackSettings, UserError | None]:
+    """Re-read only the ``playback:`` section of a config file, for live tuning while playing.
+
+    The whole file must still parse as YAML, but only ``playback`` is validated (the rest cannot change
+    while playing). A file without a ``playback`` section gives the defaults.
+
+    Returns:
+        ``(new, None)`` when the section is valid, else ``(previous, error)``: never raises a UserError,
+        so the caller keeps playing with the old values and reports ``error`` (one line) as it likes.
+    """
+    try:
+        root = load_document(path)
+        if isinstance(root.value, dict):
+            top = root.mapping()
+            return (parse_playback(top["playback"]) if "playback" in top else PlaybackSettings()), None
+        raise root.expected("a mapping")
+    except UserError as e:
+        return previous, e
