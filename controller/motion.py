@@ -83,6 +83,7 @@ class Motion:
         self.span = (min(s[0] for s in spans), max(s[1] for s in spans))
         self.key_times = np.asarray(sorted(set(key_times)), dtype=float)
         self._angle_scale = 1.0 if units == "rad" else 1.0 / DEG  # radians → file units
+        self.warnings: list[str] = []  # one-line notes from compilation (file:line: message)
 
     @property
     def duration(self) -> float:

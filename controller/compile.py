@@ -1,0 +1,101 @@
+"""Compile a validated Animation into a Motion: one PPoly for all joint tracks, plus rotation channels.
+
+Per track: build the track's own method over all its keys; a key's local override replaces the segment
+that starts at that key by the same segment of the overriding method (built over the same keys, so its
+slopes see the neighbours); eases then retime the eased segments. All tracks are stacked onto the union
+of their key times, so a control tick evaluates every joint with one search and one dot product.
+"""
+
+from __future__ import annotations
+
+import math
+import warnings
+
+import numpy as np
+
+from servotween.interp import InterpolationError, PPoly, RotationCurve, quat_from_euler, stack
+from servotween.interp.easing import apply_ease
+from servotween.interp.methods import build
+
+from .animation import Animation, MethodSpec, Rotation, Track
+from .errors import UserError
+from .motion import Motion, RotationDrive
+
+
+def compile_animation(anim: Animation) -> Motion:
+    """Build the Motion of an animation (file units, ``anim.joints`` order).
+
+    Raises:
+        UserError: a curve cannot be built (the message names the joint and the key's line).
+    Warnings raised by curve constructors (e.g. Runge's phenomenon) are kept in ``Motion.warnings``
+    as one-line messages with the file and line.
+    """
+    notes: list[str] = []
+    tracks = anim.tracks()
+    curves = [_compile_track(anim, tr, notes) for tr in tracks]
+    columns = [anim.joints.index(tr.joint) for tr in tracks]
+    drives = [_compile_rotation(anim, r) for r in anim.rotations]
+    key_times = [k.t for k in anim.keyframes] + [k.t for r in anim.rotations for k in r.keys]
+    motion = Motion(anim.joints, anim.units, stack(curves) if curves else None, columns, drives,
+                    key_times, name=anim.name)
+    motion.warnings = notes
+    return motion
+
+
+def _where(anim: Animation, line: int | None, column: int | None = None) -> dict:
+    return {"file": str(anim.source), "line": line, "column": column}
+
+
+def _build(anim: Animation, tr: Track, spec: MethodSpec, notes: list[str]) -> PPoly:
+    x = np.asarray(tr.times)
+    y = np.asarray(tr.values)
+    slopes = None
+    if spec.name == "hermite":
+        slopes = np.array([math.nan if m is None else m for m in tr.tangents])
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        try:
+            curve = build(spec.name, x, y, slopes=slopes, **spec.options)
+        except InterpolationError as e:
+            line = spec.line if spec.line is not None else tr.keys[0].line
+            raise UserError(f"joint {tr.joint!r}, method {spec.name}: {e}", **_where(anim, line)) from None
+    for w in caught:
+        where = f"{anim.source}:{spec.line or tr.keys[0].line}"
+        notes.append(f"{where}: joint {tr.joint!r}: {w.message}")
+    return curve
+
+
+def _compile_track(anim: Animation, tr: Track, notes: list[str]) -> PPoly:
+    base = _build(anim, tr, tr.method, notes)
+    if len(tr.times) >= 2 and any(s != tr.method for s in tr.segments):
+        built = {tr.method: base}
+        for s in set(tr.segments) - {tr.method}:
+            built[s] = _build(anim, tr, s, notes)
+        k = max(p.degree for p in built.values())
+        c = np.zeros((k + 1, len(tr.segments), 1))
+        for i, s in enumerate(tr.segments):
+            src = built[s].c[:, i, :]
+            c[k + 1 - src.shape[0]:, i, :] = src
+        base = PPoly(c, base.x)
+    if any(e is not None for e in tr.eases) and len(tr.times) >= 2:
+        arrive = np.array([e is not None and e.type in ("in", "in_out") for e in tr.eases])
+        leave = np.array([e is not None and e.type in ("out", "in_out") for e in tr.eases])
+        curves = [e.curve if e is not None else None for e in tr.eases]
+        base = apply_ease(base, arrive, leave, curves)
+    return base
+
+
+def _compile_rotation(anim: Animation, r: Rotation) -> RotationDrive:
+    to_rad = math.pi / 180 if anim.units == "deg" else 1.0
+    quats = []
+    for k in r.keys:
+        if k.quat is not None:
+            quats.append(np.asarray(k.quat, dtype=float))
+        else:
+            quats.append(quat_from_euler(np.asarray(k.euler, dtype=float) * to_rad, r.order))
+    try:
+        curve = RotationCurve([k.t for k in r.keys], np.array(quats), method=r.interpolation)
+    except InterpolationError as e:
+        raise UserError(f"rotation {r.name!r}: {e}", **_where(anim, r.line, r.column)) from None
+    columns = [anim.joints.index(j) for j in r.joints]
+    return RotationDrive.build(r.name, curve, r.order, columns)
