@@ -499,7 +499,7 @@ def _parse_rotations(f: Field) -> tuple[Rotation, ...]:
                     f"time {key.t:g} s is not after the previous key's {keys[-1].t:g} s ({key_fields[i - 1].path}, "
                     f"line {keys[-1].line}); key times must strictly increase")
             keys.append(key)
-        rotation = Rotation(name, joints, order, method, tuple(keys), rf.line, rf.column)
+        rotation = Rotation(name, joints, order, method, tuple(keys), rf.key_mark.line, rf.key_mark.column)
         owner.update((j, rotation) for j in joints)
         rotations.append(rotation)
     return tuple(rotations)
