@@ -1,0 +1,193 @@
+"""Global C2 cubic spline: solve for the knot slopes, then build the cubic Hermite segments.
+
+The unknown slopes s solve a tridiagonal system (interior rows
+h_i·s_{i−1} + 2(h_{i−1} + h_i)·s_i + h_{i−1}·s_{i+1} = 3(h_i·δ_{i−1} + h_{i−1}·δ_i)), with the boundary rows of
+scipy's CubicSpline, so the values agree with ``CubicSpline(x, y, bc_type=boundary)``.
+
+The system is solved in O(N) without a dense matrix: odd–even cyclic reduction, i.e. Gaussian elimination
+of the tridiagonal system in an order where each step is one vectorised operation over half the remaining
+rows and all channels (log2 N steps). A row-by-row Thomas sweep does the same O(N) arithmetic but costs one
+Python iteration per row; for 1,000 keys × 20 channels it measured ~10× slower. The matrix is diagonally
+dominant (the not-a-knot end rows are first folded into their neighbours to keep it so), so no pivoting is
+needed. The periodic (cyclic) system is reduced to a tridiagonal one by Sherman–Morrison.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from ._checks import as_times, as_values
+from .basic import constant
+from .errors import InterpolationError
+from .hermite import cubic_hermite
+from .ppoly import PPoly
+
+BOUNDARIES = ("natural", "clamped", "not-a-knot", "periodic")
+
+
+def cubic_spline(x, y, boundary: str = "natural", end_slopes=None) -> PPoly:
+    """Interpolating C2 cubic spline.
+
+    Args:
+        x: key times (s), shape (n,), strictly increasing, n >= 1 (one key: a constant).
+        y: key values, shape (n,) or (n, D).
+        boundary: ``natural`` (p'' = 0 at both ends), ``clamped`` (given end slopes), ``not-a-knot``
+            (the first two and the last two segments are one cubic each; n = 2 gives a line, n = 3 the
+            parabola through the keys, as scipy), ``periodic`` (needs y[0] == y[-1]; p, p', p'' match at
+            the ends).
+        end_slopes: for ``clamped`` only: (start, end) slopes in value per second, each a number or shape
+            (D,); default (0, 0).
+
+    Returns:
+        a degree-3 PPoly with n − 1 segments.
+    """
+    if boundary not in BOUNDARIES:
+        raise InterpolationError(
+            f"unknown cubic_spline boundary {boundary!r}; valid: {', '.join(BOUNDARIES)}")
+    x = as_times(x, 1)
+    y = as_values(y, x.size)
+    if end_slopes is not None and boundary != "clamped":
+        raise InterpolationError(f"end_slopes only apply to the clamped boundary, not {boundary!r}")
+    if boundary == "periodic":
+        _check_periodic(y)
+    if x.size == 1:
+        return constant(x[0], y[0])
+    return cubic_hermite(x, y, spline_slopes(x, y, boundary, end_slopes))
+
+
+def spline_slopes(x: np.ndarray, y: np.ndarray, boundary: str = "natural", end_slopes=None) -> np.ndarray:
+    """Knot slopes of the C2 spline. x: validated, shape (n,), n >= 2; y: shape (n, D). Returns (n, D)."""
+    n, D = y.shape
+    h = np.diff(x)
+    d = np.diff(y, axis=0) / h[:, None]
+    if boundary == "periodic":
+        return _periodic_slopes(h, d, n)
+    if boundary == "not-a-knot" and n <= 3:
+        if n == 2:                        # a straight line
+            return np.repeat(d, 2, axis=0)
+        q = (d[1] - d[0]) / (h[0] + h[1])  # the parabola through the three keys
+        return np.stack([d[0] - q * h[0], d[0] + q * h[0], d[0] + q * (x[2] - x[0] + h[1])])
+    a = np.zeros(n)
+    b = np.empty(n)
+    c = np.zeros(n)
+    r = np.empty((n, D))
+    a[1:-1] = h[1:]
+    b[1:-1] = 2 * (h[:-1] + h[1:])
+    c[1:-1] = h[:-1]
+    r[1:-1] = 3 * (h[1:, None] * d[:-1] + h[:-1, None] * d[1:])
+    if boundary == "natural":
+        b[0], c[0], r[0] = 2.0, 1.0, 3 * d[0]
+        a[-1], b[-1], r[-1] = 1.0, 2.0, 3 * d[-1]
+        return solve_tridiagonal(a, b, c, r)
+    if boundary == "clamped":
+        s0, s1 = _end_slopes(end_slopes, D)
+        b[0], r[0] = 1.0, s0
+        b[-1], r[-1] = 1.0, s1
+        if n == 2:
+            return r
+        r[1] -= a[1] * s0
+        r[-2] -= c[-2] * s1
+        s = np.empty((n, D))
+        s[0], s[-1] = s0, s1
+        s[1:-1] = solve_tridiagonal(a[1:-1], b[1:-1], c[1:-1], r[1:-1])
+        return s
+    # not-a-knot, n >= 4: scipy's end rows h1·s0 + (h0 + h1)·s1 = r0 (and the mirror) are not diagonally
+    # dominant; subtract each from its neighbour row, solve for s1..s_{n−2}, then recover the end slopes.
+    H0, H1 = x[2] - x[0], x[-1] - x[-3]
+    r0 = ((h[0] + 2 * H0) * h[1] * d[0] + h[0] ** 2 * d[1]) / H0
+    rl = (h[-1] ** 2 * d[-2] + (2 * H1 + h[-1]) * h[-2] * d[-1]) / H1
+    b[1], r[1] = H0, r[1] - r0           # row 1 − row 0: (h0 + h1)·s1 + h0·s2
+    b[-2], r[-2] = H1, r[-2] - rl        # row n−2 − row n−1: h_{n−2}·s_{n−3} + H1·s_{n−2}
+    s = np.empty((n, D))
+    ai, bi, ci = a[1:-1].copy(), b[1:-1], c[1:-1].copy()
+    ai[0] = 0.0
+    ci[-1] = 0.0
+    s[1:-1] = solve_tridiagonal(ai, bi, ci, r[1:-1])
+    s[0] = (r0 - H0 * s[1]) / h[1]
+    s[-1] = (rl - H1 * s[-2]) / h[-2]
+    return s
+
+
+def _periodic_slopes(h: np.ndarray, d: np.ndarray, n: int) -> np.ndarray:
+    D = d.shape[1]
+    if n == 2:                            # y0 == y1: a constant
+        return np.zeros((2, D))
+    if n == 3:                            # scipy's closed form: both slopes equal
+        t = (d / h[:, None]).sum(0) / (1 / h).sum()
+        return np.broadcast_to(t, (3, D)).copy()
+    # Unknowns s_0..s_{N−1} (s_{n−1} = s_0), N = n − 1 >= 3, indices cyclic.
+    hp = np.roll(h, 1)
+    a, b, c = h.copy(), 2 * (hp + h), hp.copy()
+    r = 3 * (h[:, None] * np.roll(d, 1, axis=0) + hp[:, None] * d)
+    alpha, beta = a[0], c[-1]             # corners: A[0, N−1] and A[N−1, 0]
+    gamma = -b[0]
+    b[0] -= gamma
+    b[-1] -= alpha * beta / gamma
+    a[0] = c[-1] = 0.0
+    u = np.zeros((n - 1, 1))
+    u[0], u[-1] = gamma, beta
+    yz = solve_tridiagonal(a, b, c, np.hstack([r, u]))
+    yv, z = yz[:, :D], yz[:, D:]
+    vy = yv[0] + alpha / gamma * yv[-1]
+    vz = z[0] + alpha / gamma * z[-1]
+    s = yv - z * (vy / (1 + vz))
+    return np.vstack([s, s[:1]])
+
+
+def solve_tridiagonal(a: np.ndarray, b: np.ndarray, c: np.ndarray, r: np.ndarray) -> np.ndarray:
+    """Solve a_i·s_{i−1} + b_i·s_i + c_i·s_{i+1} = r_i for all channels at once.
+
+    Odd–even cyclic reduction; stable without pivoting for diagonally dominant systems.
+
+    Args:
+        a: sub-diagonal, shape (n,) (a[0] unused); b: diagonal, shape (n,); c: super-diagonal, shape (n,)
+            (c[-1] unused); r: right-hand sides, shape (n, D).
+
+    Returns:
+        shape (n, D).
+    """
+    n = b.size
+    if n == 1:
+        return r / b[:, None]
+    if n % 2 == 0:                        # pad with the identity row s_n = 0 to get an odd count
+        pad = np.zeros((1, r.shape[1]))
+        return solve_tridiagonal(np.append(a, 0.0), np.append(b, 1.0), np.append(c, 0.0),
+                                 np.vstack([r, pad]))[:-1]
+    ae, be, ce, re = a[0::2], b[0::2], c[0::2], r[0::2]
+    # Odd rows 1, 3, ..., n−2 keep their unknowns; the even neighbours on both sides are eliminated.
+    lo = -a[1::2] / be[:-1]
+    hi = -c[1::2] / be[1:]
+    so = solve_tridiagonal(lo * ae[:-1], b[1::2] + lo * ce[:-1] + hi * ae[1:], hi * ce[1:],
+                           r[1::2] + lo[:, None] * re[:-1] + hi[:, None] * re[1:])
+    s = np.empty_like(r)
+    s[1::2] = so
+    ee = re.copy()
+    ee[1:] -= ae[1:, None] * so
+    ee[:-1] -= ce[:-1, None] * so
+    s[0::2] = ee / be[:, None]
+    return s
+
+
+def _end_slopes(end_slopes, D: int) -> tuple[np.ndarray, np.ndarray]:
+    if end_slopes is None:
+        return np.zeros(D), np.zeros(D)
+    try:
+        s0, s1 = end_slopes
+        s0 = np.broadcast_to(np.asarray(s0, dtype=float), (D,))
+        s1 = np.broadcast_to(np.asarray(s1, dtype=float), (D,))
+    except (TypeError, ValueError):
+        raise InterpolationError(
+            f"end_slopes must be (start, end), each a number or shape ({D},), got {end_slopes!r}") from None
+    if not (np.all(np.isfinite(s0)) and np.all(np.isfinite(s1))):
+        raise InterpolationError(f"end_slopes must be finite, got {end_slopes!r}")
+    return s0, s1
+
+
+def _check_periodic(y: np.ndarray) -> None:
+    scale = max(1.0, float(np.max(np.abs(y))))
+    bad = np.flatnonzero(np.abs(y[0] - y[-1]) > 1e-12 * scale)
+    if bad.size:
+        k = bad[0]
+        raise InterpolationError(
+            f"periodic boundary needs the first and last key equal: channel {k} has "
+            f"y[0] = {y[0, k]!r} but y[-1] = {y[-1, k]!r}")
