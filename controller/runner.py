@@ -1,0 +1,186 @@
+"""The fixed-rate control loop: Player → SafetyFilter → Backend, on absolute deadlines.
+
+Timing: tick k is due at ``t0 + k / rate`` on the backend's clock (absolute deadlines, so sleep errors
+never accumulate into drift). A tick that wakes more than one period after its deadline runs once, the
+deadlines it overslept are counted as late and skipped, and the loop continues at the next deadline
+still ahead — late ticks are never bunched to catch up.
+
+Stopping (see :func:`stop_on_signals`): the first SIGINT/SIGTERM (or the ``q`` key) asks the player for
+a smooth stop and the loop runs until the robot is at rest; a second signal aborts at once: no further
+commands, torque stays on, the servos hold the last goal. When the player is done the torque policy
+applies: ``hold`` (the default: torque stays on, holding the last command) or ``relax`` (torque off).
+"""
+
+from __future__ import annotations
+
+import signal
+import threading
+import time
+from contextlib import contextmanager, nullcontext
+from typing import Callable, Iterator, Literal, Protocol
+
+import numpy as np
+
+from .backend import Backend
+from .stats import RunStats
+from .telemetry import unit_factors
+
+TorquePolicy = Literal["hold", "relax"]
+TORQUE_POLICIES: tuple[str, ...] = ("hold", "relax")
+
+
+class StopFlag:
+    """A stop request, set by signal handlers or keys and read by the loop once per tick.
+
+    Attributes:
+        requested: a smooth stop was asked for.
+        aborted: stop at once, without further motion.
+    """
+
+    def __init__(self) -> None:
+        self.requested = False
+        self.aborted = False
+
+    def request(self) -> None:
+        """Ask for a smooth stop."""
+        self.requested = True
+
+    def abort(self) -> None:
+        """Stop at once (hold the last command)."""
+        self.requested = True
+        self.aborted = True
+
+
+@contextmanager
+def stop_on_signals(flag: StopFlag, signals=(signal.SIGINT, signal.SIGTERM)) -> Iterator[None]:
+    """While active, the first of ``signals`` requests a smooth stop and the next one aborts.
+
+    The previous handlers are restored on exit. Outside the main thread (where Python cannot install
+    handlers) this does nothing.
+    """
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+
+    def handler(signum, frame):
+        if flag.requested:
+            flag.abort()
+        else:
+            flag.request()
+
+    previous = {s: signal.signal(s, handler) for s in signals}
+    try:
+        yield
+    finally:
+        for s, h in previous.items():
+            signal.signal(s, h)
+
+
+class _Player(Protocol):
+    done: bool
+
+    def start(self, measured: np.ndarray) -> None: ...
+    def step(self, dt: float) -> np.ndarray: ...
+    def stop(self) -> None: ...
+
+
+class _Safety(Protocol):
+    def apply(self, desired: np.ndarray, dt: float) -> np.ndarray: ...
+
+
+class _Telemetry(Protocol):
+    def write(self, time: float, lateness: float, cmd: np.ndarray, meas: np.ndarray) -> None: ...
+    def close(self) -> None: ...
+
+
+def run(backend: Backend, player: _Player, safety: _Safety, rate_hz: float, *,
+        telemetry: _Telemetry | None = None, on_tick: Callable[[RunStats], None] | None = None,
+        stop_requested: StopFlag | None = None, torque: TorquePolicy = "hold",
+        units: str = "deg", handle_signals: bool = True, late_tolerance: float | None = None,
+        ui_interval: float = 0.1, expected_ticks: int = 4096) -> RunStats:
+    """Play ``player`` on an opened ``backend`` until it is done or stopped.
+
+    Args:
+        backend: the robot; its clock schedules the ticks.
+        player: produces the desired positions (n,) SI per tick; ``start(measured)`` is called first.
+        safety: clamps each desired position to the limits; ``apply(desired, dt) -> cmd``.
+        rate_hz: control rate (ticks per second of the backend's clock).
+        telemetry: receives one row per tick; closed (flushed) when the run ends, crash included.
+        on_tick: UI callback, given the stats at most every ``ui_interval`` seconds of wall time,
+            after a tick's backend writes (outside the timed part).
+        stop_requested: a flag the caller (keys, UI) can set; a fresh one if None.
+        torque: ``hold`` or ``relax`` once the player is done (an abort always holds).
+        units: the config's units, for the statistics' tracking errors.
+        handle_signals: install the SIGINT/SIGTERM handlers of :func:`stop_on_signals`.
+        late_tolerance: a tick later than this (s) is late; default a fifth of a period.
+        expected_ticks: a hint for the size of the statistics' lateness buffer.
+
+    Returns:
+        the run's statistics; ``interrupted`` is set if a stop was requested, ``aborted`` if aborted.
+
+    Raises:
+        BackendError: from the backend, after closing the telemetry.
+    """
+    if torque not in TORQUE_POLICIES:
+        raise ValueError(f"torque policy must be one of {TORQUE_POLICIES}, got {torque!r}")
+    flag = StopFlag() if stop_requested is None else stop_requested
+    period = 1.0 / float(rate_hz)
+    to_units, unit_names = unit_factors(backend.joints, units)
+    stats = RunStats([j.name for j in backend.joints], rate_hz, to_units, unit_names,
+                     period / 5 if late_tolerance is None else late_tolerance, expected_ticks)
+    try:
+        with stop_on_signals(flag) if handle_signals else nullcontext():
+            state = backend.read_state()
+            backend.write_goals(state.position)     # latch the current pose: enabling torque won't move
+            backend.set_torque(True)
+            player.start(state.position)
+            _loop(backend, player, safety, period, stats, telemetry, on_tick, flag, ui_interval)
+            stats.interrupted = flag.requested
+            stats.aborted = flag.aborted
+            if torque == "relax" and not flag.aborted:
+                backend.set_torque(False)
+    finally:
+        if telemetry is not None:
+            telemetry.close()
+    return stats
+
+
+def _loop(backend, player, safety, period, stats, telemetry, on_tick, flag, ui_interval) -> None:
+    """Ticks on absolute deadlines until the player is done or the flag aborts."""
+    clock = backend.clock
+    t0 = previous = clock.now()
+    k = 1
+    stopping = False
+    next_ui = time.perf_counter() + ui_interval
+    while not player.done:
+        deadline = t0 + k * period
+        clock.sleep_until(deadline)
+        now = clock.now()
+        lateness = now - deadline
+        if lateness >= period:                      # overslept whole periods: skip them, never bunch
+            k_next = int((now - t0) / period) + 1
+            stats.skip(max(0, k_next - k - 1))
+            k = max(k + 1, k_next)
+        else:
+            k += 1
+        if flag.requested:
+            if flag.aborted:
+                break
+            if not stopping:
+                player.stop()
+                stopping = True
+        _tick(backend, player, safety, telemetry, stats, now - t0, now - previous, lateness)
+        previous = now
+        if on_tick is not None and time.perf_counter() >= next_ui:
+            on_tick(stats)
+            next_ui = time.perf_counter() + ui_interval
+
+
+def _tick(backend, player, safety, telemetry, stats, t, dt, lateness) -> None:
+    """One control tick: measure, step, filter, command, record."""
+    measured = backend.read_state().position
+    cmd = safety.apply(player.step(dt), dt)
+    backend.write_goals(cmd)
+    stats.record(t, lateness, cmd, measured)
+    if telemetry is not None:
+        telemetry.write(t, lateness, cmd, measured)

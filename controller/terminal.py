@@ -1,0 +1,198 @@
+"""What the user sees and presses while an animation plays.
+
+- :class:`RichDisplay` (stdout is a terminal): a progress bar with time / duration, loop, late ticks,
+  speed and phase, redrawn by the runner's UI callback (never from a thread of its own, so it cannot
+  disturb the control loop's timing).
+- :class:`PlainDisplay` (stdout is a pipe or file): quiet lines — one when playback starts, one per
+  completed loop.
+- :class:`Keys` (stdin is a terminal): media-player keys read without blocking — space pauses/resumes,
+  ``+``/``-`` multiply/divide the speed by 1.25, ``q`` stops smoothly as Ctrl-C does.
+"""
+
+from __future__ import annotations
+
+import os
+import select
+import sys
+from typing import IO, Protocol
+
+from .runner import StopFlag
+from .stats import RunStats
+
+SPEED_STEP = 1.25
+KEY_HELP = "space: pause/resume   + / -: speed   q: stop"
+
+
+class _Player(Protocol):
+    phase: str
+    loop: int
+    time_in_animation: float
+    duration: float
+    speed: float
+
+    def toggle_pause(self) -> None: ...
+    def set_speed(self, speed: float) -> None: ...
+
+
+class Keys:
+    """Non-blocking single-key input from a terminal in cbreak mode (a context manager).
+
+    While active, stdin is in cbreak mode (keys arrive unbuffered and unechoed; Ctrl-C still raises
+    SIGINT). The terminal's settings are restored on exit, also after an exception. When stdin is not a
+    terminal, :meth:`poll` always returns ``""``.
+    """
+
+    def __init__(self, stream: IO[str] | None = None):
+        self._stream = sys.stdin if stream is None else stream
+        self._fd: int | None = None
+        self._saved = None
+
+    @property
+    def active(self) -> bool:
+        return self._fd is not None
+
+    def __enter__(self) -> "Keys":
+        try:
+            fd = self._stream.fileno()
+        except (AttributeError, OSError, ValueError):
+            return self
+        if not os.isatty(fd):
+            return self
+        import termios
+        import tty
+
+        self._saved = termios.tcgetattr(fd)
+        tty.setcbreak(fd, termios.TCSANOW)
+        self._fd = fd
+        return self
+
+    def __exit__(self, *exc) -> None:
+        if self._fd is not None:
+            import termios
+
+            termios.tcsetattr(self._fd, termios.TCSADRAIN, self._saved)
+            self._fd = None
+
+    def poll(self) -> str:
+        """Every key pressed since the last call ("" if none); never blocks."""
+        if self._fd is None:
+            return ""
+        chars = []
+        while select.select([self._fd], [], [], 0)[0]:
+            data = os.read(self._fd, 64)
+            if not data:
+                break
+            chars.append(data.decode(errors="ignore"))
+        return "".join(chars)
+
+
+def handle_keys(keys: str, player: _Player, flag: StopFlag) -> None:
+    """Apply pressed keys: space toggles pause, +/= and - change the speed, q (or Q) requests a stop."""
+    for key in keys:
+        if key == " ":
+            player.toggle_pause()
+        elif key in "+=":
+            player.set_speed(player.speed * SPEED_STEP)
+        elif key in "-_":
+            player.set_speed(player.speed / SPEED_STEP)
+        elif key in "qQ":
+            flag.request()
+
+
+class Display(Protocol):
+    def start(self) -> None: ...
+    def update(self, stats: RunStats) -> None: ...
+    def warn(self, message: str) -> None: ...
+    def finish(self) -> None: ...
+
+
+def make_display(player: _Player, title: str, loops: int, file: IO[str] | None = None,
+                 keys: bool = False) -> Display:
+    """A :class:`RichDisplay` if ``file`` (default stdout) is a terminal, else a :class:`PlainDisplay`."""
+    file = sys.stdout if file is None else file
+    if file.isatty():
+        return RichDisplay(player, title, loops, file, keys)
+    return PlainDisplay(player, title, loops, file)
+
+
+def _loops_text(player: _Player, loops: int) -> str:
+    return f"loop {player.loop + 1}/{loops}" if loops else f"loop {player.loop + 1}/∞"
+
+
+class RichDisplay:
+    """A rich progress bar, redrawn only by :meth:`update` (no refresh thread)."""
+
+    def __init__(self, player: _Player, title: str, loops: int, file: IO[str], keys: bool):
+        from rich.console import Console
+        from rich.progress import BarColumn, Progress, TextColumn
+
+        self._player = player
+        self._loops = loops
+        self._keys = keys
+        self._progress = Progress(
+            TextColumn("[bold]{task.description}"),
+            BarColumn(),
+            TextColumn("{task.fields[clock]}"),
+            TextColumn("{task.fields[loop]}"),
+            TextColumn("late {task.fields[late]}"),
+            TextColumn("×{task.fields[speed]:.2f}"),
+            TextColumn("[cyan]{task.fields[phase]}"),
+            console=Console(file=file), auto_refresh=False, transient=False,
+            redirect_stdout=True, redirect_stderr=True,
+        )
+        self._task = self._progress.add_task(title, total=max(player.duration, 1e-9), **self._fields(None))
+
+    def _fields(self, stats: RunStats | None) -> dict:
+        p = self._player
+        return {"clock": f"{p.time_in_animation:6.2f} / {p.duration:.2f} s",
+                "loop": _loops_text(p, self._loops),
+                "late": 0 if stats is None else stats.late_ticks,
+                "speed": p.speed, "phase": p.phase}
+
+    def start(self) -> None:
+        self._progress.start()
+        if self._keys:
+            self._progress.console.print(f"[dim]{KEY_HELP}")
+        self._progress.refresh()
+
+    def update(self, stats: RunStats) -> None:
+        self._progress.update(self._task, completed=self._player.time_in_animation, **self._fields(stats))
+        self._progress.refresh()
+
+    def warn(self, message: str) -> None:
+        from rich.text import Text
+
+        self._progress.console.print(Text(message, style="yellow"))
+
+    def finish(self) -> None:
+        self._progress.refresh()
+        self._progress.stop()
+
+
+class PlainDisplay:
+    """Plain lines for pipes and logs: a start line, then one line per completed loop."""
+
+    def __init__(self, player: _Player, title: str, loops: int, file: IO[str]):
+        self._player = player
+        self._title = title
+        self._loops = loops
+        self._file = file
+        self._loop = 0
+
+    def start(self) -> None:
+        p = self._player
+        loops = f"{self._loops} loop(s)" if self._loops else "looping until stopped"
+        print(f"playing {self._title}: {p.duration:.2f} s, {loops}, speed {p.speed:g}", file=self._file,
+              flush=True)
+
+    def update(self, stats: RunStats) -> None:
+        if self._player.loop > self._loop:
+            self._loop = self._player.loop
+            print(f"loop {self._loop} done at {stats.duration:.2f} s ({stats.late_ticks} late ticks)",
+                  file=self._file, flush=True)
+
+    def warn(self, message: str) -> None:
+        print(message, file=sys.stderr, flush=True)
+
+    def finish(self) -> None:
+        self._file.flush()

@@ -1,0 +1,128 @@
+"""Small fakes for the runner tests: a lock-step clock, a backend, a motion and a player."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from servotween.controller.backend import BackendError, JointSpec, RobotState
+from servotween.controller.motion import Motion
+from servotween.interp import quintic_hermite
+
+JOINTS = (JointSpec("base"), JointSpec("elbow"), JointSpec("lift", "slide"))
+
+
+class FakeClock:
+    """Lock-step clock: ``sleep_until`` jumps to the deadline, plus an optional oversleep.
+
+    Attributes:
+        deadlines: every deadline asked for, in order.
+        oversleep: tick index (0-based call of sleep_until) -> extra seconds slept at that call.
+        jitter: seconds added to every sleep (a clock that always wakes a little late).
+    """
+
+    def __init__(self, start: float = 100.0, jitter: float = 0.0):
+        self.t = start
+        self.deadlines: list[float] = []
+        self.oversleep: dict[int, float] = {}
+        self.jitter = jitter
+
+    def now(self) -> float:
+        return self.t
+
+    def sleep_until(self, deadline: float) -> None:
+        extra = self.oversleep.get(len(self.deadlines), 0.0)
+        self.deadlines.append(deadline)
+        self.t = max(self.t, deadline) + self.jitter + extra
+
+
+class FakeBackend:
+    """Joints follow the goal with a first-order lag of one tick; records every call.
+
+    Args:
+        fail_after: raise BackendError on this many-th write_goals (1-based), None never.
+    """
+
+    def __init__(self, start=(0.0, 0.0, 0.0), clock: FakeClock | None = None, fail_after: int | None = None):
+        self._pos = np.array(start, dtype=float)
+        self._goal = self._pos.copy()
+        self._clock = FakeClock() if clock is None else clock
+        self.fail_after = fail_after
+        self.calls: list[tuple] = []
+        self.goals: list[np.ndarray] = []
+        self.torque = False
+
+    @property
+    def joints(self):
+        return JOINTS
+
+    @property
+    def clock(self):
+        return self._clock
+
+    def open(self):
+        pass
+
+    def close(self):
+        pass
+
+    def read_state(self) -> RobotState:
+        self._pos += 0.5 * (self._goal - self._pos)
+        self.calls.append(("read",))
+        return RobotState(self._clock.now(), self._pos.copy())
+
+    def write_goals(self, positions) -> None:
+        self.calls.append(("write",))
+        self.goals.append(np.array(positions, dtype=float))
+        if self.fail_after is not None and len(self.goals) >= self.fail_after:
+            raise BackendError("port /dev/fake: no status packet from ID 2")
+        self._goal = np.array(positions, dtype=float)
+
+    def set_torque(self, enabled: bool) -> None:
+        self.calls.append(("torque", enabled))
+        self.torque = enabled
+
+
+def fake_motion(duration: float = 2.0):
+    """A BoundMotion on JOINTS: base 0→30°, elbow 0→-45° (rest-to-rest quintics), lift held at 0.05 m."""
+    y = np.array([[0.0, 0.0], [30.0, -45.0]])
+    curve = quintic_hermite([0.0, duration], y, np.zeros_like(y), np.zeros_like(y))
+    motion = Motion(["base", "elbow"], "deg", curve, [0, 1], key_times=[0.0, duration], name="fake")
+    return motion.bind([j.name for j in JOINTS], [np.pi / 180, np.pi / 180, 1.0], np.array([0.0, 0.0, 0.05]))
+
+
+class FakePlayer:
+    """Plays a BoundMotion once; ``stop()`` ends it after ``stop_ticks`` further steps that hold still."""
+
+    def __init__(self, motion, stop_ticks: int = 3):
+        self.motion = motion
+        self.duration = motion.span[1] - motion.span[0]
+        self.time_in_animation = 0.0
+        self.speed = 1.0
+        self.done = False
+        self.stop_ticks = stop_ticks
+        self._stopping: int | None = None
+        self.dts: list[float] = []
+        self.started_from = None
+
+    def start(self, measured):
+        self.started_from = np.array(measured)
+
+    def step(self, dt: float) -> np.ndarray:
+        self.dts.append(dt)
+        if self._stopping is not None:
+            self._stopping -= 1
+            self.done = self._stopping <= 0
+        else:
+            self.time_in_animation = min(self.duration, self.time_in_animation + dt * self.speed)
+            self.done = self.time_in_animation >= self.duration
+        return self.motion.position(self.motion.span[0] + self.time_in_animation)
+
+    def stop(self):
+        self._stopping = self.stop_ticks
+
+
+class PassThrough:
+    """A safety filter that changes nothing."""
+
+    def apply(self, desired, dt):
+        return desired

@@ -1,0 +1,155 @@
+"""The fixed-rate loop on a fake lock-step clock: absolute deadlines, skipped late ticks, stops, torque."""
+
+from __future__ import annotations
+
+import os
+import signal
+
+import numpy as np
+import pytest
+
+from servotween.controller.backend import BackendError
+from servotween.controller.runner import StopFlag, run, stop_on_signals
+
+from _fakes import FakeBackend, FakeClock, FakePlayer, PassThrough, fake_motion
+
+
+def test_start_sequence_latches_the_measured_pose_before_torque():
+    backend = FakeBackend(start=(0.1, -0.2, 0.03))
+    player = FakePlayer(fake_motion(0.1))
+    run(backend, player, PassThrough(), 100, handle_signals=False)
+    assert backend.calls[:3] == [("read",), ("write",), ("torque", True)]
+    np.testing.assert_array_equal(backend.goals[0], [0.1, -0.2, 0.03])
+    np.testing.assert_array_equal(player.started_from, [0.1, -0.2, 0.03])
+    assert backend.calls[3:5] == [("read",), ("write",)]  # then ticks: measure, then command
+
+
+def test_deadlines_are_absolute_over_10000_ticks():
+    # A clock that always wakes 0.3 ms late: relative sleeps would drift by 3 s over 10,000 ticks.
+    clock = FakeClock(start=12.345, jitter=3e-4)
+    backend = FakeBackend(clock=clock)
+    player = FakePlayer(fake_motion(100.0))
+    stats = run(backend, player, PassThrough(), 100, handle_signals=False)
+    d = np.array(clock.deadlines)
+    k = np.arange(1, d.size + 1)
+    assert d.size == 10000
+    np.testing.assert_allclose(d, 12.345 + k / 100, rtol=0, atol=1e-9)
+    assert stats.ticks == 10000 and stats.late_ticks == 0 and stats.skipped == 0
+    assert stats.lateness_percentile(99) == pytest.approx(0.3)
+    # The player sees the real elapsed time between ticks, which sums to the run's duration.
+    assert sum(player.dts) == pytest.approx(clock.t - 12.345) == pytest.approx(stats.duration)
+
+
+def test_a_late_tick_is_counted_and_skipped_forward_never_bunched():
+    clock = FakeClock(start=0.0)
+    clock.oversleep[50] = 0.0351             # the 51st wait overshoots by 3.51 periods at 100 Hz
+    backend = FakeBackend(clock=clock)
+    player = FakePlayer(fake_motion(1.0))
+    stats = run(backend, player, PassThrough(), 100, handle_signals=False)
+    d = np.array(clock.deadlines)
+    assert d[50] == pytest.approx(0.51)
+    # The late tick runs once (at 0.5451 s); the next deadline is the first one still ahead: 0.55 s.
+    assert d[51] == pytest.approx(0.55)
+    assert np.all(np.diff(d) > 0.0099)        # never two deadlines closer than a period: no bunching
+    assert np.all(np.isclose((d * 100) % 1, 0) | np.isclose((d * 100) % 1, 1))  # all on the grid
+    assert stats.skipped == 3                 # 0.52, 0.53, 0.54 never ran
+    assert stats.late_ticks == 4              # those three and the late tick itself
+    assert stats.lateness_percentile(100) == pytest.approx(35.1)
+    assert player.dts[50] == pytest.approx(0.0451) and player.dts[51] == pytest.approx(0.0049)
+
+
+def test_a_slightly_late_tick_is_late_but_not_skipped():
+    clock = FakeClock()
+    clock.oversleep[10] = 0.004               # 0.4 period: late (> 1/5 period), not skipped
+    stats = run(FakeBackend(clock=clock), FakePlayer(fake_motion(0.5)), PassThrough(), 100,
+                handle_signals=False)
+    assert stats.late_ticks == 1 and stats.skipped == 0
+    assert np.all(np.isclose(np.diff(clock.deadlines), 0.01))
+
+
+def test_tracking_error_is_reported_in_config_units():
+    stats = run(FakeBackend(), FakePlayer(fake_motion(0.5)), PassThrough(), 100, handle_signals=False)
+    err = stats.max_error
+    assert stats.unit_names == ("deg", "deg", "m")
+    assert 0 < err[0] < 30 and 0 < err[1] < 45   # degrees
+    assert err[2] == pytest.approx(0.05)           # metres: the lift starts at 0 and is held at 0.05 m
+
+
+def test_relax_turns_torque_off_at_the_end_and_hold_keeps_it():
+    b = FakeBackend()
+    run(b, FakePlayer(fake_motion(0.1)), PassThrough(), 100, torque="relax", handle_signals=False)
+    assert b.calls[-1] == ("torque", False) and not b.torque
+    b = FakeBackend()
+    run(b, FakePlayer(fake_motion(0.1)), PassThrough(), 100, torque="hold", handle_signals=False)
+    assert b.torque and ("torque", False) not in b.calls
+    with pytest.raises(ValueError):
+        run(FakeBackend(), FakePlayer(fake_motion(0.1)), PassThrough(), 100, torque="limp")
+
+
+def test_a_stop_request_lets_the_player_finish_its_stop():
+    flag = StopFlag()
+    player = FakePlayer(fake_motion(10.0), stop_ticks=5)
+
+    def on_tick(stats):
+        flag.request()
+
+    b = FakeBackend()
+    stats = run(b, player, PassThrough(), 100, on_tick=on_tick, stop_requested=flag, ui_interval=0.0,
+                torque="relax", handle_signals=False)
+    assert stats.interrupted and not stats.aborted
+    assert stats.ticks == 1 + 5                # the tick that saw no request, then five stopping ticks
+    assert b.calls[-1] == ("torque", False)
+
+
+def test_an_abort_stops_at_once_and_holds():
+    flag = StopFlag()
+    ticks = []
+
+    def on_tick(stats):
+        ticks.append(stats.ticks)
+        if stats.ticks == 3:
+            flag.abort()
+
+    b = FakeBackend()
+    stats = run(b, FakePlayer(fake_motion(10.0)), PassThrough(), 100, on_tick=on_tick, stop_requested=flag,
+                ui_interval=0.0, torque="relax", handle_signals=False)
+    assert stats.aborted and stats.ticks == 3
+    assert b.torque                            # an abort holds even with the relax policy
+
+
+def test_signals_first_requests_a_stop_second_aborts_and_handlers_are_restored():
+    before = signal.getsignal(signal.SIGINT)
+    flag = StopFlag()
+    with stop_on_signals(flag):
+        os.kill(os.getpid(), signal.SIGINT)
+        assert flag.requested and not flag.aborted
+        os.kill(os.getpid(), signal.SIGINT)
+        assert flag.aborted
+    assert signal.getsignal(signal.SIGINT) is before
+
+
+def test_sigint_during_a_run_is_a_smooth_stop():
+    player = FakePlayer(fake_motion(10.0), stop_ticks=4)
+
+    def on_tick(stats):
+        if stats.ticks == 20:
+            os.kill(os.getpid(), signal.SIGINT)
+
+    stats = run(FakeBackend(), player, PassThrough(), 100, on_tick=on_tick, ui_interval=0.0)
+    assert stats.interrupted and not stats.aborted and stats.ticks == 24
+
+
+def test_backend_error_propagates_and_closes_telemetry():
+    closed = []
+
+    class Sink:
+        def write(self, *row):
+            pass
+
+        def close(self):
+            closed.append(True)
+
+    with pytest.raises(BackendError):
+        run(FakeBackend(fail_after=30), FakePlayer(fake_motion(1.0)), PassThrough(), 100, telemetry=Sink(),
+            handle_signals=False)
+    assert closed == [True]

@@ -1,0 +1,81 @@
+"""Telemetry CSV: SPEC header, config units, whole rows after a crash, no silent overwrite."""
+
+from __future__ import annotations
+
+import csv
+
+import numpy as np
+import pytest
+
+from servotween.controller.backend import BackendError, JointSpec
+from servotween.controller.errors import UserError
+from servotween.controller.runner import run
+from servotween.controller.telemetry import TelemetryWriter, unit_factors
+
+from _fakes import JOINTS, FakeBackend, FakePlayer, PassThrough, fake_motion
+
+
+def read(path):
+    with open(path, newline="") as f:
+        rows = list(csv.reader(f))
+    return rows[0], np.array(rows[1:], dtype=float)
+
+
+def test_header_and_rows_follow_spec_in_config_units(tmp_path):
+    path = tmp_path / "t.csv"
+    backend = FakeBackend()
+    stats = run(backend, FakePlayer(fake_motion(1.0)), PassThrough(), 100,
+                telemetry=TelemetryWriter(path, JOINTS, "deg"), handle_signals=False)
+    header, rows = read(path)
+    assert header == ["time", "late_ms", "base.cmd", "base.meas", "elbow.cmd", "elbow.meas",
+                      "lift.cmd", "lift.meas"]
+    assert rows.shape == (stats.ticks, 8)
+    np.testing.assert_allclose(rows[:, 0], np.arange(1, stats.ticks + 1) / 100, atol=1e-6)
+    np.testing.assert_allclose(rows[:, 1], 0.0)
+    goals = np.array(backend.goals[1:])                      # goals[0] is the latched start pose
+    np.testing.assert_allclose(rows[:, 2], np.degrees(goals[:, 0]), atol=1e-4)
+    assert rows[-1, 2] == pytest.approx(30.0) and rows[-1, 4] == pytest.approx(-45.0)   # degrees
+    np.testing.assert_allclose(rows[:, 6], 0.05)             # slide joint: metres
+    assert rows[0, 7] == 0.0 and rows[-1, 7] == pytest.approx(0.05, abs=1e-6)
+
+
+def test_radian_config_writes_radians():
+    factors, names = unit_factors([JointSpec("a"), JointSpec("b", "slide")], "rad")
+    assert factors.tolist() == [1.0, 1.0] and names == ("rad", "m")
+
+
+def test_file_is_complete_after_a_backend_error_mid_run(tmp_path):
+    path = tmp_path / "crash.csv"
+    with pytest.raises(BackendError):
+        run(FakeBackend(fail_after=251), FakePlayer(fake_motion(5.0)), PassThrough(), 100,
+            telemetry=TelemetryWriter(path, JOINTS, "deg"), handle_signals=False)
+    text = path.read_text()
+    assert text.endswith("\n")
+    lines = text.splitlines()
+    assert len(lines) == 1 + 249                             # header + every tick before the failing one
+    assert {len(line.split(",")) for line in lines} == {8}
+
+
+def test_rows_reach_the_disk_about_once_a_second_in_whole_rows(tmp_path):
+    path = tmp_path / "t.csv"
+    w = TelemetryWriter(path, JOINTS[:1], "deg", flush_every=1.0)
+    z = np.zeros(1)
+    for k in range(1, 151):
+        w.write(k / 100, 0.0, z, z)
+        if k == 99:
+            assert path.read_text().count("\n") == 1          # only the header so far
+    assert path.read_text().count("\n") == 1 + 100             # flushed at t = 1.00 s
+    w.close()
+    w.close()
+    assert path.read_text().count("\n") == 1 + 150
+
+
+def test_existing_file_needs_force(tmp_path):
+    path = tmp_path / "t.csv"
+    path.write_text("keep me\n")
+    with pytest.raises(UserError) as e:
+        TelemetryWriter(path, JOINTS, "deg")
+    assert str(path) in str(e.value) and "--force" in str(e.value)
+    assert path.read_text() == "keep me\n"
+    TelemetryWriter(path, JOINTS, "deg", force=True).close()
+    assert path.read_text().startswith("time,late_ms,")
