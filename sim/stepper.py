@@ -1,0 +1,63 @@
+"""The one place simulated time advances: whole physics steps, with hooks for frame grabbers and the viewer."""
+
+from __future__ import annotations
+
+from typing import Callable, Protocol
+
+import mujoco
+
+
+class FrameSink(Protocol):
+    """Wants the state at fixed simulated times (a video recorder)."""
+
+    @property
+    def next_time(self) -> float:
+        """Simulated time (s) of the next wanted frame."""
+
+    def capture(self, data: mujoco.MjData) -> None:
+        """Take the frame for :attr:`next_time` and move :attr:`next_time` on."""
+
+
+class Stepper:
+    """Advances ``data`` on ``model`` in whole timesteps.
+
+    Frame sinks get the state at the physics step nearest each time they ask for (the chunk up to it is
+    stepped with ``mj_step(nstep=k)``); after-advance hooks (the viewer) run once per :meth:`advance_to`.
+    """
+
+    def __init__(self, model: mujoco.MjModel, data: mujoco.MjData):
+        self.model = model
+        self.data = data
+        self.frame_sinks: list[FrameSink] = []
+        self.after_advance: list[Callable[[], None]] = []
+
+    @property
+    def timestep(self) -> float:
+        """Physics timestep (s)."""
+        return float(self.model.opt.timestep)
+
+    def steps_until(self, t: float) -> int:
+        """Whole steps from ``data.time`` to the step nearest ``t`` (s); 0 if ``t`` is not ahead."""
+        return max(0, round((t - self.data.time) / self.model.opt.timestep))
+
+    def advance_to(self, t: float) -> None:
+        """Step to the physics step nearest ``t`` (s): ``round((t - time) / timestep)`` steps, none if behind."""
+        self.step(self.steps_until(t))
+
+    def step(self, n: int) -> None:
+        """Take ``n`` physics steps, feeding frame sinks on the way, then run the after-advance hooks."""
+        model, data = self.model, self.data
+        while n > 0:
+            due = [s for s in self.frame_sinks if self.steps_until(s.next_time) == 0]
+            for sink in due:
+                sink.capture(data)
+            if due:
+                continue
+            chunk = min([n] + [self.steps_until(s.next_time) for s in self.frame_sinks])
+            mujoco.mj_step(model, data, nstep=chunk)
+            n -= chunk
+        for sink in self.frame_sinks:
+            if self.steps_until(sink.next_time) == 0:
+                sink.capture(data)
+        for hook in self.after_advance:
+            hook()
