@@ -109,6 +109,13 @@ def unknown(kind: str, word: Any, choices: Sequence[str]) -> str:
     return f"unknown {kind} {describe(word)}{suggest(word, choices)}; expected one of: {', '.join(choices)}"
 
 
+_PLAIN_KEY = re.compile(r"[^\s.\[\]'\"]+")
+
+
+def _is_name(v: Any) -> bool:
+    return isinstance(v, str) and v != "" and v.strip() == v and v.isprintable()
+
+
 class Field:
     """A value read from a file, with where it is and how the user names it.
 
@@ -163,7 +170,7 @@ class Field:
         out: dict[str, Field] = {}
         for key, value in self.value.items():
             child = self._child(key)
-            if not isinstance(key, str) or not key:
+            if not _is_name(key):
                 raise child.error(f"expected a name as key, got {describe(key)}", at_key=True)
             if allowed is not None and key not in allowed:
                 message = unknown("field" if self.path else "top-level field", key, list(allowed))
@@ -176,8 +183,10 @@ class Field:
 
     def _child(self, key: Any) -> Field:
         d = self.value
-        name = str(key)
-        path = f"{self.path}.{name}" if self.path else name
+        if isinstance(key, str) and _PLAIN_KEY.fullmatch(key):
+            path = f"{self.path}.{key}" if self.path else key
+        else:
+            path = f"{self.path}[{describe(key)}]"
         return Field(d[key], d.value_marks.get(key, self.mark), path, d.key_marks.get(key, self.mark))
 
     def sequence(self, min_length: int = 0) -> list[Field]:
@@ -234,8 +243,8 @@ class Field:
         return self.value
 
     def name(self) -> str:
-        """A name (non-empty string without surrounding spaces)."""
-        if not isinstance(self.value, str) or not self.value or self.value.strip() != self.value:
+        """A name: a non-empty string without surrounding spaces or control characters."""
+        if not _is_name(self.value):
             raise self.expected("a name")
         return self.value
 

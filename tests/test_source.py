@@ -219,3 +219,16 @@ def test_non_string_key(tmp_path):
     root = load_document(write(tmp_path, "1: a\n"))
     with pytest.raises(UserError, match="expected a name as key, got 1"):
         root.mapping()
+
+
+def test_keys_must_be_names(tmp_path):
+    root = load_document(write(tmp_path, 'pose: {"a\\nb": 1}\n'))
+    with pytest.raises(UserError) as info:
+        root.mapping()["pose"].mapping()
+    assert str(info.value) == f"{tmp_path / 'doc.yaml'}:1:8: pose['a\\nb']: expected a name as key, got 'a\\nb'"
+
+
+def test_unusual_keys_are_quoted_in_paths(tmp_path):
+    root = load_document(write(tmp_path, 'pose: {"left arm": x, a.b: y}\n'))
+    left, dotted = root.mapping()["pose"].mapping().values()
+    assert left.path == "pose['left arm']" and dotted.path == "pose['a.b']"
