@@ -100,7 +100,12 @@ def _pchip_end(h0, h1, d0, d1) -> np.ndarray:
 
 
 def _key_param(v, n: int, name: str) -> np.ndarray:
-    a = np.asarray(v, dtype=float)
+    try:
+        if isinstance(v, (bool, np.bool_, str, bytes)):
+            raise TypeError
+        a = np.asarray(v, dtype=float)
+    except (TypeError, ValueError):
+        raise InterpolationError(f"{name} must be a number or an array of numbers, got {v!r}") from None
     if a.ndim == 0:
         a = np.full(n, float(a))
     if a.shape != (n,):

@@ -1,0 +1,91 @@
+"""The registry of scalar interpolation methods: SPEC name → constructor, options and scope.
+
+The controller resolves a track's method names here and calls :func:`build`; every method returns a
+PPoly whose breakpoints include the key times (a one-key track is a constant, see ``basic.constant``).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Mapping
+from dataclasses import dataclass, field
+from types import MappingProxyType
+
+from .basic import linear, step
+from .cubic_spline import cubic_spline
+from .errors import InterpolationError
+from .polynomial import polynomial
+from .ppoly import PPoly
+from .tangents import cardinal, catmull_rom, hermite_track, kochanek_bartels, pchip
+
+
+@dataclass(frozen=True)
+class Method:
+    """One interpolation method.
+
+    Attributes:
+        name: the SPEC name (``step``, ``linear``, ...).
+        constructor: ``f(x, y, **options) -> PPoly`` (``hermite`` also takes ``slopes``).
+        options: allowed option names and their defaults.
+        whole_track: True when the method must cover a joint's whole track (``cubic_spline``,
+            ``polynomial``); False when it may be chosen per segment.
+        takes_slopes: True when explicit per-key slopes (``tangent``) are used.
+    """
+
+    name: str
+    constructor: Callable[..., PPoly]
+    options: Mapping[str, object] = field(default_factory=dict)
+    whole_track: bool = False
+    takes_slopes: bool = False
+
+
+def _registry(*methods: Method) -> Mapping[str, Method]:
+    return MappingProxyType({m.name: m for m in methods})
+
+
+METHODS: Mapping[str, Method] = _registry(
+    Method("step", step),
+    Method("linear", linear),
+    Method("polynomial", polynomial, {"solver": "barycentric"}, whole_track=True),
+    Method("cubic_spline", cubic_spline, {"boundary": "natural"}, whole_track=True),
+    Method("hermite", hermite_track, takes_slopes=True),
+    Method("catmull_rom", catmull_rom),
+    Method("cardinal", cardinal, {"tension": 0.0}),
+    Method("kochanek_bartels", kochanek_bartels, {"tension": 0.0, "continuity": 0.0, "bias": 0.0}),
+    Method("pchip", pchip),
+)
+
+
+def get_method(name: str) -> Method:
+    """The registered method ``name``; InterpolationError naming the valid ones otherwise."""
+    try:
+        return METHODS[name]
+    except (KeyError, TypeError):
+        raise InterpolationError(
+            f"unknown interpolation method {name!r}; valid: {', '.join(METHODS)}") from None
+
+
+def build(method: str, x, y, *, slopes=None, **options) -> PPoly:
+    """Build a track with a registered method.
+
+    Args:
+        method: a name of :data:`METHODS`.
+        x: key times (s), shape (n,), strictly increasing.
+        y: key values, shape (n,) or (n, D).
+        slopes: ``hermite`` only: value per second, shape like ``y``, NaN where a key takes its
+            Catmull-Rom slope.
+        **options: the method's options (see ``METHODS[method].options``); missing ones take defaults.
+
+    Returns:
+        the track as a PPoly.
+    """
+    m = get_method(method)
+    unknown = sorted(set(options) - set(m.options))
+    if unknown:
+        valid = ", ".join(m.options) if m.options else "none"
+        raise InterpolationError(
+            f"unknown option {unknown[0]!r} for interpolation method {m.name!r}; valid options: {valid}")
+    if slopes is not None:
+        if not m.takes_slopes:
+            raise InterpolationError(f"explicit slopes (tangent) only apply to 'hermite', not {m.name!r}")
+        return m.constructor(x, y, slopes=slopes, **options)
+    return m.constructor(x, y, **options)
