@@ -37,19 +37,14 @@ def _jr(phi: np.ndarray, x: np.ndarray) -> np.ndarray:
 
 
 def _jr_inv(phi: np.ndarray, x: np.ndarray) -> np.ndarray:
-    """``J_r(φ)⁻¹ x = x + ½ φ×x + (1/θ² − (1+cos θ)/(2θ sin θ)) φ×(φ×x)``, for θ = |φ| <= π."""
+    """``J_r(φ)⁻¹ x = x + ½ φ×x + (1/θ² − cot(θ/2)/(2θ)) φ×(φ×x)``, θ = |φ| < 2π (singular at 2π)."""
     th = np.linalg.norm(phi, axis=-1, keepdims=True)
     t2 = th * th
-    with np.errstate(divide="ignore", invalid="ignore"):
+    with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
         c = np.where(th < 0.1, 1 / 12 + t2 / 720 + t2 * t2 / 30240 + t2 ** 3 / 1209600,
-                     1 / t2 - (1 + np.cos(th)) / (2 * th * np.sin(th)))
+                     1 / t2 - 1 / (2 * th * np.tan(th / 2)))
     px = np.cross(phi, x)
     return x + 0.5 * px + c * np.cross(phi, px)
-
-
-def _canonical(q: np.ndarray) -> np.ndarray:
-    """Sign-flip quaternions (..., 4) to w >= 0 (the short-way representative)."""
-    return np.where(q[..., :1] < 0, -q, q)
 
 
 class RotationCurve:
@@ -81,12 +76,12 @@ class RotationCurve:
             raise InterpolationError(f"key times must be a non-empty 1-D array, got shape {x.shape}")
         bad = np.flatnonzero(~np.isfinite(x))
         if bad.size:
-            raise InterpolationError(f"times must be finite: t[{bad[0]}] = {x[bad[0]]}")
+            raise InterpolationError(f"times must be finite: t[{bad[0]}] = {float(x[bad[0]])}")
         bad = np.flatnonzero(np.diff(x) <= 0)
         if bad.size:
             i = bad[0] + 1
             raise InterpolationError(
-                f"times must be strictly increasing: t[{i}] = {x[i]!r} <= t[{i - 1}] = {x[i - 1]!r}")
+                f"times must be strictly increasing: t[{i}] = {float(x[i])!r} <= t[{i - 1}] = {float(x[i - 1])!r}")
         q = np.asarray(q, dtype=float)
         if q.shape != (x.size, 4):
             raise InterpolationError(
@@ -105,8 +100,11 @@ class RotationCurve:
             s = q.copy()
             # log(q_i⁻¹ q_{i−1}) = −v_{i−1}, so s_i = q_i exp((v_{i−1} − v_i)/4)
             s[1:-1] = quat_multiply(q[1:-1], quat_exp((self._v[:-1] - self._v[1:]) / 4))
-            self._s = quat_shortest_path(s)
-            self._w = quat_log(_canonical(quat_multiply(quat_conjugate(self._s[:-1]), self._s[1:])))
+            # s_i stays within 45° of q_i with the same sign; the inner and outer slerps below follow
+            # these signs instead of re-flipping (as Shoemake), so squad stays continuous even across
+            # 180° key steps, where "shortest" is ambiguous
+            self._s = s
+            self._w = quat_log(quat_multiply(quat_conjugate(s[:-1]), s[1:]))
 
     @property
     def times(self) -> np.ndarray:
@@ -138,8 +136,8 @@ class RotationCurve:
         if self.method == "slerp":
             return a, None
         b = quat_multiply(self._s[i], quat_exp(u[:, None] * self._w[i]))
-        c = _canonical(quat_multiply(quat_conjugate(a), b))
-        psi = 2 * quat_log(c)  # rotation vector from a to b, |ψ| <= π
+        c = quat_multiply(quat_conjugate(a), b)
+        psi = 2 * quat_log(c)  # rotation vector from a to b
         g = (2 * u * (1 - u))[:, None]
         E = quat_exp(0.5 * g * psi)
         return quat_multiply(a, E), (E, c, psi, g)
