@@ -63,7 +63,7 @@ def test_joints_come_from_the_mjcf(tmp_path):
     assert backend.joints == (JointSpec("a", "hinge", -1.0, 1.0),)
     arm = MujocoBackend("builtin:arm", [("gripper", "gripper"), ("base", "base")])
     assert [j.name for j in arm.joints] == ["gripper", "base"]
-    assert arm.joints[0].lower == pytest.approx(np.radians(-10)) and arm.joints[0].upper == pytest.approx(np.radians(60))
+    assert (arm.joints[0].lower, arm.joints[0].upper) == pytest.approx(np.radians([-10, 60]))
     assert [j.name for j in MujocoBackend("builtin:head").joints] == ["neck_yaw", "neck_pitch", "neck_roll"]
 
 
