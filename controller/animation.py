@@ -157,6 +157,7 @@ class Rotation:
             in a row.
         interpolation: ``slerp`` (default) or ``squad``.
         keys: at least one key.
+        line, column: where the channel's name is written.
     """
 
     name: str

@@ -171,7 +171,9 @@ class Field:
         for key, value in self.value.items():
             child = self._child(key)
             if not _is_name(key):
-                raise child.error(f"expected a name as key, got {describe(key)}", at_key=True)
+                hint = " (YAML reads yes/no/on/off/true/false as booleans: quote the name)" \
+                    if isinstance(key, bool) else ""
+                raise child.error(f"expected a name as key, got {describe(key)}{hint}", at_key=True)
             if allowed is not None and key not in allowed:
                 message = unknown("field" if self.path else "top-level field", key, list(allowed))
                 raise child.key_mark.error(f"{self.path}: {message}" if self.path else message)

@@ -477,3 +477,8 @@ def test_bad_rotation_key(tmp_path, key, fragment):
 def test_rotation_needs_a_key(tmp_path):
     fails(tmp_path, ROT.split("    keys:")[0] + "    keys: []\n", 5,
           "rotations.head.keys: expected a list of at least 1 item")
+
+
+def test_boolean_joint_name_hints_quoting(tmp_path):
+    fails(tmp_path, "keyframes:\n  - t: 0\n    pose:\n      on: 1\n", 4, "expected a name as key, got true",
+          "quote the name")

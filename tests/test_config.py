@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 from pathlib import Path
+from xml.etree import ElementTree
 
 import pytest
 
@@ -10,11 +11,16 @@ from servotween.controller.config import (
     BAUDRATES, DynamixelSettings, Limits, PlaybackSettings, load_robot_config, reload_playback)
 from servotween.controller.errors import UserError
 
-ROBOTS = Path(__file__).resolve().parent.parent / "configs" / "robots"
+ROOT = Path(__file__).resolve().parent.parent
+ROBOTS = ROOT / "configs" / "robots"
 
-# Position ranges of the bundled MJCF arm (degrees) that the shipped config must stay inside.
-ARM_MJCF_RANGES = {"base": (-180, 180), "shoulder": (-100, 100), "elbow": (-135, 135),
-                   "wrist_pitch": (-100, 100), "wrist_roll": (-180, 180), "gripper": (-10, 60)}
+
+def mjcf_ranges(name: str) -> dict[str, tuple[float, float]]:
+    """Joint name -> (lower, upper) in degrees from a bundled MJCF model."""
+    tree = ElementTree.parse(ROOT / "sim" / "models" / f"{name}.xml")
+    assert tree.find("compiler").get("angle", "degree") == "degree"
+    return {j.get("name"): tuple(map(float, j.get("range").split())) for j in tree.iter("joint")
+            if j.get("range")}
 
 SPEC_EXAMPLE = """name: desk-arm
 backend: sim                # sim | dynamixel
@@ -86,9 +92,8 @@ def test_bundled_configs(name, joints):
     for j in config.joints:
         assert j.model == "XM430-W350" and j.direction == 1
         assert None not in (j.limits.min, j.limits.max, j.limits.velocity, j.limits.acceleration)
-        if name == "arm":
-            lo, hi = ARM_MJCF_RANGES[j.name]
-            assert lo < j.limits.min < j.limits.max < hi
+        lo, hi = mjcf_ranges(name)[j.mujoco]  # the config keeps inside the model's own range
+        assert lo < j.limits.min < j.limits.max < hi
 
 
 def test_defaults(tmp_path):

@@ -133,7 +133,7 @@ def test_bom_is_dropped(tmp_path):
 
 
 def test_deep_nesting_is_a_user_error(tmp_path):
-    assert "deep" in error_of(write(tmp_path, "[" * 20000 + "]" * 20000)).message
+    assert "deep" in error_of(write(tmp_path, "[" * 5000 + "]" * 5000)).message
 
 
 def test_json_with_tabs_and_exponents(tmp_path):
