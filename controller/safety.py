@@ -1,0 +1,267 @@
+"""The last stage before the servos: position, velocity and acceleration limits on every command.
+
+Whatever the desired positions do (jumps, NaN, curves beyond the limits, unreachable targets), the
+command sequence ``cmd_k`` written with tick lengths ``dt_k`` satisfies, per joint,
+
+    lower <= cmd_k <= upper,
+    |v_k| <= velocity                    with v_k = (cmd_k - cmd_{k-1}) / dt_k, v_0 from rest,
+    |v_k - v_{k-1}| / dt_k <= acceleration,
+
+and a feasible desired sequence (inside the limits, its own finite differences inside the limits,
+starting at rest at the starting pose) passes through unchanged, bit for bit.
+
+The law, per joint and tick (pure Python floats: faster than numpy on a handful of joints):
+
+1. The target d_k is the desired position clamped to the limits (NaN or ±inf: the last finite desired).
+2. In the frame moving with the target (x = cmd_{k-1} - d_{k-1}), the time-optimal discrete braking law
+   picks the relative step that lands on x = 0 without overshoot: the largest first step after which
+   braking at full deceleration, tick by tick, stops exactly at the target (`_brake_step`). On a
+   feasible target x stays 0 and the command is the target itself.
+3. The resulting velocity is limited to the acceleration window [v_{k-1} ± a·dt], to ±velocity, and to
+   the braking envelope of both position limits (the same discrete law with the limit as the target),
+   so arriving at a limit needs no velocity step. The envelope wins over the acceleration window if
+   both cannot hold (only possible after a tick shorter than every earlier one, see below).
+
+The braking envelope assumes future ticks are no shorter than the shortest ``dt`` seen so far; the
+guarantees above hold for any tick sequence with that property (a constant rate, late ticks). A tick
+shorter than all before it, taken while braking into a position limit, may exceed the acceleration bound
+(never the position or velocity bounds).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Callable, Literal, Sequence
+
+import numpy as np
+
+from .limits import JointLimits
+
+EventKind = Literal["position", "velocity", "acceleration", "nan"]
+
+_TOL = 1e-9   # relative slack before a desired value counts as beyond a limit (an event)
+_ACCEPT = 1e-12  # relative slack accepted on the velocity window, so boundary-feasible input passes exactly
+
+
+@dataclass(frozen=True)
+class LimitEvent:
+    """The first time a joint's desired input broke one kind of limit.
+
+    Attributes:
+        joint: joint index (robot order).
+        name: the joint's name (``names`` given to the filter, else ``"joint <i>"``).
+        kind: ``"position"`` (desired beyond lower/upper), ``"velocity"`` (the desired's own finite
+            difference beyond the velocity limit), ``"acceleration"`` (its second difference beyond the
+            acceleration limit) or ``"nan"`` (a non-finite desired value; the last finite one is held).
+        value: the offending desired value, SI (position, velocity or acceleration; NaN for ``"nan"``).
+        limit: the limit it broke, signed (e.g. ``-velocity`` for a too fast move downwards), SI.
+        tick: index of the :meth:`SafetyFilter.apply` call, 0-based since construction.
+    """
+
+    joint: int
+    name: str
+    kind: EventKind
+    value: float
+    limit: float
+    tick: int
+
+    def __str__(self) -> str:
+        if self.kind == "nan":
+            return f"{self.name}: desired position is not a number at tick {self.tick}; holding"
+        side = "above max" if self.value > self.limit else "below min"
+        unit = {"position": "", "velocity": "/s", "acceleration": "/s²"}[self.kind]
+        return (f"{self.name}: desired {self.kind} {self.value:.4g}{unit} {side} {self.limit:.4g}{unit} "
+                f"(SI) at tick {self.tick}")
+
+
+def _brake_step(dist: float, dt: float, h: float, acc: float) -> float:
+    """Longest first step (length, >= 0) toward a point ``dist`` away after which one can still stop on it.
+
+    The move is this tick's step of length v·dt followed by ticks of length h, each slowing by acc·h:
+    the largest v with ``v·dt + h·Σ_{i≥1} max(v - i·acc·h, 0) <= dist``. That sum is piecewise linear in
+    v with kinks at v = m·acc·h; m comes from the quadratic for the kinks, then v from its piece.
+    Landing steps (m = 0) return ``dist`` itself, so the target is reached exactly.
+    """
+    c = dt - 0.5 * h
+    m = math.floor((math.sqrt(c * c + 2.0 * dist / acc) - c) / h)
+    if m <= 0:
+        return dist
+    step = dt * (dist + 0.5 * acc * h * h * m * (m + 1)) / (dt + h * m)
+    return step if step < dist else dist
+
+
+class SafetyFilter:
+    """Limits a stream of desired positions to a command stream the joints can follow.
+
+    Args:
+        limits: the joints' limits, SI.
+        position: the starting command, shape (n,), SI: the measured pose; the joints start at rest.
+            A joint starting outside its position limits is brought inside as fast as the velocity and
+            acceleration limits allow (until then its bound on that side is its own command).
+        names: joint names for :class:`LimitEvent`; default ``"joint <i>"``.
+        on_event: called with each new :class:`LimitEvent` as it is recorded (e.g. to print it with the
+            current time and units).
+
+    Attributes:
+        events: the :class:`LimitEvent` log, at most one per joint and kind (kept across :meth:`reset`).
+    """
+
+    def __init__(self, limits: JointLimits, position: np.ndarray, names: Sequence[str] | None = None,
+                 on_event: Callable[[LimitEvent], None] | None = None):
+        n = limits.n_joints
+        self.limits = limits
+        self.names = tuple(names) if names is not None else tuple(f"joint {j}" for j in range(n))
+        if len(self.names) != n:
+            raise ValueError(f"{len(self.names)} names for {n} joints")
+        self.on_event = on_event
+        self.events: list[LimitEvent] = []
+        self._seen: set[tuple[int, str]] = set()
+        self._lo = limits.lower.tolist()
+        self._up = limits.upper.tolist()
+        self._vmax = limits.velocity.tolist()
+        self._amax = limits.acceleration.tolist()
+        self._n = n
+        self._out = np.empty(n)
+        self._tick = 0
+        self.reset(position)
+
+    def reset(self, position: np.ndarray) -> None:
+        """Restart from ``position`` (shape (n,), SI) at rest; the event log is kept."""
+        p = np.asarray(position, dtype=float)
+        if p.shape != (self._n,) or not np.all(np.isfinite(p)):
+            raise ValueError(f"starting position must be finite with shape ({self._n},), got {p}")
+        pl = p.tolist()
+        self._p = list(pl)             # last command
+        self._v = [0.0] * self._n      # last command velocity
+        self._dlast = list(pl)         # last finite desired (held on NaN)
+        self._d = list(pl)             # last target (clamped desired)
+        self._vd = [0.0] * self._n     # last target velocity
+        self._h = math.inf             # shortest tick seen: the braking envelope's step
+        # Effective position bounds: the limits, widened to include a start outside them.
+        self._loe = [min(lo, x) for lo, x in zip(self._lo, pl)]
+        self._upe = [max(up, x) for up, x in zip(self._up, pl)]
+        self._outside = any(x < lo or x > up for lo, up, x in zip(self._lo, self._up, pl))
+        self._out[:] = p
+
+    @property
+    def state(self) -> tuple[np.ndarray, np.ndarray]:
+        """(position, velocity) of the last command, copies of shape (n,), SI."""
+        return np.array(self._p), np.array(self._v)
+
+    def _report(self, j: int, kind: EventKind, value: float, limit: float) -> None:
+        key = (j, kind)
+        if key in self._seen:
+            return
+        self._seen.add(key)
+        ev = LimitEvent(j, self.names[j], kind, value, limit, self._tick)
+        self.events.append(ev)
+        if self.on_event is not None:
+            self.on_event(ev)
+
+    def apply(self, desired: np.ndarray, dt: float) -> np.ndarray:
+        """The command for this tick.
+
+        Args:
+            desired: desired positions, shape (n,), SI; NaN/±inf entries hold the last finite value.
+            dt: time since the previous tick (s), > 0.
+
+        Returns:
+            the command, shape (n,), SI — a view of an internal buffer, overwritten by the next call
+            (copy it to keep it).
+        """
+        if not dt > 0 or dt == math.inf:
+            raise ValueError(f"tick length must be finite and > 0, got {dt}")
+        if dt < self._h:
+            self._h = dt
+        h = self._h
+        inv_dt = 1.0 / dt
+        dl = desired.tolist()
+        P, V, D, VD, DL = self._p, self._v, self._d, self._vd, self._dlast
+        LO, UP, LOE, UPE, VMAX, AMAX = self._lo, self._up, self._loe, self._upe, self._vmax, self._amax
+        for j in range(self._n):
+            d = dl[j]
+            if d - d != 0.0:  # NaN or ±inf
+                self._report(j, "nan", math.nan, math.nan)
+                d = DL[j]
+            else:
+                DL[j] = d
+            lo, up, vmax, amax = LO[j], UP[j], VMAX[j], AMAX[j]
+            if d > up:
+                self._report(j, "position", d, up)
+                d = up
+            elif d < lo:
+                self._report(j, "position", d, lo)
+                d = lo
+            vd = (d - D[j]) * inv_dt
+            ad = (vd - VD[j]) * inv_dt
+            if abs(vd) > vmax * (1 + _TOL):
+                self._report(j, "velocity", vd, math.copysign(vmax, vd))
+            if abs(ad) > amax * (1 + _TOL):
+                self._report(j, "acceleration", ad, math.copysign(amax, ad))
+            p, v = P[j], V[j]
+            # 2. Time-optimal approach to the target, in the target's moving frame.
+            x = p - D[j]
+            if x == 0.0:
+                pn = d
+            elif x > 0.0:
+                pn = d + (x - _brake_step(x, dt, h, amax))
+            else:
+                pn = d + (x + _brake_step(-x, dt, h, amax))
+            vn = (pn - p) * inv_dt
+            # 3. The velocity window: acceleration, velocity, braking envelopes of both limits.
+            adt = amax * dt
+            vhi = v + adt
+            vlo = v - adt
+            if vhi > vmax:
+                vhi = vmax
+            if vlo < -vmax:
+                vlo = -vmax
+            reach = vmax + adt  # beyond this braking distance the envelope cannot bind
+            far = reach * dt + reach * reach / (2.0 * amax)
+            lo_e, up_e = LOE[j], UPE[j]
+            env_hi = up_e - p
+            if env_hi < far:
+                env_hi = _brake_step(env_hi, dt, h, amax) * inv_dt
+                if vhi > env_hi:
+                    vhi = env_hi
+            else:
+                env_hi = math.inf
+            env_lo = p - lo_e
+            if env_lo < far:
+                env_lo = _brake_step(env_lo, dt, h, amax) * inv_dt
+                if vlo < -env_lo:
+                    vlo = -env_lo
+            else:
+                env_lo = math.inf
+            slack = _ACCEPT * vmax
+            if not (vlo - slack <= vn <= vhi + slack):
+                vn = vhi if vn > vhi else vlo
+                if vn > env_hi:  # the envelope wins over the acceleration window
+                    vn = env_hi
+                elif vn < -env_lo:
+                    vn = -env_lo
+                pn = p + vn * dt
+            if pn > up_e:
+                pn = up_e
+            elif pn < lo_e:
+                pn = lo_e
+            V[j] = (pn - p) * inv_dt
+            P[j] = pn
+            D[j] = d
+            VD[j] = vd
+        if self._outside:
+            self._shrink_bounds()
+        self._tick += 1
+        out = self._out
+        out[:] = P
+        return out
+
+    def _shrink_bounds(self) -> None:
+        """Narrow the widened bounds of joints that started outside their limits to their commands."""
+        inside = True
+        for j, p in enumerate(self._p):
+            self._loe[j] = self._lo[j] if p >= self._lo[j] else p
+            self._upe[j] = self._up[j] if p <= self._up[j] else p
+            inside = inside and self._lo[j] <= p <= self._up[j]
+        self._outside = not inside
