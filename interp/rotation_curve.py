@@ -37,7 +37,7 @@ def _jr(phi: np.ndarray, x: np.ndarray) -> np.ndarray:
 
 
 def _jr_inv(phi: np.ndarray, x: np.ndarray) -> np.ndarray:
-    """``J_r(φ)⁻¹ x = x + ½ φ×x + (1/θ² − cot(θ/2)/(2θ)) φ×(φ×x)``, θ = |φ| < 2π (singular at 2π)."""
+    """``J_r(φ)⁻¹ x = x + ½ φ×x + (1/θ² − cot(θ/2)/(2θ)) φ×(φ×x)``; θ = |φ| < 2π (singular at 2π)."""
     th = np.linalg.norm(phi, axis=-1, keepdims=True)
     t2 = th * th
     with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
@@ -52,9 +52,12 @@ class RotationCurve:
 
     ``method="slerp"``: between consecutive keys ``q(t) = q_i (q_i⁻¹ q_{i+1})^u``, ``u = (t − t_i)/h_i``,
     the shortest way (keys are sign-aligned first); constant angular velocity per segment, C0 at keys.
-    ``method="squad"``: ``squad = slerp(slerp(q_i, q_{i+1}, u), slerp(s_i, s_{i+1}, u), 2u(1−u))`` with inner
-    points ``s_i = q_i exp(−(log(q_i⁻¹q_{i+1}) + log(q_i⁻¹q_{i−1}))/4)`` and ``s = q`` at the first and last
-    key; smooth inside segments and through the keys, C1 across keys only for evenly spaced keys.
+    ``method="squad"``: ``slerp(slerp(q_i, q_{i+1}, u), slerp(s_i, s_{i+1}, u), 2u(1−u))`` with inner
+    points ``s_i = q_i exp(−(log(q_i⁻¹q_{i+1}) + log(q_i⁻¹q_{i−1}))/4)`` and ``s = q`` at the first and
+    last key; smooth inside segments, continuous through the keys, C1 across keys only for evenly
+    spaced keys. The inner and outer slerps follow the signs of the (sign-aligned) keys rather than
+    re-flipping to the shortest way, as in Shoemake's formulation: identical for moderate key steps,
+    and continuous even where a key step is near 180°.
 
     Outside ``span`` the first/last key holds (angular velocity 0). One key is a constant orientation.
     Evaluation is vectorised; no Python loop over times.
@@ -81,7 +84,8 @@ class RotationCurve:
         if bad.size:
             i = bad[0] + 1
             raise InterpolationError(
-                f"times must be strictly increasing: t[{i}] = {float(x[i])!r} <= t[{i - 1}] = {float(x[i - 1])!r}")
+                f"times must be strictly increasing: "
+                f"t[{i}] = {float(x[i])!r} <= t[{i - 1}] = {float(x[i - 1])!r}")
         q = np.asarray(q, dtype=float)
         if q.shape != (x.size, 4):
             raise InterpolationError(
