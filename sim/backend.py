@@ -68,6 +68,11 @@ class MujocoBackend:
         self._config_file = config_file
         pairs = list(joints) if joints is not None else self._position_driven()
         self._drives = [self._drive(name, mj_name) for name, mj_name in pairs]
+        seen: dict[int, str] = {}
+        for (name, mj_name), drive in zip(pairs, self._drives):
+            if drive.joint in seen:
+                raise self._error(f"joints {seen[drive.joint]!r} and {name!r} both drive MJCF joint {mj_name!r}")
+            seen[drive.joint] = name
         self._joints = tuple(self._spec(name, d) for (name, _), d in zip(pairs, self._drives))
         self._names = {name: d for (name, _), d in zip(pairs, self._drives)}
         self._gains = {d.actuator: (self.model.actuator_gainprm[d.actuator].copy(),

@@ -6,6 +6,10 @@ from typing import Callable, Protocol
 
 import mujoco
 
+from servotween.controller.backend import BackendError
+
+_BADQACC = int(mujoco.mjtWarning.mjWARN_BADQACC)
+
 
 class FrameSink(Protocol):
     """Wants the state at fixed simulated times (a video recorder)."""
@@ -23,6 +27,8 @@ class Stepper:
 
     Frame sinks get the state at the physics step nearest each time they ask for (the chunk up to it is
     stepped with ``mj_step(nstep=k)``); after-advance hooks (the viewer) run once per :meth:`advance_to`.
+    A simulation that blows up (MuJoCo resets it on a NaN/Inf acceleration) raises BackendError rather than
+    silently jumping back to the reference pose.
     """
 
     def __init__(self, model: mujoco.MjModel, data: mujoco.MjData):
@@ -30,6 +36,7 @@ class Stepper:
         self.data = data
         self.frame_sinks: list[FrameSink] = []
         self.after_advance: list[Callable[[], None]] = []
+        self._unstable = data.warning[_BADQACC].number
 
     @property
     def timestep(self) -> float:
@@ -56,6 +63,11 @@ class Stepper:
             chunk = min([n] + [self.steps_until(s.next_time) for s in self.frame_sinks])
             mujoco.mj_step(model, data, nstep=chunk)
             n -= chunk
+            if data.warning[_BADQACC].number != self._unstable:
+                self._unstable = data.warning[_BADQACC].number
+                dof = data.warning[_BADQACC].lastinfo
+                raise BackendError(f"the simulation became unstable (non-finite acceleration at DOF {dof}) before "
+                                   f"t = {data.time:.3f} s: check the model's gains, masses and timestep")
         for sink in self.frame_sinks:
             if self.steps_until(sink.next_time) == 0:
                 sink.capture(data)

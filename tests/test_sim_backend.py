@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from servotween.controller.backend import JointSpec
+from servotween.controller.backend import BackendError, JointSpec
 from servotween.controller.errors import UserError
 from servotween.sim.backend import MujocoBackend
 
@@ -183,3 +183,26 @@ def test_write_goals_checks_shape(arm):
         arm.write_goals(np.zeros(5))
     with pytest.raises(ValueError):
         arm.write_goals(np.full(6, np.nan))
+
+
+def test_two_joints_on_one_mjcf_joint_is_an_error():
+    with pytest.raises(UserError, match="'a' and 'b' both drive MJCF joint 'base'"):
+        MujocoBackend("builtin", [("a", "base"), ("b", "base")])
+
+
+def test_unstable_model_raises_backend_error(tmp_path):
+    model = tmp_path / "wild.xml"
+    model.write_text("""<mujoco>
+  <option timestep="0.01" integrator="Euler"/>
+  <worldbody>
+    <body>
+      <joint name="a" axis="0 0 1"/>
+      <geom type="sphere" size="0.01" mass="1e-6" pos="0.1 0 0"/>
+    </body>
+  </worldbody>
+  <actuator><position joint="a" kp="1e6"/></actuator>
+</mujoco>""")
+    backend = MujocoBackend(model, [("a", "a")])
+    backend.write_goals(np.array([1.0]))
+    with pytest.raises(BackendError, match="unstable"):
+        backend.clock.sleep_until(1.0)

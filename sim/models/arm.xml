@@ -4,7 +4,8 @@
   Joints (zero pose = arm straight up): base (z), shoulder (y), elbow (y), wrist_pitch (y), wrist_roll (z),
   gripper (one jaw, positive opens). Reach from the shoulder axis to the finger tips: about 0.41 m.
 
-  Servo model (every joint; values as in MuJoCo Menagerie's system-identified XM430 of the Robotis OP3):
+  Servo model (every joint; close to the identified XM430 parameters of MuJoCo Menagerie's Robotis OP3:
+  kp 21.1, damping 1.084, armature 0.045, frictionloss 0.03):
     stall torque 4.1 N·m at 12 V, no-load speed 46 rpm = 4.8 rad/s, gear ratio 353.5.
     position actuator  kp = 21 N·m/rad  (Dynamixel default Position P gain 800 drives PWM to saturation at
                        about 0.2 rad of error: 4.1 N·m / 0.2 rad), kv = 0.3 N·m·s/rad (a light D term),
@@ -13,6 +14,8 @@
                        Applied after the force clamp, so the servo has the motor's torque-speed line.
     joint armature     0.045 kg·m²: rotor inertia reflected through the 353.5:1 gearbox.
     joint frictionloss 0.03 N·m: gearbox Coulomb friction.
+  Resulting behaviour: a 1 rad step of the base reaches 90 % in 0.25 s at up to 4.5 rad/s with 4 % overshoot;
+  the outstretched arm (shoulder 90°) needs 1.4 N·m and sags 3.8° below its goal, as a P-only servo does.
   With torque off (actuator gains zeroed) the joints keep damping, armature and friction: an unpowered geared
   servo back-drives, slowly.
 
