@@ -1,0 +1,240 @@
+"""SafetyFilter: its guarantees on any input, transparency, braking at targets and limits; JointLimits."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+from hypothesis import given, settings, strategies as st
+
+from servotween.controller.limits import JointLimits
+from servotween.controller.safety import SafetyFilter
+
+# Three joints: a bounded hinge, an unbounded one, a slow slide with a narrow range.
+LIMITS = JointLimits.build(lower=[-1.0, -np.inf, 0.0], upper=[1.5, np.inf, 0.1],
+                           velocity=[2.0, 3.0, 0.05], acceleration=[10.0, 4.0, 0.5])
+REL = 1e-9
+
+
+def run(filt: SafetyFilter, desired, dts) -> np.ndarray:
+    """The command sequence, shape (k, n), for desired rows and tick lengths."""
+    return np.array([filt.apply(np.asarray(d, dtype=float), dt).copy() for d, dt in zip(desired, dts)])
+
+
+def check_guarantees(limits: JointLimits, start, cmds, dts) -> None:
+    """The three guarantees on a command sequence that starts at rest at ``start``."""
+    dts = np.asarray(dts, dtype=float)[:, None]
+    c = np.vstack([start, cmds])
+    v = np.diff(c, axis=0) / dts
+    acc = np.diff(np.vstack([np.zeros(c.shape[1]), v]), axis=0) / dts
+    # Slack: the relative tolerance plus the rounding of differencing positions of this size.
+    eps = 8 * np.finfo(float).eps * (1 + np.abs(c).max(axis=0))
+    lo, up = limits.lower, limits.upper
+    assert np.all(cmds >= lo - REL * np.abs(np.where(np.isfinite(lo), lo, 0)) - eps)
+    assert np.all(cmds <= up + REL * np.abs(np.where(np.isfinite(up), up, 0)) + eps)
+    assert np.all(np.abs(v) <= limits.velocity * (1 + REL) + eps / dts)
+    assert np.all(np.abs(acc) <= limits.acceleration * (1 + REL) + 2 * eps / dts ** 2)
+
+
+# ------------------------------------------------------------------------- guarantees on any input
+_value = st.one_of(
+    st.floats(-3.0, 3.0),                         # jumps, often beyond the limits
+    st.just(math.nan), st.just(math.inf),
+    st.floats(-0.05, 0.15),                       # inside the slide's range
+)
+# A desired sequence: runs of held or ramping values, so the filter sees targets, jumps and curves.
+_run = st.tuples(st.lists(_value, min_size=3, max_size=3), st.integers(1, 60),
+                 st.floats(-4.0, 4.0), st.booleans())
+
+
+def _expand(runs):
+    rows = []
+    for values, length, slope, ramp in runs:
+        for i in range(length):
+            rows.append([x + (slope * i * 0.01 if ramp and math.isfinite(x) else 0.0) for x in values])
+    return rows
+
+
+@settings(max_examples=150, deadline=None)
+@given(runs=st.lists(_run, min_size=1, max_size=8),
+       start=st.tuples(st.floats(-1.0, 1.5), st.floats(-5.0, 5.0), st.floats(0.0, 0.1)),
+       dt=st.sampled_from([0.002, 0.01, 0.02]))
+def test_guarantees_hold_for_any_desired_sequence(runs, start, dt):
+    desired = _expand(runs)
+    filt = SafetyFilter(LIMITS, np.array(start))
+    cmds = run(filt, desired, [dt] * len(desired))
+    assert np.all(np.isfinite(cmds))
+    check_guarantees(LIMITS, np.array(start), cmds, [dt] * len(desired))
+
+
+@settings(max_examples=80, deadline=None)
+@given(runs=st.lists(_run, min_size=1, max_size=6),
+       factors=st.lists(st.floats(1.0, 5.0), min_size=1, max_size=400))
+def test_guarantees_hold_with_late_ticks(runs, factors):
+    """Ticks of varying length, none shorter than the first (a nominal period with late ticks)."""
+    desired = _expand(runs)
+    dts = [0.01] + [0.01 * factors[i % len(factors)] for i in range(len(desired) - 1)]
+    start = np.array([0.2, 0.0, 0.05])
+    filt = SafetyFilter(LIMITS, start)
+    check_guarantees(LIMITS, start, run(filt, desired, dts), dts)
+
+
+def test_start_outside_the_limits_is_brought_inside_smoothly():
+    start = np.array([2.0, 0.0, 0.1])
+    filt = SafetyFilter(LIMITS, start)
+    cmds = run(filt, [[1.6, 0.0, 0.1]] * 200, [0.01] * 200)
+    v = np.diff(np.vstack([start, cmds]), axis=0) / 0.01
+    acc = np.diff(np.vstack([np.zeros(3), v]), axis=0) / 0.01
+    assert np.all(np.diff(cmds[:, 0]) <= 1e-15)  # never moves further out
+    assert cmds[-1, 0] == 1.5                    # inside (at the limit, the clamped target)
+    assert np.all(np.abs(v) <= LIMITS.velocity * (1 + REL))
+    assert np.all(np.abs(acc) <= LIMITS.acceleration * (1 + REL) + 1e-9)
+
+
+# ------------------------------------------------------------------------------------ transparency
+@settings(max_examples=100, deadline=None)
+@given(acc=st.lists(st.floats(-0.95, 0.95), min_size=2, max_size=300), dt=st.sampled_from([0.005, 0.01]))
+def test_feasible_input_passes_unchanged(acc, dt):
+    """Random bounded accelerations, velocities kept in range: output == input, bit for bit."""
+    lim = JointLimits.build([-np.inf] * 2, [np.inf] * 2, [1.0, 2.0], [5.0, 8.0])
+    p, v = np.array([0.3, -0.2]), np.zeros(2)
+    start = p.copy()
+    desired = []
+    for a in acc:
+        vn = np.clip(v + np.array([a, -a]) * lim.acceleration * dt, -0.95 * lim.velocity, 0.95 * lim.velocity)
+        p = p + vn * dt
+        v = vn
+        desired.append(p.copy())
+    filt = SafetyFilter(lim, start)
+    out = run(filt, desired, [dt] * len(desired))
+    assert np.array_equal(out, np.array(desired))
+    assert filt.events == []
+
+
+def test_full_braking_onto_a_limit_passes_unchanged():
+    """Accelerate and brake at exactly the limits, arriving at the upper limit: feasible, so unchanged."""
+    dt, a, up = 0.01, 10.0, 1.5
+    lim = JointLimits.build([-1.0], [up], [2.0], [a])
+    m = 12
+    # Velocities 1..m..1 times a·dt, ending exactly on `up` (built backwards from the limit).
+    steps = [i * a * dt * dt for i in list(range(1, m + 1)) + list(range(m - 1, 0, -1))]
+    pos = up - np.cumsum(steps[::-1])[::-1]
+    desired = np.r_[pos[1:], [up] * 20][:, None]
+    filt = SafetyFilter(lim, np.array([pos[0]]))
+    out = run(filt, desired, [dt] * len(desired))
+    assert np.array_equal(out, desired)
+
+
+def test_smooth_curve_within_limits_passes_unchanged():
+    lim = JointLimits.build([-1.0], [1.0], [2.0], [10.0])
+    t = np.arange(1, 400) * 0.01
+    desired = (0.5 * (1 - np.cos(2.0 * t)))[:, None]  # velocity ≤ 1, acceleration ≤ 2, starts at rest
+    filt = SafetyFilter(lim, np.zeros(1))
+    assert np.array_equal(run(filt, desired, [0.01] * t.size), desired)
+
+
+# ------------------------------------------------------------------------------ tracking a step
+@pytest.mark.parametrize("target", [0.9, -0.37, 0.013, 2e-5])
+@pytest.mark.parametrize("dt", [0.01, 0.004])
+def test_step_is_tracked_without_overshoot_and_settles_exactly(target, dt):
+    lim = JointLimits.build([-1.0], [1.0], [2.0], [10.0])
+    filt = SafetyFilter(lim, np.zeros(1))
+    k = 400
+    out = run(filt, [[target]] * k, [dt] * k)[:, 0]
+    check_guarantees(lim, np.zeros(1), out[:, None], [dt] * k)
+    prog = out * np.sign(target)
+    assert np.all(np.diff(prog) >= 0)            # monotone approach: no overshoot, no chatter
+    assert np.all(prog <= abs(target))
+    arrive = int(np.argmax(out == target))
+    assert out[arrive] == target and np.all(out[arrive:] == target)
+    # Time-optimal up to the discrete steps: the continuous bang-bang time plus two ticks.
+    d, vm, a = abs(target), 2.0, 10.0
+    t_opt = 2 * math.sqrt(d / a) if d < vm * vm / a else d / vm + vm / a
+    assert (arrive + 1) * dt <= t_opt + 2 * dt
+
+
+def test_target_jumping_behind_a_moving_joint_overshoots_once_then_settles():
+    lim = JointLimits.build([-5.0], [5.0], [2.0], [10.0])
+    dt = 0.01
+    filt = SafetyFilter(lim, np.zeros(1))
+    ramp = [[2.0 * dt * (i + 1)] for i in range(60)]       # full speed upwards, reached through the ramp
+    run(filt, ramp, [dt] * 60)
+    p_jump = filt.state[0][0]
+    out = run(filt, [[p_jump]] * 300, [dt] * 300)[:, 0]  # the target jumps back to where the joint is
+    err = out - p_jump
+    signs = np.sign(err[np.abs(err) > 0])
+    assert np.count_nonzero(np.diff(signs)) <= 1    # one unavoidable overshoot, no oscillation
+    assert out[-1] == p_jump and np.all(out[-50:] == p_jump)
+
+
+def test_at_rest_on_target_stays_bitwise():
+    filt = SafetyFilter(LIMITS, np.array([0.25, -3.0, 0.07]))
+    out = run(filt, [[0.25, -3.0, 0.07]] * 100, [0.01] * 100)
+    assert np.all(out == np.array([0.25, -3.0, 0.07]))
+
+
+# ----------------------------------------------------------------------------- position limits
+def test_brakes_before_a_limit_and_stops_on_it():
+    lim = JointLimits.build([-1.0], [1.0], [2.0], [10.0])
+    dt = 0.01
+    desired = [[min(3.0, -0.9 + 2.0 * dt * (i + 1))] for i in range(300)]  # runs through the limit at full speed
+    filt = SafetyFilter(lim, np.array([-0.9]))
+    out = run(filt, desired, [dt] * 300)
+    check_guarantees(lim, np.array([-0.9]), out, [dt] * 300)
+    assert out.max() == 1.0 and np.all(out[-50:] == 1.0)
+    v = np.diff(np.r_[-0.9, out[:, 0]]) / dt
+    dist = 1.0 - out[:, 0]
+    # In the discrete sense: after each move one can still stop tick by tick at a·dt per tick.
+    assert np.all(v <= np.sqrt(2 * 10.0 * dist) + 10.0 * dt + 1e-9)
+    kinds = {(e.joint, e.kind) for e in filt.events}
+    assert (0, "position") in kinds
+
+
+def test_nan_holds_the_last_desired_and_is_reported_once():
+    names = ["a", "b", "c"]
+    seen = []
+    filt = SafetyFilter(LIMITS, np.array([0.0, 0.0, 0.05]), names=names, on_event=seen.append)
+    out = run(filt, [[0.0, 0.0, 0.05], [math.nan, 0.0, 0.05], [math.nan, 0.0, 0.05]], [0.01] * 3)
+    assert np.all(out[:, 0] == 0.0)
+    assert [(e.joint, e.kind, e.name, e.tick) for e in filt.events] == [(0, "nan", "a", 1)]
+    assert seen == filt.events
+    assert "a:" in str(filt.events[0])
+
+
+def test_events_once_per_joint_and_kind_with_values():
+    filt = SafetyFilter(LIMITS, np.zeros(3), names=["base", "elbow", "lift"])
+    run(filt, [[1.7, 0.0, 0.0], [1.9, 0.0, 0.0], [-2.0, 0.0, 0.0]], [0.01] * 3)
+    ev = {(e.joint, e.kind): e for e in filt.events}
+    assert set(ev) == {(0, "position"), (0, "velocity"), (0, "acceleration")}
+    assert ev[0, "position"].value == 1.7 and ev[0, "position"].limit == 1.5
+    assert ev[0, "velocity"].value == pytest.approx(150.0) and ev[0, "velocity"].limit == 2.0
+    assert "base: desired position 1.7 above max 1.5" in str(ev[0, "position"])
+
+
+def test_state_and_reset():
+    filt = SafetyFilter(LIMITS, np.zeros(3))
+    filt.apply(np.array([1.0, 1.0, 0.1]), 0.01)
+    p, v = filt.state
+    assert np.allclose(v, LIMITS.acceleration * 0.01) and np.allclose(p, v * 0.01)
+    filt.reset(np.array([0.5, 0.5, 0.05]))
+    p, v = filt.state
+    assert np.all(p == [0.5, 0.5, 0.05]) and np.all(v == 0)
+    with pytest.raises(ValueError):
+        filt.apply(np.zeros(3), 0.0)
+    with pytest.raises(ValueError):
+        filt.reset(np.zeros(2))
+
+
+# ---------------------------------------------------------------------------------- JointLimits
+def test_joint_limits_validate_and_are_read_only():
+    lim = JointLimits.build([-1, -np.inf], [1, np.inf], [1, 2], [3, 4])
+    assert lim.n_joints == 2 and lim.lower.dtype == float
+    with pytest.raises(ValueError):
+        lim.lower[0] = 5.0
+    for bad in (dict(lower=[1.0], upper=[1.0]), dict(lower=[np.nan], upper=[1.0]),
+                dict(velocity=[0.0]), dict(velocity=[np.inf]), dict(acceleration=[-1.0]),
+                dict(velocity=[1.0, 2.0])):
+        args = dict(lower=[-1.0], upper=[1.0], velocity=[1.0], acceleration=[1.0]) | bad
+        with pytest.raises(ValueError, match="limit|joints"):
+            JointLimits.build(**args)
