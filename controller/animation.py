@@ -208,6 +208,8 @@ class Animation:
         keyframes: the keys in file order (= time order).
         rotations: the orientation channels in file order.
         source: the file it was read from.
+        unkeyed: joints the ``joints:`` list names but no key sets -> the line that lists them; they are
+            not animated (the robot holds them) and not in ``joints``.
     """
 
     name: str
@@ -218,6 +220,7 @@ class Animation:
     keyframes: tuple[Keyframe, ...]
     rotations: tuple[Rotation, ...]
     source: Path
+    unkeyed: Mapping[str, int | None] = field(default_factory=dict)
 
     def method(self, joint: str) -> MethodSpec:
         """The default method of ``joint``'s track: its own, else the file's."""
@@ -309,17 +312,18 @@ def parse_animation(root: Field, source: Path) -> Animation:
                     raise joint_methods[joint][1].error(
                         f"joint {joint!r} is driven by rotation {rotation_of[joint].name!r}; "
                         "its interpolation is the rotation's")
-            elif joint not in first_seen:
-                raise f.error(f"joint {joint!r} is listed but no keyframe sets it; "
-                              "every joint needs at least one key")
-        order = list(listed)
+        # A listed joint that no key sets (SPEC.md's own example has some) is not animated: it holds
+        # whatever pose the robot has, and `bake` leaves it out. Compilation notes it.
+        unkeyed = tuple(j for j in listed if j not in first_seen and j not in rotation_of)
+        order = [j for j in listed if j not in unkeyed]
     else:
-        order = list(first_seen)
+        order, unkeyed = list(first_seen), ()
     order += [j for r in rotations for j in r.joints if j not in order]
 
     anim = Animation(name=name, units=units, interpolation=default, joints=tuple(order),
                      joint_interpolation={j: spec for j, (spec, _) in joint_methods.items()},
-                     keyframes=tuple(keys), rotations=rotations, source=source)
+                     keyframes=tuple(keys), rotations=rotations, source=source,
+                     unkeyed={j: listed[j].line for j in unkeyed})
     _check_tracks(anim, written)
     return anim
 

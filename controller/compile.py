@@ -30,7 +30,8 @@ def compile_animation(anim: Animation) -> Motion:
     Warnings raised by curve constructors (e.g. Runge's phenomenon) are kept in ``Motion.warnings``
     as one-line messages with the file and line.
     """
-    notes: list[str] = []
+    notes = [f"{anim.source}:{line}: joint {j!r} is listed but never keyed: it is not animated (the robot "
+             "holds it where it is)" for j, line in anim.unkeyed.items()]
     tracks = anim.tracks()
     curves = [_compile_track(anim, tr, notes) for tr in tracks]
     columns = [anim.joints.index(tr.joint) for tr in tracks]

@@ -12,6 +12,8 @@ from typing import TYPE_CHECKING, Sequence
 
 import numpy as np
 
+from servotween.interp.euler import euler_alternate, euler_from_quat
+
 if TYPE_CHECKING:
     from servotween.interp.ppoly import PPoly
     from servotween.interp.rotation_curve import RotationCurve
@@ -48,12 +50,25 @@ class RotationDrive:
         return cls(name, curve, seq, tuple(columns), ref_t, ref)
 
     def angles(self, t) -> np.ndarray:
-        """Joint angles in radians: shape (3,) for a scalar t, (n, 3) for times of shape (n,)."""
+        """Joint angles in radians: shape (3,) for a scalar t, (n, 3) for times of shape (n,).
+
+        Of the two Euler triples of the orientation, each up to whole turns, the one nearest the
+        reference grid is taken, time by time (so times need not be sorted).
+        """
         tt = np.atleast_1d(np.asarray(t, dtype=float))
-        raw = self.curve.euler(tt, self.seq)
-        ref = np.stack([np.interp(tt, self.ref_t, self.ref_angles[:, j]) for j in range(3)], axis=1)
-        out = raw + 2 * np.pi * np.round((ref - raw) / (2 * np.pi))
-        return out[0] if np.ndim(t) == 0 else out
+        raw = euler_from_quat(self.curve(tt), self.seq)
+        ref = np.empty_like(raw)
+        for j in range(3):
+            ref[:, j] = np.interp(tt, self.ref_t, self.ref_angles[:, j])
+        best = None
+        for cand in (raw, euler_alternate(raw, self.seq)):
+            cand = cand + 2 * np.pi * np.round((ref - cand) / (2 * np.pi))
+            if best is None:
+                best = cand
+            else:
+                closer = np.abs(cand - ref).sum(axis=1) < np.abs(best - ref).sum(axis=1)
+                best[closer] = cand[closer]
+        return best[0] if np.ndim(t) == 0 else best
 
 
 class Motion:

@@ -20,13 +20,13 @@ def as_times(x, min_keys: int = 1, what: str = "times") -> np.ndarray:
         raise InterpolationError(f"need at least {min_keys} keys, got {x.size}")
     bad = np.flatnonzero(~np.isfinite(x))
     if bad.size:
-        raise InterpolationError(f"{what} must be finite: t[{bad[0]}] = {x[bad[0]]}")
+        raise InterpolationError(f"{what} must be finite: t[{bad[0]}] = {float(x[bad[0]])}")
     step = np.diff(x)
     bad = np.flatnonzero(step <= 0)
     if bad.size:
         i = bad[0] + 1
         raise InterpolationError(
-            f"{what} must be strictly increasing: t[{i}] = {x[i]!r} <= t[{i - 1}] = {x[i - 1]!r}")
+            f"{what} must be strictly increasing: t[{i}] = {float(x[i])!r} <= t[{i - 1}] = {float(x[i - 1])!r}")
     return x
 
 

@@ -366,9 +366,14 @@ def test_unlisted_joint_keyed(tmp_path):
           "(line 1) (did you mean 'bb'?)")
 
 
-def test_listed_joint_never_keyed(tmp_path):
-    fails(tmp_path, "joints: [a, b, gripper]\n" + KEYS, 1, "joints[2]: joint 'gripper' is listed but no keyframe sets it")
-
+def test_listed_joint_never_keyed_is_not_animated(tmp_path):
+    # SPEC.md's example lists joints that no key sets: they load, are left out of the output order,
+    # and are remembered with the line that lists them.
+    path = tmp_path / "a.yaml"
+    path.write_text("joints: [a, b, gripper]\n" + KEYS)
+    anim = load_animation(path)
+    assert "gripper" not in anim.joints
+    assert anim.unkeyed == {"gripper": 1}
 
 def test_listed_joint_order_is_output_order(tmp_path):
     assert load_animation(write(tmp_path, "joints: [b, a]\n" + KEYS)).joints == ("b", "a")

@@ -1,7 +1,7 @@
 name: wave
 units: deg                  # deg (default) or rad; slide joints are always metres
 interpolation: pchip        # default method: a name, or {method: NAME, option: value, ...}
-joints: [base, shoulder, elbow]   # SPEC lists wrist_pitch, wrist_roll, gripper too; unkeyed joints are an error
+joints: [base, shoulder, elbow, wrist_pitch, wrist_roll, gripper]   # optional: output order
 keyframes:
   - t: 0.0
     pose: {base: 0, shoulder: 10, elbow: -20}
