@@ -107,13 +107,18 @@ class PPoly:
             return self.at(float(t))
         tt = t.ravel()
         tc = np.clip(tt, self._xl[0], self._xl[-1])
-        i = np.clip(np.searchsorted(self.x, tc, side="right") - 1, 0, self.n_segments - 1)
-        dt = (tc - self.x[i])[:, None]
+        i = np.searchsorted(self.x, tc, side="right")
+        i -= 1
+        np.clip(i, 0, self.n_segments - 1, out=i)
         c = self.c
-        y = c[0, i, :].copy()
+        # Horner with one gather buffer; dt repeated per channel so every update is a contiguous op.
+        dt = np.repeat((tc - self.x[i])[:, None], c.shape[2], axis=1)
+        y = np.take(c[0], i, axis=0)
+        tmp = np.empty_like(y)
         for j in range(1, c.shape[0]):
             y *= dt
-            y += c[j, i, :]
+            np.take(c[j], i, axis=0, out=tmp)
+            y += tmp
         if self._zero_outside:
             y[(tt < self._xl[0]) | (tt > self._xl[-1])] = 0.0
         return y.reshape(t.shape + (self.n_channels,))
@@ -176,6 +181,21 @@ class PPoly:
     def select(self, channels) -> "PPoly":
         """A curve with only the given channel indices, in that order."""
         return PPoly(self.c[:, :, list(channels)], self.x)
+
+    def jumps(self, nu: int = 0) -> tuple[np.ndarray, np.ndarray]:
+        """Discontinuities of the ``nu``-th derivative at the interior breakpoints.
+
+        Returns:
+            times shape (m − 1,) and right-minus-left limits shape (m − 1, D); zero where continuous
+            (up to rounding).
+        """
+        q = self.derivative(nu)
+        h = np.diff(q.x)[:-1]                           # lengths of the segments left of each interior break
+        left = q.c[0, :-1, :].copy()
+        for j in range(1, q.c.shape[0]):
+            left = left * h[:, None] + q.c[j, :-1, :]
+        right = q.c[-1, 1:, :]
+        return q.x[1:-1].copy(), right - left
 
     # ------------------------------------------------------------------------------------- extrema
     def extrema(self, t0: float | None = None, t1: float | None = None) -> Extrema:

@@ -166,6 +166,41 @@ class MujocoBackend:
         """Whether the driven joints are powered."""
         return self._torque
 
+    def required_effort(self, position: np.ndarray, velocity: np.ndarray, acceleration: np.ndarray) -> np.ndarray:
+        """Torque (N·m) or force (N) each driven joint needs to follow a trajectory (inverse dynamics).
+
+        Gravity, inertia, Coriolis and the joints' damping and armature are included; undriven joints are
+        held at rest at their current pose. The simulation's own state is not touched.
+
+        Args:
+            position, velocity, acceleration: shape (m, n), SI, one row per sample time.
+
+        Returns:
+            shape (m, n).
+        """
+        d = mujoco.MjData(self.model)
+        d.qpos[:] = self.data.qpos
+        out = np.empty_like(np.asarray(position, dtype=float))
+        for k in range(out.shape[0]):
+            d.qpos[self._qpos_idx] = position[k]
+            d.qvel[:] = 0.0
+            d.qvel[self._dof_idx] = velocity[k]
+            d.qacc[:] = 0.0
+            d.qacc[self._dof_idx] = acceleration[k]
+            mujoco.mj_inverse(self.model, d)
+            out[k] = d.qfrc_inverse[self._dof_idx]
+        return out
+
+    def effort_limits(self) -> np.ndarray:
+        """Largest torque/force each driven joint's actuator can exert at the joint, shape (n,); inf where
+        the actuator is not force-limited."""
+        m = self.model
+        lim = np.full(len(self._drives), np.inf)
+        for i, d in enumerate(self._drives):
+            if m.actuator_forcelimited[d.actuator]:
+                lim[i] = abs(d.gear) * np.max(np.abs(m.actuator_forcerange[d.actuator]))
+        return lim
+
     @property
     def stop_requested(self) -> bool:
         """True once the user closed the viewer window: the caller should stop playback smoothly."""
