@@ -1,0 +1,292 @@
+"""Playback as a state machine advanced once per control tick (no threads, no I/O, no clock of its own).
+
+The player walks a timeline ``[blend-in][motion][join][motion]…`` with a playback clock τ that advances
+by ``s·dt`` per tick, where ``s`` is the playback speed. Pause, resume, speed changes and stop only move
+the speed's target; ``s`` follows it at a bounded rate, so none of them makes a velocity step.
+
+- Blend-in: a quintic from the measured pose at rest to the motion's first state (position, velocity,
+  acceleration), as short as possible within 90 % of the limits (see :mod:`.transition`).
+- Loop joins: when a loop ends and another follows, a quintic of the same rule from the end state to
+  the start state, unless the two are the same (then the timeline wraps directly).
+- Speed ramp: per tick, |Δs| ≤ r·dt with r = min(1/ramp_time, ½·min_j a_j/|q̇_j|), q̇ the timeline's
+  velocity (per unit τ) at the current τ, so the velocity change a ramp causes (q̇·ṡ) stays within half
+  the acceleration limit. q̇ is the chord of the last τ step (no extra curve evaluation per tick).
+- Transitions are planned for the speed at planning time (limits divided by s and s²); at another
+  speed, or where ramping adds to the motion's own acceleration, the SafetyFilter has the last word.
+- When the last loop ends the player holds the last pose and is done; after stop() it holds the pose
+  where the speed reached 0.
+"""
+
+from __future__ import annotations
+
+import math
+from enum import Enum
+
+import numpy as np
+
+from .limits import JointLimits
+from .motion import BoundMotion
+from .transition import plan_transition
+
+
+class Phase(Enum):
+    """What the player is doing (PAUSED and STOPPING from the request on, while the speed ramps)."""
+
+    BLEND_IN = "blend-in"
+    PLAYING = "playing"
+    JOINING = "joining"
+    PAUSED = "paused"
+    STOPPING = "stopping"
+    FINISHED = "finished"
+
+
+_BLEND, _MOTION, _JOIN, _END = range(4)
+_RAMP_SHARE = 0.5  # share of the acceleration limit a speed ramp may use
+_MIN_DU = 1e-12    # τ steps shorter than this do not update the velocity estimate
+
+
+class Player:
+    """Plays a BoundMotion: ``start(measured)`` once, then ``step(dt)`` every tick.
+
+    Args:
+        motion: what to play (SI, robot joint order).
+        limits: the robot's limits (SI); they shape the transitions and the speed ramps.
+        loops: how many times to play the motion; 0 plays until :meth:`stop`.
+        speed: playback speed factor (> 0), 1 = as authored.
+        ramp_time: seconds the speed takes to go from 0 to 1 at most (>= 0; 0: as fast as the
+            acceleration rule allows).
+
+    Raises:
+        ValueError: on a bad argument (message says which).
+    """
+
+    def __init__(self, motion: BoundMotion, limits: JointLimits, loops: int = 1, speed: float = 1.0,
+                 ramp_time: float = 0.5):
+        if isinstance(loops, bool) or not isinstance(loops, (int, np.integer)) or loops < 0:
+            raise ValueError(f"loops must be a whole number >= 0, got {loops!r}")
+        _check_speed(speed)
+        if not (math.isfinite(ramp_time) and ramp_time >= 0):
+            raise ValueError(f"ramp_time must be a number of seconds >= 0, got {ramp_time!r}")
+        if motion.n_joints != limits.n_joints:
+            raise ValueError(f"motion drives {motion.n_joints} joints, limits are for {limits.n_joints}")
+        self.motion = motion
+        self.limits = limits
+        self._loops = int(loops)
+        self._target = float(speed)
+        self._rate_cap = 1.0 / ramp_time if ramp_time > 0 else math.inf
+        self._inv_acc = (1.0 / limits.acceleration).tolist()
+        self._t0, self._t1 = (float(x) for x in motion.span)
+        self._dur = self._t1 - self._t0
+        self._first = motion.sample(self._t0)
+        last = motion.sample(self._t1)
+        self._join = None
+        if self._loops != 1 and self._dur > 0:
+            self._join = plan_transition(last, self._first, *self._scaled_limits())
+        self._tj = self._join.span[1] if self._join is not None else 0.0
+        self._out = np.empty(motion.n_joints)
+        self._blend = None
+        self._tb = 0.0
+        self._started = False
+        self._reset_clock()
+
+    def _scaled_limits(self) -> tuple[np.ndarray, np.ndarray]:
+        s = self._target
+        return self.limits.velocity / s, self.limits.acceleration / (s * s)
+
+    def _reset_clock(self) -> None:
+        self._seg = _BLEND
+        self._u = 0.0          # time within the current timeline segment (s of τ)
+        self._loop = 1
+        self._s = self._target
+        self._paused = False
+        self._stopping = False
+        self._done = False
+
+    # ------------------------------------------------------------------------------------ control
+    def start(self, measured: np.ndarray) -> None:
+        """Plan the blend-in from ``measured`` (shape (n,), SI, at rest) and rewind to its start."""
+        m = np.array(measured, dtype=float)
+        if m.shape != self._out.shape or not np.all(np.isfinite(m)):
+            raise ValueError(f"measured pose must be finite with shape {self._out.shape}, got {measured!r}")
+        zero = np.zeros_like(m)
+        self._blend = plan_transition((m, zero, zero), self._first, *self._scaled_limits())
+        self._tb = self._blend.span[1] if self._blend is not None else 0.0
+        self._reset_clock()
+        if self._blend is None:
+            self._seg = _MOTION
+        self._started = True
+        self._evaluate()
+        self._q_new = self._out.tolist()   # the last two distinct timeline positions and their τ step:
+        self._q_old = self._q_new          # the chord velocity estimate for the speed ramp
+        self._du_old = 1.0
+
+    def pause(self) -> None:
+        """Ramp the speed to 0 and hold there until :meth:`resume`."""
+        self._paused = True
+
+    def resume(self) -> None:
+        """Ramp the speed back to :attr:`target_speed`."""
+        self._paused = False
+
+    def toggle_pause(self) -> None:
+        self._paused = not self._paused
+
+    def set_speed(self, speed: float) -> None:
+        """Request playback speed ``speed`` (> 0); reached through the ramp. Raises ValueError."""
+        _check_speed(speed)
+        self._target = float(speed)
+
+    def stop(self) -> None:
+        """Ramp the speed to 0, then be done (holding that pose). Overrides pause and resume."""
+        self._stopping = True
+        if self._started and self._s == 0.0:
+            self._done = True
+
+    # --------------------------------------------------------------------------------------- tick
+    def step(self, dt: float) -> np.ndarray:
+        """Advance by the real time ``dt`` (s, >= 0) since the previous tick.
+
+        Returns:
+            desired positions, shape (n,), SI — a view of an internal buffer, overwritten by the next
+            call (copy it to keep it).
+        """
+        if not self._started:
+            raise RuntimeError("Player.step() before start()")
+        if not (dt >= 0 and dt != math.inf):
+            raise ValueError(f"tick length must be finite and >= 0, got {dt}")
+        if self._done or dt == 0:
+            return self._out
+        s = self._s
+        goal = 0.0 if (self._paused or self._stopping) else self._target
+        if s != goal:
+            rate = self._rate_cap
+            w = max(abs(x - y) * ia for x, y, ia in zip(self._q_new, self._q_old, self._inv_acc))
+            w /= self._du_old
+            if w > 0:
+                rate = min(rate, _RAMP_SHARE / w)
+            ds = rate * dt
+            if abs(goal - s) <= ds * (1 + 1e-9):  # snap: no leftover of rounding
+                s_new = goal
+            else:
+                s_new = s + ds if goal > s else s - ds
+        else:
+            s_new = s
+        du = 0.5 * (s + s_new) * dt  # exact for the linear ramp within the tick
+        self._s = s_new
+        if du > 0:
+            self._advance(du)
+            self._evaluate()
+            if du > _MIN_DU:
+                self._q_old = self._q_new
+                self._q_new = self._out.tolist()
+                self._du_old = du
+        if self._stopping and s_new == 0.0:
+            self._done = True
+        return self._out
+
+    def _advance(self, du: float) -> None:
+        u = self._u + du
+        while True:
+            seg = self._seg
+            if seg == _BLEND:
+                if u < self._tb:
+                    break
+                u -= self._tb
+                self._seg = _MOTION
+            elif seg == _MOTION:
+                if u < self._dur:
+                    break
+                remaining = (self._loops - self._loop) if self._loops else math.inf
+                if self._dur > 0 and remaining > 0:
+                    period = self._dur + self._tj
+                    skip = min(int((u - self._dur) // period), remaining - 1)  # whole cycles in one tick
+                    if skip > 0:
+                        u -= skip * period
+                        self._loop += skip
+                    u -= self._dur
+                    self._loop += 1
+                    if self._join is not None:
+                        self._seg = _JOIN
+                else:
+                    u = self._dur
+                    self._seg = _END
+                    self._done = True
+                    break
+            elif seg == _JOIN:
+                if u < self._tj:
+                    break
+                u -= self._tj
+                self._seg = _MOTION
+            else:
+                break
+        self._u = u
+
+    def _evaluate(self) -> None:
+        seg, out = self._seg, self._out
+        if seg == _MOTION:
+            self.motion.position(self._t0 + self._u, out)
+        elif seg == _BLEND:
+            self._blend.at(self._u, out)
+        elif seg == _JOIN:
+            self._join.at(self._u, out)
+        else:
+            self.motion.position(self._t1, out)
+
+    # ------------------------------------------------------------------------------------- status
+    @property
+    def phase(self) -> Phase:
+        if self._done:
+            return Phase.FINISHED
+        if self._stopping:
+            return Phase.STOPPING
+        if self._paused:
+            return Phase.PAUSED
+        return {_BLEND: Phase.BLEND_IN, _MOTION: Phase.PLAYING, _JOIN: Phase.JOINING}[self._seg]
+
+    @property
+    def done(self) -> bool:
+        """True once the last loop has ended or a stop has brought the speed to 0."""
+        return self._done
+
+    @property
+    def loop(self) -> int:
+        """The current loop, 1-based (a join counts to the loop it leads into)."""
+        return self._loop
+
+    @property
+    def time_in_animation(self) -> float:
+        """Seconds into the motion (0 … :attr:`duration`); 0 during the blend-in and joins."""
+        if self._seg == _MOTION:
+            return self._u
+        return self._dur if self._seg == _END else 0.0
+
+    @property
+    def duration(self) -> float:
+        """The motion's duration (s), first to last key."""
+        return self._dur
+
+    @property
+    def speed(self) -> float:
+        """The playback speed now (0 when paused or stopped)."""
+        return self._s
+
+    @property
+    def target_speed(self) -> float:
+        """The requested playback speed (set_speed / constructor), whatever pause or stop do."""
+        return self._target
+
+    @property
+    def blend_in_duration(self) -> float:
+        """Length of the planned blend-in in τ (s; 0 when none was needed, or before start)."""
+        return self._tb
+
+    @property
+    def join_duration(self) -> float:
+        """Length of the loop join in τ (s; 0 when the motion wraps directly or does not loop)."""
+        return self._tj
+
+
+def _check_speed(speed) -> None:
+    if isinstance(speed, bool) or not isinstance(speed, (int, float, np.floating, np.integer)) \
+            or not (math.isfinite(speed) and speed > 0):
+        raise ValueError(f"speed must be a number > 0, got {speed!r}")
