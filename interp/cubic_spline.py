@@ -190,4 +190,4 @@ def _check_periodic(y: np.ndarray) -> None:
         k = bad[0]
         raise InterpolationError(
             f"periodic boundary needs the first and last key equal: channel {k} has "
-            f"y[0] = {y[0, k]!r} but y[-1] = {y[-1, k]!r}")
+            f"y[0] = {float(y[0, k])!r} but y[-1] = {float(y[-1, k])!r}")

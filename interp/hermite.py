@@ -40,11 +40,25 @@ def cubic_hermite(x, y, m_out, m_in=None) -> PPoly:
     m_out = as_slopes(m_out, x.size, y.shape[1], "outgoing slopes")
     m_in = m_out if m_in is None else as_slopes(m_in, x.size, y.shape[1], "incoming slopes")
     h = np.diff(x)[:, None]
-    # Geometry per segment: (4, m, D) = [p_i, p_{i+1}, h m_i, h m_{i+1}].
-    g = np.stack([y[:-1], y[1:], h * m_out[:-1], h * m_in[1:]])
-    cu = np.einsum("bp,bmd->pmd", HERMITE_BASIS, g)       # coefficients of u³, u², u, 1
-    scale = h[None] ** -np.arange(3, -1, -1.0)[:, None, None]  # u^j = (t − t_i)^j / h^j
-    return PPoly(cu * scale, x)
+    # [p_i, p_{i+1}, h m_i, h m_{i+1}] · HERMITE_BASIS, rescaled from u to t − t_i, in closed form:
+    # c3 = (m_i + m_{i+1} − 2δ_i)/h², c2 = (3δ_i − 2m_i − m_{i+1})/h, c1 = m_i, c0 = p_i, written in place
+    # (large temporaries dominate the build time for long tracks).
+    c = np.empty((4, x.size - 1, y.shape[1]))
+    m0, m1 = m_out[:-1], m_in[1:]
+    d = np.subtract(y[1:], y[:-1], out=c[3])
+    d /= h                                                 # the secant δ, held in c[3] for now
+    np.add(m0, m1, out=c[0])
+    c[0] -= d
+    c[0] -= d
+    c[0] /= h * h
+    np.multiply(d, 3.0, out=c[1])
+    c[1] -= m0
+    c[1] -= m0
+    c[1] -= m1
+    c[1] /= h
+    c[2] = m0
+    c[3] = y[:-1]
+    return PPoly(c, x)
 
 
 def quintic_hermite(x, y, v, a) -> PPoly:

@@ -46,7 +46,7 @@ class PPoly:
         x: breakpoints, shape (m + 1,), strictly increasing, finite.
     """
 
-    __slots__ = ("c", "x", "_xl", "_seg", "_pw", "_deriv")
+    __slots__ = ("c", "x", "_xl", "_seg", "_pw", "_deriv", "_work")
 
     def __init__(self, c, x):
         c = np.asarray(c, dtype=float)
@@ -65,10 +65,13 @@ class PPoly:
         self.c = c
         self.x = x
         self._xl = x.tolist()
-        # Per-segment contiguous (k + 1, D) blocks and the power exponents, for the one-time path.
-        self._seg = np.ascontiguousarray(np.moveaxis(c, 1, 0))
+        # Per-segment contiguous (k + 1, D) blocks (built on the first one-time evaluation) and the power
+        # exponents, for the one-time path.
+        self._seg: np.ndarray | None = None
         self._pw = np.arange(c.shape[0] - 1, -1, -1, dtype=float)
         self._deriv: dict[int, PPoly] = {}
+        # Reusable scratch arrays for __call__ (fresh large arrays cost page faults on every call).
+        self._work: list[tuple[np.ndarray, np.ndarray, np.ndarray]] = []
 
     # ----------------------------------------------------------------------------------------- shape
     @property
@@ -106,19 +109,26 @@ class PPoly:
         if t.ndim == 0:
             return self.at(float(t))
         tt = t.ravel()
-        tc = np.clip(tt, self._xl[0], self._xl[-1])
-        i = np.searchsorted(self.x, tc, side="right")
-        i -= 1
+        n, c = tt.size, self.c
+        # Scratch arrays are taken from (and given back to) a per-curve stash, so concurrent calls never
+        # share one; only the result is allocated per call.
+        work = self._work.pop() if self._work else None
+        if work is None or work[0].size != n:
+            work = (np.empty(n), np.empty(n, dtype=np.intp), np.empty((n, c.shape[2])))
+        tc, i, tmp = work
+        np.clip(tt, self._xl[0], self._xl[-1], out=tc)
+        np.subtract(np.searchsorted(self.x, tc, side="right"), 1, out=i)
         np.clip(i, 0, self.n_segments - 1, out=i)
-        c = self.c
-        # Horner with one gather buffer; dt repeated per channel so every update is a contiguous op.
-        dt = np.repeat((tc - self.x[i])[:, None], c.shape[2], axis=1)
+        np.take(self.x, i, out=tmp[:, 0])
+        np.subtract(tc, tmp[:, 0], out=tc)                    # tc is now t − x[i]
+        dt = tc[:, None]
         y = np.take(c[0], i, axis=0)
-        tmp = np.empty_like(y)
         for j in range(1, c.shape[0]):
             y *= dt
             np.take(c[j], i, axis=0, out=tmp)
             y += tmp
+        if n * c.shape[2] <= 1 << 20:                         # keep at most ~8 MB of scratch per curve
+            self._work.append(work)
         if self._zero_outside:
             y[(tt < self._xl[0]) | (tt > self._xl[-1])] = 0.0
         return y.reshape(t.shape + (self.n_channels,))
@@ -134,6 +144,9 @@ class PPoly:
             shape (D,).
         """
         xl = self._xl
+        seg = self._seg
+        if seg is None:
+            seg = self._seg = np.ascontiguousarray(np.moveaxis(self.c, 1, 0))
         if xl[0] < t < xl[-1]:
             i = bisect.bisect_right(xl, t) - 1
             dt = t - xl[i]
@@ -146,7 +159,7 @@ class PPoly:
             i, dt = 0, 0.0
         else:
             i, dt = len(xl) - 2, xl[-1] - xl[-2]
-        return np.dot(dt ** self._pw, self._seg[i], out=out)
+        return np.dot(dt ** self._pw, seg[i], out=out)
 
     # A position curve holds its end values outside the span; its derivatives are zero there.
     _zero_outside = False

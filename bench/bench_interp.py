@@ -1,0 +1,89 @@
+"""Speed of servotween.interp against scipy.interpolate, side by side in one process.
+
+Run:  python bench/bench_interp.py [--repeats N]
+
+Cases (targets: ratio ours/scipy <= 1.0):
+  (a) one time, all joints: PPoly.at(t) on a 20-channel, 200-key curve vs CubicHermiteSpline(t_scalar);
+  (b) 10,000 times x 20 joints: PPoly(t) vs CubicHermiteSpline(t) on the same array;
+  (c) build a natural cubic spline for 20 joints x 1,000 keys: cubic_spline vs CubicSpline.
+Each timing is the median over many repetitions (time.perf_counter) of a batch of calls.
+"""
+
+from __future__ import annotations
+
+import argparse
+import platform
+import statistics
+import time
+
+import numpy as np
+import scipy
+from scipy.interpolate import CubicHermiteSpline, CubicSpline
+
+from servotween.interp.cubic_spline import cubic_spline
+from servotween.interp.hermite import cubic_hermite
+
+
+def median_time(fn, number: int, repeats: int) -> float:
+    """Median seconds per call of ``fn`` over ``repeats`` batches of ``number`` calls."""
+    times = []
+    for _ in range(repeats):
+        t0 = time.perf_counter()
+        for _ in range(number):
+            fn()
+        times.append((time.perf_counter() - t0) / number)
+    return statistics.median(times)
+
+
+def cpu_model() -> str:
+    try:
+        with open("/proc/cpuinfo") as f:
+            for line in f:
+                if line.startswith("model name"):
+                    return line.split(":", 1)[1].strip()
+    except OSError:
+        pass
+    return platform.processor() or "unknown"
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--repeats", type=int, default=51, help="batches per timing (median taken)")
+    args = ap.parse_args()
+    rng = np.random.default_rng(0)
+    R = args.repeats
+
+    x = np.cumsum(rng.uniform(0.05, 0.5, 200))
+    y = rng.normal(size=(200, 20))
+    m = rng.normal(size=(200, 20))
+    ours, ref = cubic_hermite(x, y, m), CubicHermiteSpline(x, y, m)
+    t1 = float(x[0] + 0.437 * (x[-1] - x[0]))
+    out = np.empty(20)
+    assert np.allclose(ours.at(t1), ref(t1), rtol=1e-12, atol=1e-12)
+    rows = [("(a) at(t), 20 joints x 200 keys",
+             median_time(lambda: ours.at(t1, out), 2000, R), median_time(lambda: ref(t1), 2000, R))]
+
+    tt = rng.uniform(x[0], x[-1], 10_000)
+    assert np.allclose(ours(tt), ref(tt), rtol=1e-12, atol=1e-12)
+    rows.append(("(b) 10,000 times x 20 joints",
+                 median_time(lambda: ours(tt), 20, R), median_time(lambda: ref(tt), 20, R)))
+
+    xs = np.cumsum(rng.uniform(0.05, 0.5, 1000))
+    ys = rng.normal(size=(1000, 20))
+    assert np.allclose(cubic_spline(xs, ys)(xs[:-1] + 0.01), CubicSpline(xs, ys, bc_type="natural")(xs[:-1] + 0.01),
+                       rtol=1e-10, atol=1e-10)
+    rows.append(("(c) build natural spline, 20 x 1,000 keys",
+                 median_time(lambda: cubic_spline(xs, ys, "natural"), 10, R),
+                 median_time(lambda: CubicSpline(xs, ys, bc_type="natural"), 10, R)))
+
+    print(f"machine: {platform.platform()} | CPU: {cpu_model()} | Python {platform.python_version()} | "
+          f"numpy {np.__version__} | scipy {scipy.__version__}")
+    print(f"median of {R} batches\n")
+    print(f"{'case':<44}{'ours (us)':>12}{'scipy (us)':>12}{'ratio':>8}  target")
+    for name, a, b in rows:
+        r = a / b
+        print(f"{name:<44}{a * 1e6:>12.2f}{b * 1e6:>12.2f}{r:>8.2f}  <= 1.0 {'ok' if r <= 1.0 else 'MISSED'}")
+
+
+if __name__ == "__main__":
+    main()
