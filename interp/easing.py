@@ -126,7 +126,7 @@ def ease(track: PPoly, arrive, leave, curve: str | Sequence[str] = DEFAULT_CURVE
         cj = track.c[::-1, j, :]                       # ascending powers of (t − x[j])
         k = int(np.searchsorted(keys, track.x[j]))
         i = k if k < n - 1 and keys[k] == track.x[j] else -1
-        if i < 0 or not (leave[i] or arrive[i + 1]):
+        if i < 0 or not (leave[i] or arrive[i + 1]) or not np.any(cj[1:]):   # constant: nothing to ease
             pieces.append((track.x[j], cj))
             continue
         pieces.extend(_eased_segment(cj, track.x[j], track.x[j + 1] - track.x[j], leave[i], arrive[i + 1],

@@ -84,7 +84,7 @@ def pchip_slopes(x: np.ndarray, y: np.ndarray) -> np.ndarray:
     w1 = 2 * h[1:] + h[:-1]
     w2 = h[1:] + 2 * h[:-1]
     flat = (np.sign(d[1:]) != np.sign(d[:-1])) | (d[1:] == 0) | (d[:-1] == 0)
-    with np.errstate(divide="ignore", invalid="ignore"):
+    with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
         hm = (w1 + w2) / (w1 / d[:-1] + w2 / d[1:])
     m[1:-1] = np.where(flat, 0.0, hm)
     m[0] = _pchip_end(h[0], h[1], d[0], d[1])

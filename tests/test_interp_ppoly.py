@@ -1,0 +1,91 @@
+"""PPoly evaluation paths (array, one-time, derivatives, outside the span) against scipy's PPoly."""
+
+from __future__ import annotations
+
+import threading
+
+import numpy as np
+import pytest
+from scipy.interpolate import PPoly as SciPPoly
+
+from servotween.interp import InterpolationError, PPoly
+from servotween.interp.hermite import HERMITE_BASIS, cubic_hermite
+
+
+@pytest.fixture
+def curve():
+    rng = np.random.default_rng(7)
+    x = np.cumsum(rng.uniform(0.1, 1.5, 13))
+    c = rng.normal(size=(6, 12, 4))
+    return PPoly(c, x), SciPPoly(c, x)
+
+
+def test_array_and_one_time_evaluation_match_scipy(curve):
+    ours, ref = curve
+    t = np.random.default_rng(1).uniform(ours.span[0], ours.span[1], 1000)
+    for nu in (0, 1, 2, 3):
+        np.testing.assert_allclose(ours(t, nu), ref(t, nu), rtol=1e-12, atol=1e-12)
+    out = np.empty(4)
+    for ti in t[:50]:
+        np.testing.assert_allclose(ours.at(float(ti), out), ref(ti), rtol=1e-12, atol=1e-12)
+        np.testing.assert_allclose(ours(ti), ref(ti), rtol=1e-12, atol=1e-12)
+
+
+def test_holds_end_values_outside_and_derivatives_vanish(curve):
+    ours, ref = curve
+    x0, x1 = ours.span
+    t = np.array([x0 - 3.0, x0, x1, x1 + 3.0])
+    np.testing.assert_allclose(ours(t), ref(np.array([x0, x0, x1, x1])), rtol=1e-12)
+    np.testing.assert_array_equal(ours(t[[0, 3]], 1), 0.0)
+    np.testing.assert_allclose(ours.at(x1 + 1.0), ref(x1), rtol=1e-12)
+
+
+def test_repeated_calls_of_different_sizes_and_shapes_reuse_no_stale_scratch(curve):
+    ours, ref = curve
+    rng = np.random.default_rng(2)
+    for n in (5, 1000, 5, 1, 37, 1000):
+        t = rng.uniform(*ours.span, n)
+        np.testing.assert_allclose(ours(t), ref(t), rtol=1e-12, atol=1e-12)
+    grid = rng.uniform(*ours.span, (3, 5))
+    assert ours(grid).shape == (3, 5, 4)
+    np.testing.assert_allclose(ours(grid).reshape(15, 4), ref(grid.ravel()), rtol=1e-12, atol=1e-12)
+    first = ours(t)
+    ours(t + 0.01)
+    np.testing.assert_allclose(first, ref(t), rtol=1e-12, atol=1e-12)   # results are never overwritten
+
+
+def test_concurrent_calls_do_not_share_scratch(curve):
+    ours, ref = curve
+    rng = np.random.default_rng(3)
+    ts = [rng.uniform(*ours.span, 2000) for _ in range(4)]
+    errors = []
+
+    def work(t):
+        for _ in range(20):
+            if not np.allclose(ours(t), ref(t), rtol=1e-12, atol=1e-12):
+                errors.append(t)
+
+    threads = [threading.Thread(target=work, args=(t,)) for t in ts]
+    for th in threads:
+        th.start()
+    for th in threads:
+        th.join()
+    assert not errors
+
+
+def test_cubic_hermite_equals_the_basis_matrix_form():
+    rng = np.random.default_rng(4)
+    x = np.cumsum(rng.uniform(0.2, 2.0, 6))
+    y, m = rng.normal(size=(6, 2)), rng.normal(size=(6, 2))
+    p = cubic_hermite(x, y, m)
+    for i in range(5):
+        h = x[i + 1] - x[i]
+        g = np.stack([y[i], y[i + 1], h * m[i], h * m[i + 1]])
+        for u in (0.0, 0.3, 0.8, 1.0):
+            expect = np.array([u ** 3, u ** 2, u, 1.0]) @ HERMITE_BASIS.T @ g
+            np.testing.assert_allclose(p.at(x[i] + u * h), expect, rtol=1e-12, atol=1e-12)
+
+
+def test_bad_breakpoints_are_rejected():
+    with pytest.raises(InterpolationError, match="strictly increasing"):
+        PPoly(np.zeros((2, 2, 1)), [0.0, 1.0, 1.0])
