@@ -13,6 +13,7 @@ applies: ``hold`` (the default: torque stays on, holding the last command) or ``
 
 from __future__ import annotations
 
+import gc
 import signal
 import threading
 import time
@@ -134,7 +135,12 @@ def run(backend: Backend, player: _Player, safety: _Safety, rate_hz: float, *,
             backend.write_goals(state.position)     # latch the current pose: enabling torque won't move
             backend.set_torque(True)
             player.start(state.position)
-            _loop(backend, player, safety, period, stats, telemetry, on_tick, flag, ui_interval)
+            gc.collect()
+            gc.freeze()     # collections during the loop then skip everything allocated before it
+            try:
+                _loop(backend, player, safety, period, stats, telemetry, on_tick, flag, ui_interval)
+            finally:
+                gc.unfreeze()
             stats.interrupted = flag.requested
             stats.aborted = flag.aborted
             if torque == "relax" and not flag.aborted:

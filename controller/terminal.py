@@ -20,15 +20,18 @@ from .runner import StopFlag
 from .stats import RunStats
 
 SPEED_STEP = 1.25
+SPEED_RANGE = (0.1, 10.0)
+"""The keys never set a speed outside this range."""
 KEY_HELP = "space: pause/resume   + / -: speed   q: stop"
 
 
 class _Player(Protocol):
-    phase: str
-    loop: int
+    phase: object          # an Enum whose value is the phase's name
+    loop: int              # 1-based
     time_in_animation: float
     duration: float
-    speed: float
+    speed: float           # the speed now (0 while paused)
+    target_speed: float    # the requested speed
 
     def toggle_pause(self) -> None: ...
     def set_speed(self, speed: float) -> None: ...
@@ -88,13 +91,14 @@ class Keys:
 
 def handle_keys(keys: str, player: _Player, flag: StopFlag) -> None:
     """Apply pressed keys: space toggles pause, +/= and - change the speed, q (or Q) requests a stop."""
+    lo, hi = SPEED_RANGE
     for key in keys:
         if key == " ":
             player.toggle_pause()
         elif key in "+=":
-            player.set_speed(player.speed * SPEED_STEP)
+            player.set_speed(min(hi, player.target_speed * SPEED_STEP))
         elif key in "-_":
-            player.set_speed(player.speed / SPEED_STEP)
+            player.set_speed(max(lo, player.target_speed / SPEED_STEP))
         elif key in "qQ":
             flag.request()
 
@@ -116,7 +120,11 @@ def make_display(player: _Player, title: str, loops: int, file: IO[str] | None =
 
 
 def _loops_text(player: _Player, loops: int) -> str:
-    return f"loop {player.loop + 1}/{loops}" if loops else f"loop {player.loop + 1}/∞"
+    return f"loop {player.loop}/{loops}" if loops else f"loop {player.loop}/∞"
+
+
+def _phase(player: _Player) -> str:
+    return str(getattr(player.phase, "value", player.phase))
 
 
 class RichDisplay:
@@ -147,7 +155,7 @@ class RichDisplay:
         return {"clock": f"{p.time_in_animation:6.2f} / {p.duration:.2f} s",
                 "loop": _loops_text(p, self._loops),
                 "late": 0 if stats is None else stats.late_ticks,
-                "speed": p.speed, "phase": p.phase}
+                "speed": p.target_speed, "phase": _phase(p)}
 
     def start(self) -> None:
         self._progress.start()
@@ -177,19 +185,19 @@ class PlainDisplay:
         self._title = title
         self._loops = loops
         self._file = file
-        self._loop = 0
+        self._loop = 1
 
     def start(self) -> None:
         p = self._player
         loops = f"{self._loops} loop(s)" if self._loops else "looping until stopped"
-        print(f"playing {self._title}: {p.duration:.2f} s, {loops}, speed {p.speed:g}", file=self._file,
+        print(f"playing {self._title}: {p.duration:.2f} s, {loops}, speed {p.target_speed:g}", file=self._file,
               flush=True)
 
     def update(self, stats: RunStats) -> None:
         if self._player.loop > self._loop:
-            self._loop = self._player.loop
             print(f"loop {self._loop} done at {stats.duration:.2f} s ({stats.late_ticks} late ticks)",
                   file=self._file, flush=True)
+            self._loop = self._player.loop
 
     def warn(self, message: str) -> None:
         print(message, file=sys.stderr, flush=True)

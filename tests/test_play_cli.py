@@ -1,0 +1,123 @@
+"""`servotween play` / `demo` end to end on the simulated arm: exit codes, telemetry, Ctrl-C, tracking."""
+
+from __future__ import annotations
+
+import csv
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from servotween.controller.animation import load_animation
+from servotween.controller.bundled import bundled_path
+from servotween.controller.compile import compile_animation
+from servotween.controller.cli import main
+
+CONFIGS = Path(__file__).resolve().parent.parent / "configs"
+ARM = str(bundled_path("robots/arm.yaml"))
+HEAD = str(bundled_path("robots/head.yaml"))
+DEMO = str(bundled_path("animations/demo.yaml"))
+
+TRACKING_LAG_S = 0.1
+TRACKING_OFFSET_DEG = 1.5
+"""README terms: playing the examples in lock-step on the bundled robots, every joint's measured position
+stays within ``0.1 s × its peak commanded speed + 1.5°`` of the command of the same telemetry row — the
+simulated XM430's lag (about 60 ms of motion: one tick plus the servo's time constant) plus gravity sag.
+At the arm's 180°/s velocity limit that is at most 12° (measured: 11.8°); the demo stays within 7.2°."""
+
+
+def read_telemetry(path):
+    with open(path, newline="") as f:
+        rows = list(csv.reader(f))
+    return rows[0], np.array(rows[1:], dtype=float)
+
+
+def test_demo_in_lock_step_writes_spec_telemetry(tmp_path, capsys):
+    out = tmp_path / "demo.csv"
+    assert main(["demo", "--fast", "--telemetry", str(out)]) == 0
+    header, rows = read_telemetry(out)
+    joints = ["base", "shoulder", "elbow", "wrist_pitch", "wrist_roll", "gripper"]
+    assert header == ["time", "late_ms"] + [f"{j}.{c}" for j in joints for c in ("cmd", "meas")]
+    assert rows.shape[0] >= 700                                  # 7 s at 100 Hz
+    np.testing.assert_allclose(np.diff(rows[:, 0]), 0.01, atol=1e-6)
+    motion = compile_animation(load_animation(DEMO))
+    authored = motion.pose(np.linspace(*motion.span, 2001))      # degrees, as the file says
+    # Interior extremes are commanded exactly as authored, in the config's degrees.
+    base, elbow = motion.joints.index("base"), motion.joints.index("elbow")
+    assert rows[:, header.index("base.cmd")].max() == pytest.approx(authored[:, base].max(), abs=0.1)
+    assert rows[:, header.index("elbow.cmd")].min() == pytest.approx(authored[:, elbow].min(), abs=0.1)
+    text = capsys.readouterr().out
+    assert "playing demo" in text and "ticks" in text
+
+
+@pytest.mark.parametrize("name", sorted(p.name for p in (CONFIGS / "animations").iterdir()
+                                        if p.suffix in (".yaml", ".json")))
+def test_examples_track_commands_in_lock_step(name, tmp_path):
+    robot = HEAD if name.startswith("head") else ARM
+    out = tmp_path / "t.csv"
+    assert main(["play", str(CONFIGS / "animations" / name), "--robot", robot, "--fast",
+                 "--telemetry", str(out)]) == 0
+    header, rows = read_telemetry(out)
+    cmd, meas = rows[:, 2::2], rows[:, 3::2]
+    peak_speed = np.abs(np.diff(cmd, axis=0) / np.diff(rows[:, :1], axis=0)).max(axis=0)   # deg/s
+    error = np.abs(cmd - meas).max(axis=0)
+    assert np.all(error <= TRACKING_LAG_S * peak_speed + TRACKING_OFFSET_DEG), (error, peak_speed)
+    assert error.max() <= 12.0
+
+
+def test_existing_telemetry_without_force_is_a_one_line_error(tmp_path, capsys):
+    out = tmp_path / "t.csv"
+    out.write_text("precious\n")
+    assert main(["demo", "--fast", "--telemetry", str(out)]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and str(out) in err and "--force" in err
+    assert out.read_text() == "precious\n"
+    assert main(["demo", "--fast", "--telemetry", str(out), "--force"]) == 0
+    assert out.read_text().startswith("time,late_ms,")
+
+
+def test_a_joint_the_robot_lacks_is_exit_2_naming_the_file(tmp_path, capsys):
+    anim = tmp_path / "tail.yaml"
+    anim.write_text("keyframes:\n  - t: 0\n    pose: {base: 0}\n  - t: 1\n    pose: {base: 10, tail: 5}\n")
+    assert main(["play", str(anim), "--fast"]) == 2
+    err = capsys.readouterr().err.strip()
+    assert err.startswith(f"servotween: {anim}:4:") and "'tail'" in err and "\n" not in err
+
+
+def test_dynamixel_backend_is_not_built_yet(tmp_path, capsys):
+    robot = tmp_path / "real.yaml"
+    robot.write_text(Path(ARM).read_text().replace("backend: sim", "backend: dynamixel"))
+    assert main(["play", DEMO, "--robot", str(robot)]) == 2
+    err = capsys.readouterr().err
+    assert "Dynamixel backend is not built yet" in err and str(robot) in err
+
+
+def test_sigint_stops_smoothly_exit_130_with_complete_telemetry(tmp_path):
+    out = tmp_path / "t.csv"
+    proc = subprocess.Popen([sys.executable, "-m", "servotween.controller.cli", "play", DEMO, "--loop", "0",
+                             "--telemetry", str(out)], stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+                            text=True)
+    try:
+        assert proc.stdout.readline().startswith("playing demo")    # printed when playback starts
+        time.sleep(1.5)                                             # mid-motion: the demo moves from 0 to 1.5 s
+        proc.send_signal(signal.SIGINT)
+        stdout, stderr = proc.communicate(timeout=30)
+    finally:
+        proc.kill()
+    assert proc.returncode == 130, stderr
+    assert "stopped" in stdout
+    lines = out.read_text().splitlines()
+    n_fields = len(lines[0].split(","))
+    assert all(len(line.split(",")) == n_fields for line in lines)
+    header, rows = read_telemetry(out)
+    t, cmd = rows[:, 0], rows[:, 2::2]
+    speed = np.abs(np.diff(cmd, axis=0)).max(axis=1) / np.diff(t)  # fastest joint, deg/s
+    assert speed.max() > 20                                         # it was moving
+    assert speed[-1] < 1.0                                          # and came to rest
+    peak = int(np.argmax(speed[t[1:] > 1.0]) + np.argmax(t[1:] > 1.0))
+    assert np.all(np.diff(speed[peak:]) <= 1e-6 + 0.02 * speed.max())   # decelerating after the stop began
