@@ -19,13 +19,16 @@ The law, per joint and tick (pure Python floats: faster than numpy on a handful 
    feasible target x stays 0 and the command is the target itself.
 3. The resulting velocity is limited to the acceleration window [v_{k-1} ± a·dt], to ±velocity, and to
    the braking envelope of both position limits (the same discrete law with the limit as the target),
-   so arriving at a limit needs no velocity step. The envelope wins over the acceleration window if
-   both cannot hold (only possible after a tick shorter than every earlier one, see below).
+   so arriving at a limit needs no velocity step (speed toward a limit at distance D after the move is at
+   most about sqrt(2·a·D), exactly: what braking tick by tick can still absorb).
 
-The braking envelope assumes future ticks are no shorter than the shortest ``dt`` seen so far; the
-guarantees above hold for any tick sequence with that property (a constant rate, late ticks). A tick
-shorter than all before it, taken while braking into a position limit, may exceed the acceleration bound
-(never the position or velocity bounds).
+Ticks of varying length. The braking envelope plans the ticks after this one with a step ``h``: ``min_dt``
+if given (pass the control period), else the shortest tick seen so far. Every guarantee holds for ticks
+no shorter than ``h`` (a late, longer tick included). A tick shorter than ``h`` — a deadline loop follows
+a late tick by a short one — keeps the position and velocity bounds; its velocity change stays within
+acceleration·h (what one tick of length h may change), which as an acceleration over the short tick can
+exceed the bound: it happens when such a tick comes while braking onto a position limit, where the
+envelope wins over the acceleration window.
 """
 
 from __future__ import annotations
@@ -102,13 +105,18 @@ class SafetyFilter:
         names: joint names for :class:`LimitEvent`; default ``"joint <i>"``.
         on_event: called with each new :class:`LimitEvent` as it is recorded (e.g. to print it with the
             current time and units).
+        min_dt: the tick length (s) the braking envelope plans future ticks with: the control period
+            (see the module docstring); default: the shortest tick seen so far.
 
     Attributes:
         events: the :class:`LimitEvent` log, at most one per joint and kind (kept across :meth:`reset`).
     """
 
     def __init__(self, limits: JointLimits, position: np.ndarray, names: Sequence[str] | None = None,
-                 on_event: Callable[[LimitEvent], None] | None = None):
+                 on_event: Callable[[LimitEvent], None] | None = None, min_dt: float | None = None):
+        if min_dt is not None and not (0 < min_dt < math.inf):
+            raise ValueError(f"min_dt must be a number of seconds > 0, got {min_dt!r}")
+        self._min_dt = min_dt
         n = limits.n_joints
         self.limits = limits
         self.names = tuple(names) if names is not None else tuple(f"joint {j}" for j in range(n))
@@ -137,7 +145,7 @@ class SafetyFilter:
         self._dlast = list(pl)         # last finite desired (held on NaN)
         self._d = list(pl)             # last target (clamped desired)
         self._vd = [0.0] * self._n     # last target velocity
-        self._h = math.inf             # shortest tick seen: the braking envelope's step
+        self._dt_seen = math.inf       # shortest tick seen
         # Effective position bounds: the limits, widened to include a start outside them.
         self._loe = [min(lo, x) for lo, x in zip(self._lo, pl)]
         self._upe = [max(up, x) for up, x in zip(self._up, pl)]
@@ -172,9 +180,9 @@ class SafetyFilter:
         """
         if not dt > 0 or dt == math.inf:
             raise ValueError(f"tick length must be finite and > 0, got {dt}")
-        if dt < self._h:
-            self._h = dt
-        h = self._h
+        if dt < self._dt_seen:
+            self._dt_seen = dt
+        h = self._min_dt if self._min_dt is not None else self._dt_seen
         inv_dt = 1.0 / dt
         dl = desired.tolist()
         P, V, D, VD, DL = self._p, self._v, self._d, self._vd, self._dlast

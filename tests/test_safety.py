@@ -80,6 +80,34 @@ def test_guarantees_hold_with_late_ticks(runs, factors):
     check_guarantees(LIMITS, start, run(filt, desired, dts), dts)
 
 
+@settings(max_examples=80, deadline=None)
+@given(runs=st.lists(_run, min_size=1, max_size=6), seed=st.integers(0, 2 ** 32 - 1),
+       pinned=st.booleans())
+def test_short_ticks_after_late_ones_keep_the_bounds(runs, seed, pinned):
+    """A deadline loop: ticks woken late (jitter; 10 % by up to 95 % of a period) are followed by short
+    ones. Position and velocity bounds hold; a tick's velocity change stays within a·max(dt, h)."""
+    desired = _expand(runs)
+    rng = np.random.default_rng(seed)
+    T = 0.01
+    k = np.arange(1, len(desired) + 1)
+    late = np.abs(rng.normal(0, 0.02 * T, k.size)) + np.where(rng.random(k.size) < 0.1,
+                                                                rng.uniform(0, 0.95 * T, k.size), 0)
+    dts = np.diff(np.r_[0.0, k * T + late])
+    start = np.array([0.2, 0.0, 0.05])
+    filt = SafetyFilter(LIMITS, start, min_dt=T if pinned else None)
+    cmds = run(filt, desired, dts.tolist())
+    h = np.minimum.accumulate(dts) if not pinned else np.full(dts.size, T)
+    h_before = np.r_[h[0], h[:-1]]
+    c = np.vstack([start, cmds])
+    v = np.diff(c, axis=0) / dts[:, None]
+    dv = np.abs(np.diff(np.vstack([np.zeros(3), v]), axis=0))
+    eps = 1e-12 * (1 + np.abs(c).max()) / dts[:, None]
+    assert np.all(cmds >= LIMITS.lower - 1e-12) and np.all(cmds <= LIMITS.upper + 1e-12)
+    assert np.all(np.abs(v) <= LIMITS.velocity * (1 + REL) + eps)
+    allowed = LIMITS.acceleration * np.maximum(dts, h_before)[:, None]
+    assert np.all(dv <= allowed * (1 + REL) + 2 * eps)
+
+
 def test_start_outside_the_limits_is_brought_inside_smoothly():
     start = np.array([2.0, 0.0, 0.1])
     filt = SafetyFilter(LIMITS, start)
