@@ -1,6 +1,6 @@
 """Slow-in / slow-out: re-shape the segments next to eased keys so they arrive at / leave the key at rest.
 
-:func:`ease` takes any built track (a PPoly whose breakpoints include the key times) and per-key flags
+:func:`apply_ease` takes any built track (a PPoly whose breakpoints include the key times) and per-key flags
 ``arrive`` (the motion arrives at key k with zero velocity: SPEC ``in``) and ``leave`` (it leaves key k
 with zero velocity: ``out``). The segment from key i to key i + 1 is start-eased if ``leave[i]`` and
 end-eased if ``arrive[i + 1]``; with u = (t − t_i)/h, Δ = p_{i+1} − p_i and E the curve's in-out easing
@@ -88,7 +88,8 @@ def ease_curve(name: str, u) -> np.ndarray:
     return out
 
 
-def ease(track: PPoly, arrive, leave, curve: str | Sequence[str] = DEFAULT_CURVE, *, times=None) -> PPoly:
+def apply_ease(track: PPoly, arrive, leave, curve: str | Sequence[str | None] = DEFAULT_CURVE, *,
+               times=None) -> PPoly:
     """Slow-in/slow-out at flagged keys of a built track.
 
     Args:
@@ -96,7 +97,8 @@ def ease(track: PPoly, arrive, leave, curve: str | Sequence[str] = DEFAULT_CURVE
             between consecutive keys (every constructor of this package builds one).
         arrive: bool, shape (n,): arrive at key k with zero velocity (``in``).
         leave: bool, shape (n,): leave key k with zero velocity (``out``); ``in_out`` sets both.
-        curve: ``sine``, ``quad``, ``cubic``, ``quint`` or ``min_jerk``, one name or one per key.
+        curve: ``sine``, ``quad``, ``cubic``, ``quint`` or ``min_jerk``, one name or one per key (None: the
+            default, ``min_jerk``).
         times: key times (s), shape (n,); default the track's breakpoints. A one-key track is returned
             unchanged (it has no segment to ease).
 
@@ -108,7 +110,7 @@ def ease(track: PPoly, arrive, leave, curve: str | Sequence[str] = DEFAULT_CURVE
     n = keys.size
     arrive = _flags(arrive, n, "arrive")
     leave = _flags(leave, n, "leave")
-    names = [curve] * n if isinstance(curve, str) else list(curve)
+    names = [curve] * n if isinstance(curve, str) else [DEFAULT_CURVE if c is None else c for c in curve]
     if len(names) != n:
         raise InterpolationError(f"ease curve must be one name or {n} names, got {len(names)}")
     for name in names:

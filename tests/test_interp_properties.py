@@ -8,7 +8,7 @@ import numpy as np
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from servotween.interp.easing import CURVES, ease
+from servotween.interp.easing import CURVES, apply_ease
 from servotween.interp.methods import METHODS, build
 from servotween.interp.polynomial import RungeWarning
 from servotween.interp.ppoly import stack
@@ -95,9 +95,9 @@ def test_eased_keys_are_at_rest_on_the_eased_side(tr, name, data):
     n = x.size
     arrive = np.array(data.draw(st.lists(st.booleans(), min_size=n, max_size=n)))
     leave = np.array(data.draw(st.lists(st.booleans(), min_size=n, max_size=n)))
-    curves = data.draw(st.lists(st.sampled_from(list(CURVES)), min_size=n, max_size=n))
+    curves = data.draw(st.lists(st.sampled_from([*CURVES, None]), min_size=n, max_size=n))
     track = build(name, x, y)
-    p = ease(track, arrive, leave, curves, times=x)
+    p = apply_ease(track, arrive, leave, curves, times=x)
     scale = 1 + np.abs(y).max() / np.diff(x).min()
     np.testing.assert_allclose(p(x), y, atol=1e-9 * (1 + np.abs(y).max()))
     v = p.derivative()
