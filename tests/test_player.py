@@ -146,6 +146,7 @@ def test_pause_holds_and_resume_continues_where_it_paused():
     assert p.phase is Phase.PAUSED
     play(p, [DT] * 40)
     assert p.speed == 0.0 and p.target_speed == 1.0
+    assert p.time_in_animation == pytest.approx(50 * DT + 0.1, abs=1e-9)  # the 0.2 s ramp: half of it
     held = p.step(DT).copy()
     tau = p.time_in_animation
     out = play(p, [DT] * 30)
