@@ -55,8 +55,8 @@ class LimitEvent:
         joint: joint index (robot order).
         name: the joint's name (``names`` given to the filter, else ``"joint <i>"``).
         kind: ``"position"`` (desired beyond lower/upper), ``"velocity"`` (the desired's own finite
-            difference beyond the velocity limit), ``"acceleration"`` (its second difference beyond the
-            acceleration limit) or ``"nan"`` (a non-finite desired value; the last finite one is held).
+            difference beyond the velocity limit), ``"acceleration"`` (its second difference, over the
+            mean of the two ticks so uneven ticks raise no false alarm, beyond the acceleration limit) or ``"nan"`` (a non-finite desired value; the last finite one is held).
         value: the offending desired value, SI (position, velocity or acceleration; NaN for ``"nan"``).
         limit: the limit it broke, signed (e.g. ``-velocity`` for a too fast move downwards), SI.
         tick: index of the :meth:`SafetyFilter.apply` call, 0-based since construction.
@@ -146,6 +146,7 @@ class SafetyFilter:
         self._d = list(pl)             # last target (clamped desired)
         self._vd = [0.0] * self._n     # last target velocity
         self._dt_seen = math.inf       # shortest tick seen
+        self._dt_prev = 0.0            # previous tick length (0: none yet)
         # Effective position bounds: the limits, widened to include a start outside them.
         self._loe = [min(lo, x) for lo, x in zip(self._lo, pl)]
         self._upe = [max(up, x) for up, x in zip(self._up, pl)]
@@ -184,6 +185,8 @@ class SafetyFilter:
             self._dt_seen = dt
         h = self._min_dt if self._min_dt is not None else self._dt_seen
         inv_dt = 1.0 / dt
+        inv_mid = 2.0 / (dt + (self._dt_prev or dt))  # second differences of the desired, for events
+        self._dt_prev = dt
         dl = desired.tolist()
         P, V, D, VD, DL = self._p, self._v, self._d, self._vd, self._dlast
         LO, UP, LOE, UPE, VMAX, AMAX = self._lo, self._up, self._loe, self._upe, self._vmax, self._amax
@@ -202,7 +205,7 @@ class SafetyFilter:
                 self._report(j, "position", d, lo)
                 d = lo
             vd = (d - D[j]) * inv_dt
-            ad = (vd - VD[j]) * inv_dt
+            ad = (vd - VD[j]) * inv_mid
             if abs(vd) > vmax * (1 + _TOL):
                 self._report(j, "velocity", vd, math.copysign(vmax, vd))
             if abs(ad) > amax * (1 + _TOL):

@@ -266,3 +266,15 @@ def test_joint_limits_validate_and_are_read_only():
         args = dict(lower=[-1.0], upper=[1.0], velocity=[1.0], acceleration=[1.0]) | bad
         with pytest.raises(ValueError, match="limit|joints"):
             JointLimits.build(**args)
+
+
+def test_uneven_ticks_on_a_smooth_curve_raise_no_event():
+    """A late tick then a short one: the desired's second difference uses the mean tick, no false alarm."""
+    lim = JointLimits.build([-1.0], [1.0], [2.0], [10.0])
+    dts = [0.01] + [0.019, 0.001] * 100
+    t = np.cumsum(dts)
+    desired = (0.25 * (1 - np.cos(4.0 * t)))[:, None]  # acceleration ≤ 4 of 10
+    filt = SafetyFilter(lim, np.zeros(1))
+    cmds = run(filt, desired, dts)
+    assert filt.events == []
+    assert np.max(np.abs(cmds - desired)) < 1e-3
