@@ -1,13 +1,22 @@
-"""`servotween check`: validate an animation file (and, with --robot, its limits on that robot)."""
+"""`servotween check`: validate an animation file and, with --robot, its feasibility on that robot.
+
+Exit 0 when the file is valid (and, with a robot, within every limit), 1 when a limit is exceeded,
+2 for bad input. Limits: the robot config's position, velocity and acceleration limits (defaults and the
+model's range as for `play`), and for a simulated robot the actuators' torque, by inverse dynamics.
+"""
 
 from __future__ import annotations
 
 import argparse
+import math
 import sys
 
 from .animation import load_animation
 from .compile import compile_animation
-from .errors import EXIT_OK
+from .config import load_robot_config
+from .errors import EXIT_OK, EXIT_VIOLATIONS
+from .feasibility import Violation, limit_violations, torque_violations
+from .robot import check_joints, joint_limits, make_backend, unit_scale
 
 
 def run(args: argparse.Namespace) -> int:
@@ -15,6 +24,49 @@ def run(args: argparse.Namespace) -> int:
     motion = compile_animation(anim)
     for w in motion.warnings:
         print(f"servotween: warning: {w}", file=sys.stderr)
-    print(f"{args.animation}: ok: {len(motion.joints)} joints, {motion.duration:.3f} s, "
-          f"{len(anim.keyframes)} keyframes, {len(anim.rotations)} rotation channels")
-    return EXIT_OK
+    summary = (f"{len(motion.joints)} joints, {motion.duration:.3f} s, {len(anim.keyframes)} keyframes, "
+               f"{len(anim.rotations)} rotation channels")
+    if not args.robot:
+        print(f"{args.animation}: ok: {summary}")
+        return EXIT_OK
+
+    config = load_robot_config(args.robot)
+    check_joints(anim, config)
+    backend = make_backend(config)
+    specs = list(backend.joints)
+    names = [s.name for s in specs]
+    scale = unit_scale(anim.units, specs)
+    limits = joint_limits(config, specs)
+    found = limit_violations(motion, names, scale, limits)
+    torque = "not checked (no model of the robot's dynamics)"
+    if hasattr(backend, "required_effort"):
+        hold = backend.read_state().position
+        found += torque_violations(motion, names, scale, hold, backend.required_effort, backend.effort_limits())
+        torque = "checked by inverse dynamics"
+    to_units = {s.name: 1.0 / _si_per_unit(config.units, s.kind) for s in specs}
+    unit = {s.name: (config.units if s.kind == "hinge" else "m") for s in specs}
+    for v in found:
+        print(f"{args.animation}: {_describe(v, to_units[v.joint], unit[v.joint])}")
+    verdict = f"{len(found)} limit violation{'s' if len(found) != 1 else ''}" if found else "ok"
+    print(f"{args.animation}: {verdict} on {config.name} ({summary}; torque {torque})")
+    return EXIT_VIOLATIONS if found else EXIT_OK
+
+
+def _si_per_unit(units: str, kind: str) -> float:
+    return math.pi / 180 if units == "deg" and kind == "hinge" else 1.0
+
+
+def _describe(v: Violation, to_units: float, unit: str) -> str:
+    """One line, in the config's units: what exceeds which limit, where."""
+    suffix = {"position": unit, "velocity": f"{unit}/s", "acceleration": f"{unit}/s²",
+              "torque": "N·m" if unit != "m" else "N"}[v.quantity]
+    k = 1.0 if v.quantity == "torque" else to_units
+    if v.jump is not None:
+        what = {"velocity": "position", "acceleration": "velocity"}[v.quantity]
+        per = {"velocity": unit, "acceleration": f"{unit}/s"}[v.quantity]
+        return (f"joint {v.joint!r}: {what} jumps by {v.jump * k:.4g} {per} at t = {v.time:.3f} s "
+                f"(infinite {v.quantity}; playback will limit it)")
+    side = "max" if v.value > v.limit else "min"
+    return (f"joint {v.joint!r}: {v.quantity} reaches {v.value * k:.4g} {suffix} at t = {v.time:.3f} s, "
+            f"beyond {side} {v.limit * k:.4g} {suffix}")
+

@@ -69,21 +69,35 @@ def _build(anim: Animation, tr: Track, spec: MethodSpec, notes: list[str]) -> PP
 def _compile_track(anim: Animation, tr: Track, notes: list[str]) -> PPoly:
     base = _build(anim, tr, tr.method, notes)
     if len(tr.times) >= 2 and any(s != tr.method for s in tr.segments):
-        built = {tr.method: base}
-        for s in set(tr.segments) - {tr.method}:
-            built[s] = _build(anim, tr, s, notes)
-        k = max(p.degree for p in built.values())
-        c = np.zeros((k + 1, len(tr.segments), 1))
-        for i, s in enumerate(tr.segments):
-            src = built[s].c[:, i, :]
-            c[k + 1 - src.shape[0]:, i, :] = src
-        base = PPoly(c, base.x)
+        base = _mix(tr, {s: (base if s == tr.method else _build(anim, tr, s, notes))
+                         for s in set(tr.segments) | {tr.method}})
     if any(e is not None for e in tr.eases) and len(tr.times) >= 2:
         arrive = np.array([e is not None and e.type in ("in", "in_out") for e in tr.eases])
         leave = np.array([e is not None and e.type in ("out", "in_out") for e in tr.eases])
         curves = [e.curve if e is not None else None for e in tr.eases]
-        base = apply_ease(base, arrive, leave, curves)
+        base = apply_ease(base, arrive, leave, curves, times=np.asarray(tr.times))
     return base
+
+
+def _mix(tr: Track, built: dict[MethodSpec, PPoly]) -> PPoly:
+    """Segment i (key i to key i + 1) from the curve of ``tr.segments[i]``.
+
+    Every constructor puts one piece between consecutive keys; a step track also ends with a one-ulp
+    piece that holds the last key's value, which the mixed track keeps when its last segment is a step.
+    """
+    n = len(tr.times)
+    k = max(p.degree for p in built.values())
+    c = np.zeros((k + 1, n - 1, 1))
+    for i, spec in enumerate(tr.segments):
+        src = built[spec].c[:, i, :]
+        c[k + 1 - src.shape[0]:, i, :] = src
+    x = np.asarray(tr.times, dtype=float)
+    last = built[tr.segments[-1]]
+    if last.n_segments == n:  # the step's hold piece
+        c = np.concatenate([c, np.zeros((k + 1, 1, 1))], axis=1)
+        c[k, -1, 0] = tr.values[-1]
+        x = np.append(x, last.x[-1])
+    return PPoly(c, x)
 
 
 def _compile_rotation(anim: Animation, r: Rotation) -> RotationDrive:

@@ -72,16 +72,35 @@ def limit_violations(motion: Motion, joints: Sequence[str], scale: np.ndarray,
                 v = _exceeds(name, quantity, e.min[0], e.t_min[0], e.max[0], e.t_max[0], lo, hi)
                 if v is not None:
                     out.append(v)
-    if motion.rotations:
-        t = _sample_times(motion.span)
+    for drive in motion.rotations:
+        out.extend(_rotation_violations(motion, drive, index, scale, limits))
+    return out
+
+
+def _rotation_violations(motion, drive, index, scale, limits) -> list[Violation]:
+    """A rotation channel's joints, sampled; slerp's corners at keys are reported as velocity jumps."""
+    keys = drive.curve.x
+    eps = 1e-6
+    before = drive.angles(keys - eps)
+    at = drive.angles(keys)
+    after = drive.angles(keys + eps)
+    jumps = (after - at) / eps - (at - before) / eps          # (k, 3), rad/s
+    t = _sample_times(motion.span, avoid=keys)
+    out = []
+    for c, col in enumerate(drive.columns):
+        name = motion.joints[col]
+        r = index[name]
+        bounds = _bounds(limits, r)
+        k = int(np.argmax(np.abs(jumps[:, c])))
+        jump = float(jumps[k, c]) * scale[r] * motion.angle_scale   # radians -> file units -> SI
+        jumped = abs(jump) > 1e-3 * limits.velocity[r]
         for nu, quantity in enumerate(QUANTITIES[:3]):
-            values = motion.pose(t, nu)
-            for drive in motion.rotations:
-                for col in drive.columns:
-                    name = motion.joints[col]
-                    r = index[name]
-                    lo, hi = _bounds(limits, r)[quantity]
-                    out.extend(_sampled(name, quantity, t, values[:, col] * scale[r], lo, hi))
+            if quantity == "acceleration" and jumped:
+                out.append(Violation(name, quantity, float(np.copysign(np.inf, jump)), float("nan"),
+                                     float(keys[k]), jump=jump))
+                continue
+            values = motion.pose(t, nu)[:, col] * scale[r]
+            out.extend(_sampled(name, quantity, t, values, *bounds[quantity]))
     return out
 
 
@@ -95,7 +114,7 @@ def torque_violations(motion: Motion, joints: Sequence[str], scale: np.ndarray, 
             dynamics).
         effort_limit: shape (n,), the largest |effort| per joint (inf for none).
     """
-    t = _sample_times(motion.span)
+    t = _sample_times(motion.span, avoid=motion.key_times)
     index = {name: i for i, name in enumerate(joints)}
     cols = np.array([index[j] for j in motion.joints], dtype=int)
     q = np.tile(np.asarray(hold, dtype=float), (t.size, 1))
@@ -148,6 +167,12 @@ def _sampled(name, quantity, t, values, lo, hi) -> list[Violation]:
     return [] if v is None else [v]
 
 
-def _sample_times(span: tuple[float, float]) -> np.ndarray:
+def _sample_times(span: tuple[float, float], avoid=()) -> np.ndarray:
+    """Every SAMPLE_DT over the span, less the samples within 1 ms of a time in ``avoid`` (keys, where a
+    rotation channel's velocity may have a corner that samples of derivatives would blow up)."""
     n = max(2, int(np.ceil((span[1] - span[0]) / SAMPLE_DT)) + 1)
-    return np.linspace(span[0], span[1], n)
+    t = np.linspace(span[0], span[1], n)
+    avoid = np.asarray(avoid, dtype=float)
+    if avoid.size:
+        t = t[np.min(np.abs(t[:, None] - avoid[None, :]), axis=1) > 1e-3]
+    return t

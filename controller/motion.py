@@ -80,7 +80,8 @@ class Motion:
         tracks: one PPoly whose channels are the keyed joints.
         track_columns: for each channel of ``tracks``, its index in ``joints``.
         rotations: orientation channels and the joints they drive.
-        key_times: every key time of the file, sorted (for plots and reports).
+        key_times: every key time of the file; the motion spans the first to the last (a curve's own
+            span may end a rounding step later, e.g. a step track's hold piece).
     """
 
     def __init__(self, joints: Sequence[str], units: str, tracks: PPoly | None,
@@ -92,12 +93,16 @@ class Motion:
         self.tracks = tracks
         self.track_columns = np.asarray(track_columns, dtype=int)
         self.rotations = tuple(rotations)
-        spans = ([tracks.span] if tracks is not None else []) + [r.curve.span for r in self.rotations]
-        if not spans:
-            raise ValueError("a motion needs at least one track or rotation channel")
-        self.span = (min(s[0] for s in spans), max(s[1] for s in spans))
         self.key_times = np.asarray(sorted(set(key_times)), dtype=float)
-        self._angle_scale = 1.0 if units == "rad" else 1.0 / DEG  # radians → file units
+        if self.key_times.size:
+            self.span = (float(self.key_times[0]), float(self.key_times[-1]))
+        else:
+            spans = ([tracks.span] if tracks is not None else []) + [r.curve.span for r in self.rotations]
+            if not spans:
+                raise ValueError("a motion needs at least one track or rotation channel")
+            self.span = (min(s[0] for s in spans), max(s[1] for s in spans))
+        self.angle_scale = 1.0 if units == "rad" else 1.0 / DEG
+        """Factor from radians (rotation channels) to the file's units."""
         self.warnings: list[str] = []  # one-line notes from compilation (file:line: message)
 
     @property
@@ -119,7 +124,7 @@ class Motion:
         if self.tracks is not None:
             out[:, self.track_columns] = self.tracks(tt, nu)
         for r in self.rotations:
-            out[:, list(r.columns)] = self._rotation(r, tt, nu) * self._angle_scale
+            out[:, list(r.columns)] = self._rotation(r, tt, nu) * self.angle_scale
         return out[0] if np.ndim(t) == 0 else out
 
     def velocity(self, t) -> np.ndarray:
@@ -173,7 +178,7 @@ class BoundMotion:
             self._track_cols = cols
         else:
             self._tracks = None
-        self._rot = [(r, columns[list(r.columns)], scale[columns[list(r.columns)]] * motion._angle_scale)
+        self._rot = [(r, columns[list(r.columns)], scale[columns[list(r.columns)]] * motion.angle_scale)
                      for r in motion.rotations]
 
     @property

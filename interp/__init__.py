@@ -4,8 +4,16 @@ Every method is a constructor that computes coefficients of one representation, 
 (breakpoints + per-segment polynomial coefficients for D channels). No file formats, units or robots.
 """
 
+from .basic import constant, linear, step
+from .cubic_spline import BOUNDARIES, cubic_spline
+from .easing import CURVES as EASE_CURVES
+from .easing import apply_ease, ease_curve
 from .errors import InterpolationError
 from .hermite import HERMITE_BASIS, cubic_hermite, quintic_hermite
+from .methods import METHODS, Method, build, get_method
+from .polynomial import RungeWarning, polynomial
+from .tangents import (cardinal, catmull_rom, catmull_rom_slopes, hermite_track, kochanek_bartels,
+                       kochanek_bartels_slopes, pchip, pchip_slopes)
 from .euler import euler_alternate, euler_axes, euler_from_quat, euler_rates, quat_from_euler, unwrap
 from .ppoly import Extrema, PPoly, stack
 from .quaternion import (quat_angle, quat_conjugate, quat_exp, quat_from_matrix, quat_from_rotvec,
@@ -14,13 +22,16 @@ from .quaternion import (quat_angle, quat_conjugate, quat_exp, quat_from_matrix,
 from .rotation_curve import RotationCurve
 
 __all__ = [
-    "InterpolationError",
-    "PPoly",
-    "Extrema",
-    "stack",
-    "HERMITE_BASIS",
-    "cubic_hermite",
-    "quintic_hermite",
+    # the representation
+    "PPoly", "Extrema", "stack", "InterpolationError",
+    # methods by name (SPEC.md), and each constructor
+    "METHODS", "Method", "build", "get_method",
+    "constant", "step", "linear", "polynomial", "RungeWarning", "cubic_spline", "BOUNDARIES",
+    "HERMITE_BASIS", "cubic_hermite", "quintic_hermite", "hermite_track",
+    "catmull_rom", "cardinal", "kochanek_bartels", "pchip",
+    "catmull_rom_slopes", "kochanek_bartels_slopes", "pchip_slopes",
+    # slow-in / slow-out
+    "apply_ease", "ease_curve", "EASE_CURVES",
     # rotations: unit quaternions, scalar first (w, x, y, z); Euler sequences in scipy's convention
     "RotationCurve",
     "slerp",
