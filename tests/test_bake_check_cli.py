@@ -1,0 +1,132 @@
+"""`servotween bake` and `servotween check` through the CLI: output format, exit codes, one-line errors."""
+
+from __future__ import annotations
+
+import csv
+import io
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from servotween.controller.bake import sample_times
+from servotween.controller.cli import main
+
+ROOT = Path(__file__).parents[1]
+ANIMATIONS = ROOT / "configs" / "animations"
+ARM = ROOT / "configs" / "robots" / "arm.yaml"
+
+
+def run(capsys, *argv) -> tuple[int, str, str]:
+    code = main([str(a) for a in argv])
+    out, err = capsys.readouterr()
+    return code, out, err
+
+
+def one_line_error(err: str, *fragments: str) -> None:
+    lines = err.strip().splitlines()
+    assert len(lines) == 1, err
+    assert "Traceback" not in err
+    for f in fragments:
+        assert f in lines[0]
+
+
+def test_bake_header_units_and_inclusive_end(capsys, tmp_path):
+    out_file = tmp_path / "pick.csv"
+    code, _, _ = run(capsys, "bake", ANIMATIONS / "pick.json", "--rate", 50, "-o", out_file)
+    assert code == 0
+    rows = list(csv.reader(out_file.open()))
+    assert rows[0] == ["time", "base", "shoulder", "elbow", "gripper"]
+    data = np.array(rows[1:], dtype=float)
+    assert data[0, 0] == 0.0 and data[-1, 0] == 4.0 and len(data) == 201
+    np.testing.assert_allclose(np.diff(data[:, 0]), 0.02, atol=1e-9)
+    np.testing.assert_allclose(data[50, 1:], [0.5, 0.6, -0.9, 0.8], atol=1e-9)  # the key at 1.0 s, in rad
+
+
+def test_bake_to_stdout_matches_the_motion(capsys):
+    code, out, _ = run(capsys, "bake", ANIMATIONS / "demo.yaml", "--rate", 10)
+    assert code == 0
+    rows = list(csv.reader(io.StringIO(out)))
+    assert rows[0][0] == "time" and len(rows) == 1 + 71
+    assert [float(x) for x in rows[16][1:5]] == pytest.approx([40, 30, -60, 30], abs=1e-6)  # key at 1.5 s
+
+
+def test_sample_times_end_on_the_last_key():
+    t = sample_times((0.0, 1.0), 3.0)
+    np.testing.assert_allclose(t, [0, 1 / 3, 2 / 3, 1.0])
+    t = sample_times((0.5, 1.25), 2.0)     # 0.75 s is not a whole number of periods: the end is added
+    np.testing.assert_allclose(t, [0.5, 1.0, 1.25])
+
+
+def test_bake_never_overwrites_without_force(capsys, tmp_path):
+    out_file = tmp_path / "x.csv"
+    out_file.write_text("keep me")
+    code, _, err = run(capsys, "bake", ANIMATIONS / "demo.yaml", "-o", out_file)
+    assert code == 2
+    one_line_error(err, str(out_file), "--force")
+    assert out_file.read_text() == "keep me"
+    code, _, _ = run(capsys, "bake", ANIMATIONS / "demo.yaml", "-o", out_file, "--force")
+    assert code == 0 and out_file.read_text().startswith("time,")
+
+
+@pytest.mark.parametrize("path", sorted(ANIMATIONS.iterdir()), ids=lambda p: p.name)
+def test_check_accepts_every_example(capsys, path):
+    code, out, _ = run(capsys, "check", path)
+    assert code == 0 and ": ok:" in out
+
+
+def test_check_bad_file_is_one_line_with_file_and_line(capsys, tmp_path):
+    bad = tmp_path / "bad.yaml"
+    bad.write_text("keyframes:\n  - t: 0\n    pose: {a: 1}\n  - t: zero\n    pose: {a: 2}\n")
+    code, _, err = run(capsys, "check", bad)
+    assert code == 2
+    one_line_error(err, f"{bad}:4:", "keyframes[1].t")
+
+
+def test_check_on_robot_reports_violations_with_exit_1(capsys):
+    code, out, _ = run(capsys, "check", ANIMATIONS / "step_linear.yaml", "--robot", ARM)
+    assert code == 1
+    assert "joint 'gripper': position jumps by 45 deg at t = 1.000 s" in out
+
+
+def test_check_on_robot_passes_a_feasible_animation(capsys):
+    code, out, _ = run(capsys, "check", ANIMATIONS / "demo.yaml", "--robot", ARM)
+    assert code == 0 and "ok on arm" in out
+
+
+def test_check_finds_position_velocity_and_torque_limits(capsys, tmp_path):
+    anim = tmp_path / "fast.yaml"
+    anim.write_text("""
+interpolation: {method: cubic_spline, boundary: natural}
+keyframes:
+  - {t: 0, pose: {shoulder: 0}}
+  - {t: 0.3, pose: {shoulder: 100}}
+  - {t: 0.6, pose: {shoulder: 0}}
+""")
+    code, out, _ = run(capsys, "check", anim, "--robot", ARM)
+    assert code == 1
+    assert "joint 'shoulder': position reaches" in out and "beyond max 95 deg" in out
+    assert "joint 'shoulder': velocity reaches" in out
+    assert "joint 'shoulder': torque reaches" in out
+
+
+def test_check_joint_missing_from_robot_is_bad_input(capsys, tmp_path):
+    anim = tmp_path / "tail.yaml"
+    anim.write_text("keyframes:\n  - t: 0\n    pose: {tail: 1}\n")
+    code, _, err = run(capsys, "check", anim, "--robot", ARM)
+    assert code == 2
+    one_line_error(err, f"{anim}:2", "'tail'")   # the key that first sets it
+
+
+def test_bad_arguments_exit_2_without_traceback(capsys):
+    code, _, err = run(capsys, "bake", ANIMATIONS / "demo.yaml", "--rate", "-5")
+    assert code == 2
+    one_line_error(err, "--rate")
+
+
+def test_console_script_runs_as_a_module(tmp_path):
+    proc = subprocess.run([sys.executable, "-m", "servotween.controller.cli", "check",
+                           str(ANIMATIONS / "pchip.yaml")], capture_output=True, text=True, timeout=120)
+    assert proc.returncode == 0, proc.stderr

@@ -1,0 +1,163 @@
+"""Animation files compiled to a Motion: keys, overrides, eases, step mixing, rotations, holds."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+from scipy.interpolate import PchipInterpolator
+from scipy.spatial.transform import Rotation
+
+from servotween.controller.animation import load_animation
+from servotween.controller.compile import compile_animation
+from servotween.controller.errors import UserError
+
+ANIMATIONS = Path(__file__).parents[1] / "configs" / "animations"
+DATA = Path(__file__).parent / "data"
+
+
+def motion_of(tmp_path, text: str, name: str = "a.yaml"):
+    path = tmp_path / name
+    path.write_text(text)
+    return compile_animation(load_animation(path))
+
+
+@pytest.mark.parametrize("path", sorted(ANIMATIONS.iterdir()), ids=lambda p: p.name)
+def test_examples_pass_through_their_keys(path):
+    anim = load_animation(path)
+    motion = compile_animation(anim)
+    for key in anim.keyframes:
+        pose = motion.pose(key.t)
+        for joint, value in key.pose.items():
+            assert pose[motion.joints.index(joint)] == pytest.approx(value, abs=1e-9)
+    assert np.all(np.isfinite(motion.pose(np.linspace(*motion.span, 501))))
+
+
+def test_spec_example(tmp_path):
+    motion = compile_animation(load_animation(DATA / "spec_wave.yaml"))
+    base = motion.joints.index("base")
+    # pchip over base's keys (0, 1.5, 3) with the eased key at rest on both sides
+    assert motion.velocity(1.5)[base] == pytest.approx(0, abs=1e-12)
+    assert motion.velocity(1.5 - 1e-9)[base] == pytest.approx(0, abs=1e-6)
+    # holds before the first key and after the last one
+    assert motion.pose(-1.0)[base] == 0 and motion.pose(10.0)[base] == pytest.approx(0, abs=1e-9)
+    assert motion.velocity(10.0)[base] == 0
+    # the unkeyed joints of the joints list are noted, not animated
+    assert "gripper" not in motion.joints
+    assert any("'gripper' is listed but never keyed" in w for w in motion.warnings)
+
+
+def test_tracks_match_scipy_pchip_on_their_own_keys(tmp_path):
+    motion = motion_of(tmp_path, """
+keyframes:
+  - {t: 0, pose: {a: 0, b: 5}}
+  - {t: 0.7, pose: {a: 10}}
+  - {t: 1.1, pose: {b: -3}}
+  - {t: 2.5, pose: {a: 4, b: 8}}
+  - {t: 3.0, pose: {a: -2}}
+""")
+    t = np.linspace(0, 3, 301)
+    a = PchipInterpolator([0, 0.7, 2.5, 3.0], [0, 10, 4, -2])(t)
+    b = PchipInterpolator([0, 1.1, 2.5], [5, -3, 8])(np.minimum(t, 2.5))
+    np.testing.assert_allclose(motion.pose(t), np.column_stack([a, b]), atol=1e-12)
+
+
+def test_key_override_replaces_one_segment(tmp_path):
+    motion = motion_of(tmp_path, """
+interpolation: catmull_rom
+keyframes:
+  - {t: 0, pose: {a: 0}}
+  - {t: 1, pose: {a: 10}, interpolation: linear}
+  - {t: 3, pose: {a: 0}}
+  - {t: 4, pose: {a: 5}}
+""")
+    v = motion.velocity(np.linspace(1.01, 2.99, 50))[:, 0]
+    np.testing.assert_allclose(v, -5.0)                      # linear from (1, 10) to (3, 0)
+    assert motion.velocity(0.5)[0] != pytest.approx(10.0)    # the first segment stays Catmull-Rom
+
+
+def test_step_mixed_with_linear_holds_each_key(tmp_path):
+    motion = compile_animation(load_animation(ANIMATIONS / "step_linear.yaml"))
+    g = motion.joints.index("gripper")
+    assert motion.pose(0.999)[g] == 0
+    assert motion.pose(1.0)[g] == 45
+    assert motion.pose(3.999)[g] == 0
+    assert motion.pose(4.0)[g] == 20 and motion.pose(9.0)[g] == 20
+    assert motion.span == (0.0, 4.0)
+
+
+def test_step_track_ending_in_linear(tmp_path):
+    motion = motion_of(tmp_path, """
+interpolation: step
+keyframes:
+  - {t: 0, pose: {a: 1}}
+  - {t: 1, pose: {a: 2}, interpolation: linear}
+  - {t: 2, pose: {a: 4}}
+""")
+    np.testing.assert_allclose(motion.pose(np.array([0.5, 1.0, 1.5, 2.0, 3.0]))[:, 0], [1, 2, 3, 4, 4])
+
+
+@pytest.mark.parametrize("curve", ["sine", "quad", "cubic", "quint", "min_jerk"])
+def test_ease_in_out_stops_at_the_key(tmp_path, curve):
+    motion = motion_of(tmp_path, f"""
+interpolation: linear
+keyframes:
+  - {{t: 0, pose: {{a: 0}}}}
+  - {{t: 1.3, pose: {{a: 10}}, ease: {{type: in_out, curve: {curve}}}}}
+  - {{t: 2, pose: {{a: 0}}}}
+""")
+    assert motion.velocity(1.3)[0] == pytest.approx(0, abs=1e-9)
+    assert motion.velocity(1.3 - 1e-7)[0] == pytest.approx(0, abs=1e-4)
+    assert motion.pose(1.3)[0] == pytest.approx(10)
+    # the free ends keep the linear track's own slope
+    assert motion.velocity(1e-9)[0] == pytest.approx(10 / 1.3, rel=1e-6)
+
+
+def test_rotation_channel_realises_its_keys(tmp_path):
+    anim = load_animation(ANIMATIONS / "head_look.yaml")
+    motion = compile_animation(anim)
+    (gaze,) = anim.rotations
+    for key in gaze.keys:
+        angles = motion.pose(key.t)
+        expected = key.euler if key.euler is not None else (0.0, 0.0, 0.0)
+        r_got = Rotation.from_euler("ZYX", angles, degrees=True)
+        r_want = Rotation.from_euler("ZYX", expected, degrees=True)
+        assert (r_got.inv() * r_want).magnitude() < 1e-9
+    # continuous: no joint moves more than a few degrees between 1 ms samples
+    t = np.linspace(*motion.span, 5501)
+    assert np.max(np.abs(np.diff(motion.pose(t), axis=0))) < 1.0
+
+
+def test_rotation_past_180_degrees_does_not_jump(tmp_path):
+    motion = motion_of(tmp_path, """
+rotations:
+  spin:
+    joints: [y, p, r]
+    order: ZYX
+    keys:
+      - {t: 0, euler: [0, 0, 0]}
+      - {t: 1, euler: [120, 0, 0]}
+      - {t: 2, euler: [240, 0, 0]}
+""")
+    t = np.linspace(0, 2, 2001)
+    yaw = motion.pose(t)[:, 0]
+    assert np.max(np.abs(np.diff(yaw))) < 0.5
+    assert yaw[-1] == pytest.approx(240.0)
+
+
+def test_polynomial_past_eight_keys_warns_with_file_and_line(tmp_path):
+    keys = "\n".join(f"  - {{t: {i}, pose: {{a: {(-1) ** i}}}}}" for i in range(10))
+    motion = motion_of(tmp_path, "interpolation: polynomial\nkeyframes:\n" + keys + "\n")
+    assert any("a.yaml:1:" in w and "Runge" in w for w in motion.warnings)
+
+
+def test_curve_errors_name_the_file(tmp_path):
+    with pytest.raises(UserError) as e:
+        motion_of(tmp_path, """
+interpolation: {method: cubic_spline, boundary: periodic}
+keyframes:
+  - {t: 0, pose: {a: 0}}
+  - {t: 1, pose: {a: 1}}
+""")
+    assert "a.yaml" in str(e.value) and "\n" not in str(e.value)
