@@ -135,8 +135,7 @@ def run(backend: Backend, player: _Player, safety: _Safety, rate_hz: float, *,
             backend.write_goals(state.position)     # latch the current pose: enabling torque won't move
             backend.set_torque(True)
             player.start(state.position)
-            gc.collect()
-            gc.freeze()     # collections during the loop then skip everything allocated before it
+            gc.freeze()     # garbage collections during the loop skip everything allocated before it
             try:
                 _loop(backend, player, safety, period, stats, telemetry, on_tick, flag, ui_interval)
             finally:

@@ -121,3 +121,95 @@ def test_sigint_stops_smoothly_exit_130_with_complete_telemetry(tmp_path):
     assert speed[-1] < 1.0                                          # and came to rest
     peak = int(np.argmax(speed[t[1:] > 1.0]) + np.argmax(t[1:] > 1.0))
     assert np.all(np.diff(speed[peak:]) <= 1e-6 + 0.02 * speed.max())   # decelerating after the stop began
+
+
+def test_keys_read_a_terminal_in_cbreak_mode_and_restore_it():
+    import pty
+    import termios
+
+    from servotween.controller.terminal import Keys
+
+    master, slave = pty.openpty()
+    try:
+        with os.fdopen(slave, "r", closefd=False) as stream:
+            before = termios.tcgetattr(slave)
+            with Keys(stream) as keys:
+                assert keys.active
+                assert not termios.tcgetattr(slave)[3] & termios.ICANON   # cbreak: no line buffering
+                assert keys.poll() == ""                                   # nothing pressed: no blocking
+                os.write(master, b" +q")
+                time.sleep(0.05)
+                assert keys.poll() == " +q"
+            assert termios.tcgetattr(slave) == before
+    finally:
+        os.close(master)
+        os.close(slave)
+
+
+def test_keys_drive_the_player_like_a_media_player():
+    from servotween.controller.runner import StopFlag
+    from servotween.controller.terminal import handle_keys
+
+    class P:
+        paused, target_speed = False, 1.0
+
+        def toggle_pause(self):
+            self.paused = not self.paused
+
+        def set_speed(self, s):
+            self.target_speed = s
+
+    p, flag = P(), StopFlag()
+    handle_keys(" ++", p, flag)
+    assert p.paused and p.target_speed == pytest.approx(1.5625) and not flag.requested
+    handle_keys("- q", p, flag)
+    assert not p.paused and p.target_speed == pytest.approx(1.25) and flag.requested and not flag.aborted
+
+
+def test_live_tuning_applies_a_new_speed_and_keeps_the_old_on_a_bad_edit(tmp_path, monkeypatch):
+    from servotween.controller import play
+    from servotween.controller.config import load_robot_config
+
+    monkeypatch.setattr(play, "RELOAD_INTERVAL", 0.0)
+    robot = tmp_path / "arm.yaml"
+    robot.write_text(Path(ARM).read_text())
+    warnings = []
+    watch = play._ConfigWatch(load_robot_config(robot), warnings.append)
+    assert watch.poll() is None                                  # unchanged
+    robot.write_text(Path(ARM).read_text().replace("speed: 1.0", "speed: 1.5"))
+    os.utime(robot, ns=(time.time_ns(), time.time_ns() + 10**9))
+    assert watch.poll() == 1.5
+    robot.write_text(Path(ARM).read_text().replace("speed: 1.0", "speed: fast"))
+    os.utime(robot, ns=(time.time_ns(), time.time_ns() + 2 * 10**9))
+    assert watch.poll() is None
+    assert len(warnings) == 1 and str(robot) in warnings[0] and "keeping speed 1.5" in warnings[0]
+    assert watch.poll() is None and len(warnings) == 1           # reported once
+
+
+def test_a_terminal_gets_a_progress_bar_and_a_summary_table():
+    import io
+
+    from servotween.controller.stats import RunStats, print_summary
+    from servotween.controller.terminal import RichDisplay, make_display
+
+    class Tty(io.StringIO):
+        def isatty(self):
+            return True
+
+    class P:
+        phase, loop, time_in_animation, duration, speed, target_speed = "playing", 1, 1.5, 7.0, 1.0, 1.0
+
+    out = Tty()
+    display = make_display(P(), "demo", 2, file=out, keys=True)
+    assert isinstance(display, RichDisplay)
+    stats = RunStats(["base"], 100, np.ones(1), ["deg"], 0.002)
+    display.start()
+    display.update(stats)
+    display.warn("servotween: warning: joint 'base': [limit]")
+    display.finish()
+    text = out.getvalue()
+    assert "1.50 / 7.00 s" in text and "loop 1/2" in text and "×1.00" in text and "playing" in text
+    assert "space: pause/resume" in text and "[limit]" in text
+    table = Tty()
+    print_summary(stats, table)
+    assert "lateness p50 / p99 / max" in table.getvalue() and "outcome" in table.getvalue()

@@ -1,0 +1,136 @@
+"""Lock-step playback speed: a 10 s animation at 100 Hz on the bundled simulated arm.
+
+Compares, in one run (median of ``--repeat`` runs each):
+
+- servotween's whole loop (Player → SafetyFilter → MujocoBackend, lock-step clock, no telemetry) against
+  the animation's own duration: target ≥ 20× real time;
+- against a bare MuJoCo loop on the same model doing the same ``mj_step`` calls, with ``ctrl`` set every
+  tick from precomputed setpoints: target ≤ 1.5× its wall time.
+
+Usage: python bench/bench_lockstep.py [--repeat 5] [--telemetry]
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import statistics
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+import mujoco
+import numpy as np
+
+from servotween.controller.animation import load_animation
+from servotween.controller.bundled import DEFAULT_ROBOT, bundled_path
+from servotween.controller.compile import compile_animation
+from servotween.controller.config import load_robot_config
+from servotween.controller.play import DEG, joint_limits
+from servotween.controller.player import Player
+from servotween.controller.runner import run
+from servotween.controller.safety import SafetyFilter
+from servotween.controller.telemetry import TelemetryWriter
+from servotween.sim.backend import MujocoBackend
+from servotween.sim.mjcf import load_model
+
+RATE = 100.0
+ANIMATION = """\
+name: bench10
+interpolation: pchip
+keyframes:
+  - {t: 0,  pose: {base: 0, shoulder: 0, elbow: 0, wrist_pitch: 0, wrist_roll: 0, gripper: 0}}
+  - {t: 2,  pose: {base: 60, shoulder: 30, elbow: -60, wrist_pitch: 30, wrist_roll: 90, gripper: 40}}
+  - {t: 4,  pose: {base: -60, shoulder: 10, elbow: -90, wrist_pitch: 45, wrist_roll: -90, gripper: 0}}
+  - {t: 6,  pose: {base: 30, shoulder: 40, elbow: -30, wrist_pitch: -20, wrist_roll: 0, gripper: 30}}
+  - {t: 8,  pose: {base: -20, shoulder: -20, elbow: 40, wrist_pitch: 20, wrist_roll: 45, gripper: 10}}
+  - {t: 10, pose: {base: 0, shoulder: 0, elbow: 0, wrist_pitch: 0, wrist_roll: 0, gripper: 0}}
+"""
+
+
+def servotween_run(motion, config, telemetry_dir: str | None):
+    backend = MujocoBackend(config.sim.model, joints=[(j.name, j.mujoco) for j in config.joints],
+                            realtime=False)
+    backend.open()
+    specs = list(backend.joints)
+    state = backend.read_state()
+    bound = motion.bind([s.name for s in specs], [DEG] * len(specs), state.position)
+    limits = joint_limits(config, specs)
+    player = Player(bound, limits, loops=1, speed=1.0)
+    start = player.start
+    planning = []
+
+    def timed_start(measured):
+        t = time.perf_counter()
+        start(measured)
+        planning.append(time.perf_counter() - t)
+
+    player.start = timed_start
+    safety = SafetyFilter(limits, state.position)
+    telemetry = None
+    if telemetry_dir is not None:
+        telemetry = TelemetryWriter(Path(telemetry_dir) / "t.csv", specs, config.units, force=True)
+    wall = time.perf_counter()
+    stats = run(backend, player, safety, RATE, telemetry=telemetry, handle_signals=False,
+                expected_ticks=int(RATE * 12))
+    wall = time.perf_counter() - wall
+    steps = round(backend.data.time / backend.model.opt.timestep)
+    backend.close()
+    return wall, stats, steps, planning[0]
+
+
+def bare_run(setpoints: np.ndarray, steps_per_tick: int, ticks: int) -> float:
+    model, _ = load_model("builtin")
+    data = mujoco.MjData(model)
+    mujoco.mj_resetDataKeyframe(model, data, 0)
+    wall = time.perf_counter()
+    for k in range(ticks):
+        data.ctrl[:] = setpoints[k % len(setpoints)]
+        mujoco.mj_step(model, data, nstep=steps_per_tick)
+    return time.perf_counter() - wall
+
+
+def main(argv=None) -> int:
+    p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    p.add_argument("--repeat", type=int, default=5)
+    p.add_argument("--telemetry", action="store_true", help="also write telemetry (to a temp dir)")
+    args = p.parse_args(argv)
+
+    tmp = tempfile.mkdtemp(prefix="servotween-bench-")
+    anim_path = os.path.join(tmp, "bench10.yaml")
+    Path(anim_path).write_text(ANIMATION)
+    motion = compile_animation(load_animation(anim_path))
+    config = load_robot_config(bundled_path(DEFAULT_ROBOT))
+    ours, bare, plans = [], [], []
+    for _ in range(args.repeat):
+        wall, stats, steps, plan = servotween_run(motion, config, tmp if args.telemetry else None)
+        ours.append(wall)
+        plans.append(plan)
+        steps_per_tick = round(steps / stats.ticks)
+        t = np.arange(stats.ticks) / RATE
+        setpoints = motion.pose(np.clip(t, *motion.span)) * DEG
+        bare.append(bare_run(setpoints, steps_per_tick, stats.ticks))
+    w, b, plan = statistics.median(ours), statistics.median(bare), statistics.median(plans)
+    sim_time = stats.duration
+    print(f"lock-step playback, bundled arm, {RATE:g} Hz, {motion.duration:g} s animation "
+          f"({stats.ticks} ticks incl. blend/settle, {steps} mj_step, {sim_time:.2f} s simulated)"
+          f"{', with telemetry' if args.telemetry else ''}; median of {args.repeat}")
+    rows = [
+        ("servotween loop wall time", f"{w * 1e3:8.1f} ms", ""),
+        ("  of which Player.start (blend-in planning)", f"{plan * 1e3:8.1f} ms", ""),
+        ("bare MuJoCo loop wall time", f"{b * 1e3:8.1f} ms", ""),
+        ("per tick: servotween / bare", f"{w / stats.ticks * 1e6:6.1f} / {b / stats.ticks * 1e6:.1f} µs", ""),
+        ("real-time factor (simulated s / wall s)", f"{sim_time / w:8.1f} ×", "target ≥ 20"),
+        ("overhead vs bare MuJoCo", f"{w / b:8.2f} ×", "target ≤ 1.5"),
+        ("  ticks only (without the planning)", f"{(w - plan) / b:8.2f} ×", ""),
+    ]
+    width = max(len(r[0]) for r in rows)
+    for name, value, target in rows:
+        print(f"  {name:<{width}}  {value:>20}  {target}")
+    ok = sim_time / w >= 20 and w / b <= 1.5
+    return 0 if ok else 1
+
+
+if __name__ == "__main__":
+    sys.exit(main())
