@@ -27,7 +27,7 @@ from servotween.controller.animation import load_animation
 from servotween.controller.bundled import DEFAULT_ROBOT, bundled_path
 from servotween.controller.compile import compile_animation
 from servotween.controller.config import load_robot_config
-from servotween.controller.play import DEG, joint_limits
+from servotween.controller.robot import DEG, joint_limits
 from servotween.controller.player import Player
 from servotween.controller.runner import run
 from servotween.controller.safety import SafetyFilter

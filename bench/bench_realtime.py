@@ -19,7 +19,7 @@ from servotween.controller.animation import load_animation
 from servotween.controller.bundled import DEFAULT_ROBOT, DEMO_ANIMATION, bundled_path
 from servotween.controller.compile import compile_animation
 from servotween.controller.config import load_robot_config
-from servotween.controller.play import DEG, joint_limits
+from servotween.controller.robot import DEG, joint_limits
 from servotween.controller.player import Player
 from servotween.controller.runner import StopFlag, run
 from servotween.controller.safety import SafetyFilter

@@ -5,8 +5,8 @@ Choices (documented in the README):
 - without ``--robot`` the bundled simulated arm (``configs/robots/arm.yaml``) plays; ``demo`` plays the
   bundled ``configs/animations/demo.yaml`` on it;
 - a simulated robot runs in real time, or lock-step as fast as possible with ``--fast``;
-- limits: the config's, tightened by the backend's own range (MJCF joint range); a joint without a
-  velocity or acceleration limit gets :data:`DEFAULT_VELOCITY` / :data:`DEFAULT_ACCELERATION`;
+- limits and backend: see :mod:`.robot` (the config's limits tightened by the backend's own range,
+  defaults for missing velocity/acceleration limits);
 - live tuning: the robot config file is polled twice a second while playing; when it changes its
   ``playback`` section is re-read and the new speed applied; a bad edit keeps the old values and prints
   one warning line;
@@ -18,30 +18,22 @@ Choices (documented in the README):
 from __future__ import annotations
 
 import argparse
-import math
-import os
 import sys
 import time
 from pathlib import Path
 
-import numpy as np
-
-from .animation import Animation, load_animation
+from .animation import load_animation
 from .bundled import DEFAULT_ROBOT, DEMO_ANIMATION, bundled_path
 from .compile import compile_animation
 from .config import RobotConfig, load_robot_config, reload_playback
 from .errors import EXIT_INTERRUPTED, EXIT_OK, UserError
+from .robot import DEG, check_joints, joint_limits, make_backend, unit_factors
 from .runner import TORQUE_POLICIES, StopFlag
 from .runner import run as run_loop
 from .stats import print_summary
-from .telemetry import TelemetryWriter, claim_output, unit_factors
+from .telemetry import TelemetryWriter, claim_output
 from .terminal import Keys, handle_keys, make_display
 
-DEG = math.pi / 180.0
-DEFAULT_VELOCITY = {"hinge": 180 * DEG, "slide": 0.5}
-"""Speed limit of a joint whose config gives none: 180 °/s (hinge, rad/s) or 0.5 m/s (slide)."""
-DEFAULT_ACCELERATION = {"hinge": 900 * DEG, "slide": 2.5}
-"""Acceleration limit of a joint whose config gives none: 900 °/s² (hinge, rad/s²) or 2.5 m/s² (slide)."""
 RELOAD_INTERVAL = 0.5
 """Seconds between checks of the robot config file for live edits."""
 
@@ -52,7 +44,7 @@ def run(args: argparse.Namespace) -> int:
     robot_path = getattr(args, "robot", None) or str(bundled_path(DEFAULT_ROBOT))
     anim = load_animation(anim_path)
     config = load_robot_config(robot_path)
-    _check_joints(anim, config)
+    check_joints(anim, config)
     motion = compile_animation(anim)
     torque = getattr(args, "torque", None) or getattr(config.playback, "torque", None) or "hold"
     if torque not in TORQUE_POLICIES:
@@ -64,93 +56,13 @@ def run(args: argparse.Namespace) -> int:
     for w in getattr(motion, "warnings", ()):
         print(f"servotween: warning: {w}", file=sys.stderr)
 
-    backend = _make_backend(args, config)
+    backend = make_backend(config, fast=args.fast, viewer=args.viewer, video=args.video, force=args.force,
+                           port=getattr(args, "port", None))
     backend.open()
     try:
         return _play(args, anim, motion, config, backend, rate, speed, torque)
     finally:
         backend.close()
-
-
-def _check_joints(anim: Animation, config: RobotConfig) -> None:
-    """Every joint the animation drives must be one of the robot's (UserError at its first key)."""
-    robot = set(config.joint_names)
-    for joint in anim.joints:
-        if joint in robot:
-            continue
-        line = next((k.line for k in anim.keyframes if joint in k.pose), None)
-        if line is None:
-            line = next((r.line for r in anim.rotations if joint in r.joints), None)
-        raise UserError(f"joint {joint!r} is not a joint of robot {config.name!r} ({config.source}); "
-                        f"its joints are: {', '.join(config.joint_names)}", str(anim.source), line)
-
-
-def _make_backend(args: argparse.Namespace, config: RobotConfig):
-    sim_only = [flag for flag, on in (("--fast", args.fast), ("--viewer", args.viewer),
-                                      ("--video", args.video)) if on]
-    if config.backend == "dynamixel":
-        if sim_only:
-            raise UserError(f"{', '.join(sim_only)}: only for a simulated robot (backend: sim)",
-                            str(config.source))
-        raise UserError("backend 'dynamixel': the Dynamixel backend is not built yet; "
-                        "use backend: sim to play on the simulated robot", str(config.source))
-    if getattr(args, "port", None):
-        raise UserError("--port is for Dynamixel robots; this config is simulated (backend: sim)",
-                        str(config.source))
-    if args.video:
-        os.environ.setdefault("MUJOCO_GL", "egl")   # headless rendering, before mujoco is first imported
-    from servotween.sim.backend import MujocoBackend
-
-    return MujocoBackend(config.sim.model, joints=[(j.name, j.mujoco) for j in config.joints],
-                         initial=_initial_si(config), realtime=not args.fast, viewer=args.viewer,
-                         video=args.video, force=args.force, relative_to=config.source.parent,
-                         config_file=str(config.source))
-
-
-def _initial_si(config: RobotConfig) -> dict[str, float]:
-    """``sim.initial`` in SI: degrees → radians for hinge joints of a degree config (slides stay metres)."""
-    if not config.sim.initial or config.units == "rad":
-        return dict(config.sim.initial)
-    import mujoco
-
-    from servotween.sim.mjcf import load_model
-
-    model, _ = load_model(config.sim.model, config.source.parent)
-    mj_name = {j.name: j.mujoco for j in config.joints}
-    out = {}
-    for name, value in config.sim.initial.items():
-        j = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_JOINT, mj_name.get(name, name))
-        slide = j >= 0 and model.jnt_type[j] == mujoco.mjtJoint.mjJNT_SLIDE
-        out[name] = value if slide else value * DEG
-    return out
-
-
-def joint_limits(config: RobotConfig, specs):
-    """The limits the safety filter enforces, SI, in the backend's joint order.
-
-    Position: the tighter of the config's ``min``/``max`` and the backend's own range. Velocity and
-    acceleration: the config's, else :data:`DEFAULT_VELOCITY` / :data:`DEFAULT_ACCELERATION`.
-    """
-    from .limits import JointLimits
-
-    to_units, _ = unit_factors(specs, config.units)
-    n = len(specs)
-    lower, upper = np.empty(n), np.empty(n)
-    velocity, acceleration = np.empty(n), np.empty(n)
-    for i, spec in enumerate(specs):
-        lim = config.joint(spec.name).limits
-        s = 1.0 / to_units[i]                                    # config units → SI
-        lower[i] = max(spec.lower, -np.inf if lim.min is None else lim.min * s)
-        upper[i] = min(spec.upper, np.inf if lim.max is None else lim.max * s)
-        velocity[i] = DEFAULT_VELOCITY[spec.kind] if lim.velocity is None else lim.velocity * s
-        acceleration[i] = (DEFAULT_ACCELERATION[spec.kind] if lim.acceleration is None
-                           else lim.acceleration * s)
-        if not lower[i] < upper[i]:
-            raise UserError(f"joint {spec.name!r}: limits min/max do not overlap the robot's own range "
-                            f"[{spec.lower * to_units[i]:.6g}, {spec.upper * to_units[i]:.6g}] "
-                            f"({config.units if spec.kind == 'hinge' else 'm'})",
-                            str(config.source), lim.line or config.joint(spec.name).line)
-    return JointLimits(lower, upper, velocity, acceleration)
 
 
 def _play(args, anim, motion, config, backend, rate, speed, torque) -> int:

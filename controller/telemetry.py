@@ -11,7 +11,6 @@ unbuffered file, so the file on disk only ever ends with a complete row, even if
 
 from __future__ import annotations
 
-import math
 import os
 from pathlib import Path
 from typing import Sequence
@@ -20,16 +19,7 @@ import numpy as np
 
 from .backend import JointSpec
 from .errors import UserError
-
-
-def unit_factors(joints: Sequence[JointSpec], units: str) -> tuple[np.ndarray, tuple[str, ...]]:
-    """Factors from SI to a config's units, shape (n,), and each joint's unit name.
-
-    Hinge joints: 180/π for ``deg``, 1 for ``rad``; slide joints: always metres (1).
-    """
-    hinge = (180.0 / math.pi, "deg") if units == "deg" else (1.0, "rad")
-    pairs = [hinge if j.kind == "hinge" else (1.0, "m") for j in joints]
-    return np.array([f for f, _ in pairs]), tuple(u for _, u in pairs)
+from .robot import unit_factors
 
 
 def claim_output(path: str | os.PathLike, force: bool, what: str = "output") -> Path:

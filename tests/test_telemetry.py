@@ -10,7 +10,8 @@ import pytest
 from servotween.controller.backend import BackendError, JointSpec
 from servotween.controller.errors import UserError
 from servotween.controller.runner import run
-from servotween.controller.telemetry import TelemetryWriter, unit_factors
+from servotween.controller.robot import unit_factors
+from servotween.controller.telemetry import TelemetryWriter
 
 from _fakes import JOINTS, FakeBackend, FakePlayer, PassThrough, fake_motion
 
