@@ -19,7 +19,7 @@ import numpy as np
 from ._checks import as_times, as_values
 from .basic import constant
 from .errors import InterpolationError
-from .hermite import cubic_hermite
+from .hermite import hermite_coefficients
 from .ppoly import PPoly
 
 BOUNDARIES = ("natural", "clamped", "not-a-knot", "periodic")
@@ -52,7 +52,8 @@ def cubic_spline(x, y, boundary: str = "natural", end_slopes=None) -> PPoly:
         _check_periodic(y)
     if x.size == 1:
         return constant(x[0], y[0])
-    return cubic_hermite(x, y, spline_slopes(x, y, boundary, end_slopes))
+    m = spline_slopes(x, y, boundary, end_slopes)
+    return PPoly.trusted(hermite_coefficients(x, y, m, m), x)
 
 
 def spline_slopes(x: np.ndarray, y: np.ndarray, boundary: str = "natural", end_slopes=None) -> np.ndarray:
@@ -147,8 +148,8 @@ def solve_tridiagonal(a: np.ndarray, b: np.ndarray, c: np.ndarray, r: np.ndarray
         shape (n, D).
     """
     n = b.size
-    if n == 1:
-        return r / b[:, None]
+    if n <= _DIRECT:
+        return _solve_small(a, b, c, r)
     if n % 2 == 0:                        # pad with the identity row s_n = 0 to get an odd count
         pad = np.zeros((1, r.shape[1]))
         return solve_tridiagonal(np.append(a, 0.0), np.append(b, 1.0), np.append(c, 0.0),
@@ -166,6 +167,23 @@ def solve_tridiagonal(a: np.ndarray, b: np.ndarray, c: np.ndarray, r: np.ndarray
     ee[:-1] -= ce[:-1, None] * so
     s[0::2] = ee / be[:, None]
     return s
+
+
+_DIRECT = 24
+"""Systems of at most this many rows (the last levels of the reduction) are solved directly: each level
+costs a fixed number of numpy calls, so the small levels cost more in call overhead than in arithmetic."""
+
+
+def _solve_small(a: np.ndarray, b: np.ndarray, c: np.ndarray, r: np.ndarray) -> np.ndarray:
+    """The tridiagonal system of at most :data:`_DIRECT` rows, as a dense one (LU with partial pivoting)."""
+    n = b.size
+    if n == 1:
+        return r / b[:, None]
+    m = np.diag(b)
+    i = np.arange(n - 1)
+    m[i + 1, i] = a[1:]
+    m[i, i + 1] = c[:-1]
+    return np.linalg.solve(m, r)
 
 
 def _end_slopes(end_slopes, D: int) -> tuple[np.ndarray, np.ndarray]:

@@ -39,6 +39,12 @@ def cubic_hermite(x, y, m_out, m_in=None) -> PPoly:
     y = as_values(y, x.size)
     m_out = as_slopes(m_out, x.size, y.shape[1], "outgoing slopes")
     m_in = m_out if m_in is None else as_slopes(m_in, x.size, y.shape[1], "incoming slopes")
+    return PPoly.trusted(hermite_coefficients(x, y, m_out, m_in), x)
+
+
+def hermite_coefficients(x: np.ndarray, y: np.ndarray, m_out: np.ndarray, m_in: np.ndarray) -> np.ndarray:
+    """PPoly coefficients (4, n − 1, D) of the cubic Hermite segments; inputs already validated:
+    x (n,), y, m_out, m_in (n, D)."""
     h = np.diff(x)[:, None]
     # [p_i, p_{i+1}, h m_i, h m_{i+1}] · HERMITE_BASIS, rescaled from u to t − t_i, in closed form:
     # c3 = (m_i + m_{i+1} − 2δ_i)/h², c2 = (3δ_i − 2m_i − m_{i+1})/h, c1 = m_i, c0 = p_i, written in place
@@ -58,7 +64,7 @@ def cubic_hermite(x, y, m_out, m_in=None) -> PPoly:
     c[1] /= h
     c[2] = m0
     c[3] = y[:-1]
-    return PPoly(c, x)
+    return c
 
 
 def quintic_hermite(x, y, v, a) -> PPoly:

@@ -46,7 +46,7 @@ class PPoly:
         x: breakpoints, shape (m + 1,), strictly increasing, finite.
     """
 
-    __slots__ = ("c", "x", "_xl", "_seg", "_pw", "_deriv", "_work")
+    __slots__ = ("c", "x", "_xl", "_seg", "_pw", "_deriv")
 
     def __init__(self, c, x):
         c = np.asarray(c, dtype=float)
@@ -62,6 +62,17 @@ class PPoly:
             raise InterpolationError("breakpoints must be finite and strictly increasing")
         if not np.all(np.isfinite(c)):
             raise InterpolationError("coefficients must be finite")
+        self._set(c, x)
+
+    @classmethod
+    def trusted(cls, c: np.ndarray, x: np.ndarray) -> "PPoly":
+        """A PPoly from arrays a constructor of this package has just computed from validated keys:
+        float64, c of shape (k + 1, m, D), x of shape (m + 1,) strictly increasing; nothing is checked."""
+        p = cls.__new__(cls)
+        p._set(c, x)
+        return p
+
+    def _set(self, c: np.ndarray, x: np.ndarray) -> None:
         self.c = c
         self.x = x
         self._xl = x.tolist()
@@ -70,8 +81,6 @@ class PPoly:
         self._seg: np.ndarray | None = None
         self._pw = np.arange(c.shape[0] - 1, -1, -1, dtype=float)
         self._deriv: dict[int, PPoly] = {}
-        # Reusable scratch arrays for __call__ (fresh large arrays cost page faults on every call).
-        self._work: list[tuple[np.ndarray, np.ndarray, np.ndarray]] = []
 
     # ----------------------------------------------------------------------------------------- shape
     @property
@@ -109,29 +118,26 @@ class PPoly:
         if t.ndim == 0:
             return self.at(float(t))
         tt = t.ravel()
-        n, c = tt.size, self.c
-        # Scratch arrays are taken from (and given back to) a per-curve stash, so concurrent calls never
-        # share one; only the result is allocated per call.
-        work = self._work.pop() if self._work else None
-        if work is None or work[0].size != n:
-            work = (np.empty(n), np.empty(n, dtype=np.intp), np.empty((n, c.shape[2])))
-        tc, i, tmp = work
-        np.clip(tt, self._xl[0], self._xl[-1], out=tc)
-        np.subtract(np.searchsorted(self.x, tc, side="right"), 1, out=i)
+        tc = np.clip(tt, self._xl[0], self._xl[-1])
+        i = np.searchsorted(self.x, tc, side="right")
+        i -= 1
         np.clip(i, 0, self.n_segments - 1, out=i)
-        np.take(self.x, i, out=tmp[:, 0])
-        np.subtract(tc, tmp[:, 0], out=tc)                    # tc is now t − x[i]
-        dt = tc[:, None]
-        y = np.take(c[0], i, axis=0)
-        for j in range(1, c.shape[0]):
-            y *= dt
-            np.take(c[j], i, axis=0, out=tmp)
-            y += tmp
-        if n * c.shape[2] <= 1 << 20:                         # keep at most ~8 MB of scratch per curve
-            self._work.append(work)
+        tc -= self.x[i]                                      # now t − x[i]
+        k = self.degree
+        pw = np.empty((tt.size, k + 1))                      # powers (t − x[i])^(k − j), j = 0..k
+        pw[:, k] = 1.0
+        for j in range(k - 1, -1, -1):
+            np.multiply(pw[:, j + 1], tc, out=pw[:, j])
+        y = np.einsum("nk,nkd->nd", pw, self._blocks()[i])
         if self._zero_outside:
             y[(tt < self._xl[0]) | (tt > self._xl[-1])] = 0.0
         return y.reshape(t.shape + (self.n_channels,))
+
+    def _blocks(self) -> np.ndarray:
+        """Coefficients per segment, contiguous, shape (m, k + 1, D); built on first use."""
+        if self._seg is None:
+            self._seg = np.ascontiguousarray(np.moveaxis(self.c, 1, 0))
+        return self._seg
 
     def at(self, t: float, out: np.ndarray | None = None) -> np.ndarray:
         """Evaluate at one time: the control loop's case (no array of times is built).
@@ -144,9 +150,7 @@ class PPoly:
             shape (D,).
         """
         xl = self._xl
-        seg = self._seg
-        if seg is None:
-            seg = self._seg = np.ascontiguousarray(np.moveaxis(self.c, 1, 0))
+        seg = self._seg if self._seg is not None else self._blocks()
         if xl[0] < t < xl[-1]:
             i = bisect.bisect_right(xl, t) - 1
             dt = t - xl[i]
