@@ -8,9 +8,10 @@ from __future__ import annotations
 
 import argparse
 import importlib
+import os
 import sys
 
-from .errors import EXIT_BAD_INPUT, EXIT_HARDWARE, EXIT_INTERRUPTED, UserError
+from .errors import EXIT_BAD_INPUT, EXIT_HARDWARE, EXIT_INTERRUPTED, EXIT_OK, UserError
 
 
 class _Parser(argparse.ArgumentParser):
@@ -72,6 +73,8 @@ def _playback_flags(s: argparse.ArgumentParser) -> None:
     s.add_argument("--fast", action="store_true", help="simulation only: lock-step, as fast as possible")
     s.add_argument("--viewer", action="store_true", help="simulation only: open MuJoCo's viewer")
     s.add_argument("--video", metavar="FILE", help="simulation only: render a .gif or .mp4")
+    s.add_argument("--torque", choices=("hold", "relax"),
+                   help="after playing: hold the last pose (default) or relax the joints")
     s.add_argument("--force", action="store_true", help="overwrite existing telemetry/video files")
 
 
@@ -87,6 +90,10 @@ def main(argv: list[str] | None = None) -> int:
     except UserError as e:
         print(f"servotween: {e}", file=sys.stderr)
         return EXIT_BAD_INPUT
+    except BrokenPipeError:
+        # The reader of our standard output went away (`servotween bake x | head`): nothing more to say.
+        os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
+        return EXIT_OK
     except KeyboardInterrupt:
         print("servotween: interrupted", file=sys.stderr)
         return EXIT_INTERRUPTED

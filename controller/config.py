@@ -121,9 +121,11 @@ class PlaybackSettings:
 
     Attributes:
         speed: playback speed factor, > 0 (1 = as authored).
+        torque: after playing, ``hold`` the last pose (default) or ``relax`` the joints (read at start).
     """
 
     speed: float = 1.0
+    torque: str = "hold"
     line: int | None = field(default=None, compare=False)
     column: int | None = field(default=None, compare=False)
 
@@ -292,9 +294,10 @@ def parse_playback(f: Field) -> PlaybackSettings:
     """Validate a ``playback:`` section."""
     if f.value is None:
         return PlaybackSettings(line=f.line, column=f.column)
-    entries = f.mapping(("speed",))
+    entries = f.mapping(("speed", "torque"))
     speed = entries["speed"].number(0, exclusive_minimum=True) if "speed" in entries else 1.0
-    return PlaybackSettings(speed, f.line, f.column)
+    torque = entries["torque"].choice(("hold", "relax"), "torque policy") if "torque" in entries else "hold"
+    return PlaybackSettings(speed, torque, f.line, f.column)
 
 
 def reload_playback(path: str | Path, previous: PlaybackSettings

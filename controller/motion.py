@@ -135,12 +135,20 @@ class Motion:
 
     @staticmethod
     def _rotation(r: RotationDrive, tt: np.ndarray, nu: int, h: float = 1e-4) -> np.ndarray:
-        """Euler joint angles of a rotation channel or their derivatives (central differences, step h)."""
+        """Euler joint angles of a rotation channel (radians) or their derivatives.
+
+        Derivatives are central differences with step h, one-sided within h of the span's ends (the
+        channel holds still outside its span, so a stencil across an end would see a false corner).
+        """
         if nu == 0:
             return r.angles(tt)
-        if nu == 1:
-            return (r.angles(tt + h) - r.angles(tt - h)) / (2 * h)
-        return (r.angles(tt + h) - 2 * r.angles(tt) + r.angles(tt - h)) / (h * h)
+        t0, t1 = r.curve.span
+        inside = ((tt >= t0) & (tt <= t1))[:, None]
+        lo = np.maximum(tt - h, t0)
+        hi = np.minimum(tt + h, t1)
+        f = r.angles if nu == 1 else (lambda t: Motion._rotation(r, t, nu - 1, h))
+        d = (f(hi) - f(lo)) / (hi - lo)[:, None]
+        return np.where(inside, d, 0.0)
 
     def bind(self, robot_joints: Sequence[str], scale: Sequence[float], hold: np.ndarray) -> "BoundMotion":
         """Map onto a robot.

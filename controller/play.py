@@ -11,7 +11,7 @@ Choices (documented in the README):
   ``playback`` section is re-read and the new speed applied; a bad edit keeps the old values and prints
   one warning line;
 - when the animation ends the servos hold the last pose (torque policy ``hold``); ``relax`` turns the
-  torque off instead (``--torque relax`` or ``playback.torque: relax``, where the CLI/config offer it);
+  torque off instead (``--torque relax`` or ``playback.torque: relax`` in the robot config);
 - Ctrl-C (or ``q``) stops smoothly and exits 130; a second Ctrl-C aborts at once, holding the pose.
 """
 
@@ -26,9 +26,9 @@ from .animation import load_animation
 from .bundled import DEFAULT_ROBOT, DEMO_ANIMATION, bundled_path
 from .compile import compile_animation
 from .config import RobotConfig, load_robot_config, reload_playback
-from .errors import EXIT_INTERRUPTED, EXIT_OK, UserError
+from .errors import EXIT_INTERRUPTED, EXIT_OK
 from .robot import DEG, check_joints, joint_limits, make_backend, unit_factors
-from .runner import TORQUE_POLICIES, StopFlag
+from .runner import StopFlag
 from .runner import run as run_loop
 from .stats import print_summary
 from .telemetry import TelemetryWriter, claim_output
@@ -46,9 +46,7 @@ def run(args: argparse.Namespace) -> int:
     config = load_robot_config(robot_path)
     check_joints(anim, config)
     motion = compile_animation(anim)
-    torque = getattr(args, "torque", None) or getattr(config.playback, "torque", None) or "hold"
-    if torque not in TORQUE_POLICIES:
-        raise UserError(f"torque policy must be one of {', '.join(TORQUE_POLICIES)}, got {torque!r}")
+    torque = args.torque or config.playback.torque
     rate = args.rate or config.rate_hz
     speed = args.speed or config.playback.speed
     if args.telemetry:
@@ -76,7 +74,8 @@ def _play(args, anim, motion, config, backend, rate, speed, torque) -> int:
     limits = joint_limits(config, specs)
     player = Player(bound, limits, loops=args.loop, speed=speed)
     pending: list = []                                          # limit events, printed from on_tick
-    safety = SafetyFilter(limits, state.position, names=[s.name for s in specs], on_event=pending.append)
+    safety = SafetyFilter(limits, state.position, names=[s.name for s in specs], on_event=pending.append,
+                          min_dt=1.0 / rate)
     flag = StopFlag()
     telemetry = TelemetryWriter(args.telemetry, specs, config.units, force=args.force) if args.telemetry else None
     watch = _ConfigWatch(config, lambda message: display.warn(message))
