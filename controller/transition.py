@@ -13,6 +13,7 @@ from servotween.interp import PPoly, quintic_hermite
 
 MIN_DURATION = 0.05   # s: the shortest transition planned
 MAX_DURATION = 60.0   # s: the search gives up beyond this and takes the least violating duration tried
+SHORTEST = 2e-3      # a planned duration is at most this fraction longer than the shortest feasible one
 STATE_TOL = 1e-9      # SI: states closer than this (in every component) need no transition
 
 
@@ -36,8 +37,9 @@ def plan_transition(start: tuple[np.ndarray, np.ndarray, np.ndarray],
         a degree-5 PPoly over [0, T] with n channels, T >= MIN_DURATION; None when ``start`` and ``end``
         are the same state. A joint whose end states themselves exceed the bound is held to its
         end states' magnitude instead (the transition is then no worse than the motion it joins). The
-        duration is found by doubling from MIN_DURATION, then bisection to 0.1 % (the extrema are exact,
-        from the derivative's roots).
+        duration starts from the minimum-jerk estimate (exact for rest-to-rest); otherwise it is bracketed
+        and found by regula falsi to within SHORTEST of the bound (the extrema are exact, from the
+        derivative's roots).
     """
     if same_state(start, end):
         return None
@@ -51,6 +53,7 @@ def plan_transition(start: tuple[np.ndarray, np.ndarray, np.ndarray],
         return quintic_hermite([0.0, T], y, v, a)
 
     def ratio(T: float) -> float:
+        """Worst velocity or acceleration of the transition of duration T, as a fraction of its bound."""
         c = curve(T)
         ve = c.derivative(1).extrema()
         ae = c.derivative(2).extrema()
@@ -58,22 +61,52 @@ def plan_transition(start: tuple[np.ndarray, np.ndarray, np.ndarray],
         ra = np.maximum(np.abs(ae.min), np.abs(ae.max)) / ab
         return float(max(rv.max(), ra.max()))
 
-    T = MIN_DURATION
+    # Rest-to-rest the quintic is minimum-jerk: peak speed 1.875·Δ/T, peak acceleration 5.7735·Δ/T², so
+    # this T is exact then, and a good start otherwise.
+    dist = np.abs(p1 - p0)
+    T = max(MIN_DURATION, float(np.max(np.maximum(1.875 * dist / vb, np.sqrt(5.7735 * dist / ab)))) * (1 + 1e-9))
     r = ratio(T)
-    if r <= 1.0:
+    if r <= 1.0 and (r >= 1.0 - SHORTEST or T == MIN_DURATION):
         return curve(T)
-    best = (r, T)
-    while r > 1.0 and T < MAX_DURATION:
-        T *= 2.0
+    # Bracket the bound between an infeasible (lo) and a feasible (hi) duration.
+    if r <= 1.0:
+        hi = (T, r)
+        lo = None
+        while lo is None:
+            T = max(MIN_DURATION, T / 2.0)
+            r = ratio(T)
+            if r > 1.0:
+                lo = (T, r)
+            elif T == MIN_DURATION:
+                return curve(T)
+            else:
+                hi = (T, r)
+    else:
+        lo = (T, r)
+        best = (r, T)
+        while r > 1.0:
+            if T >= MAX_DURATION:
+                return curve(best[1])
+            T = min(MAX_DURATION, 2.0 * T)
+            r = ratio(T)
+            best = min(best, (r, T))
+            if r > 1.0:
+                lo = (T, r)
+        hi = (T, r)
+    # The worst ratio falls about as a power of T: regula falsi on (log T, log r) converges in a few steps;
+    # each new point stays inside the middle 80 % of the bracket so the bracket always shrinks.
+    while hi[0] - lo[0] > SHORTEST * hi[0]:
+        (tl, rl), (th, rh) = lo, hi
+        xl, xh = np.log(tl), np.log(th)
+        yl, yh = np.log(rl), np.log(max(rh, 1e-300))
+        x = xl + (np.log(1.0 - SHORTEST / 2) - yl) * (xh - xl) / (yh - yl) if yh != yl else 0.5 * (xl + xh)
+        x = min(max(x, xl + 0.1 * (xh - xl)), xh - 0.1 * (xh - xl))
+        T = float(np.exp(x))
         r = ratio(T)
-        best = min(best, (r, T))
-    if r > 1.0:
-        return curve(best[1])
-    lo, hi = T / 2.0, T
-    while hi - lo > 1e-3 * hi:
-        mid = 0.5 * (lo + hi)
-        if ratio(mid) <= 1.0:
-            hi = mid
+        if r <= 1.0:
+            hi = (T, r)
+            if r >= 1.0 - SHORTEST:
+                break
         else:
-            lo = mid
-    return curve(hi)
+            lo = (T, r)
+    return curve(hi[0])

@@ -285,17 +285,25 @@ class PPoly:
                 r1 = np.where(A != 0, q / A, np.where(B != 0, -C / B, np.nan))
                 r2 = np.where(A != 0, np.where(q != 0, C / q, np.nan), np.nan)
             return [inside(r1), inside(r2)]
-        # Higher degree: roots of the derivative polynomial, per segment and channel.
-        dc = self.derivative().c[:, segs, :]
-        out = np.full((k - 1, segs.size, self.n_channels), np.nan)
-        for i in range(segs.size):
-            for d in range(self.n_channels):
-                coef = np.trim_zeros(dc[:, i, d], "f")
-                if coef.size < 2:
-                    continue
-                roots = np.roots(coef)
-                roots = roots[np.abs(roots.imag) <= 1e-9 * (1 + np.abs(roots.real))].real
-                out[: roots.size, i, d] = roots
+        # Higher degree: real roots of the derivative polynomial, per segment and channel, as eigenvalues of
+        # companion matrices, batched by the polynomials' actual degree (leading zeros dropped).
+        dc = self.derivative().c[:, segs, :].reshape(k, -1).T       # (B, k), highest power first
+        out = np.full((dc.shape[0], k - 1), np.nan)
+        big = np.abs(dc) > 1e-14 * np.max(np.abs(dc), axis=1, keepdims=True)
+        lead = np.where(big.any(axis=1), np.argmax(big, axis=1), k)
+        for first in np.unique(lead):
+            deg = k - 1 - first
+            if deg < 1:
+                continue
+            rows = np.flatnonzero(lead == first)
+            coef = dc[rows, first:]
+            comp = np.zeros((rows.size, deg, deg))
+            comp[:, 0, :] = -coef[:, 1:] / coef[:, :1]
+            comp[:, np.arange(1, deg), np.arange(deg - 1)] = 1.0
+            roots = np.linalg.eigvals(comp)
+            real = np.abs(roots.imag) <= 1e-9 * (1 + np.abs(roots.real))
+            out[rows, :deg] = np.where(real, roots.real, np.nan)
+        out = out.T.reshape(k - 1, segs.size, self.n_channels)
         return [inside(out[j]) for j in range(k - 1)]
 
 

@@ -81,6 +81,10 @@ class MujocoBackend:
         self._dof_idx = np.array([d.dof for d in self._drives], dtype=int)
         self._act_idx = np.array([d.actuator for d in self._drives], dtype=int)
         self._gear = np.array([d.gear for d in self._drives])
+        # The tick's reads and writes: plain slices where the addresses are contiguous (they usually are).
+        self._qpos_at, self._dof_at, self._act_at = (_contiguous(i) for i in
+                                                     (self._qpos_idx, self._dof_idx, self._act_idx))
+        self._unit_gear = bool(np.all(self._gear == 1.0))
         self._reset(initial or {})
         self.stepper = Stepper(self.model, self.data)
         self._clock = RealtimeClock(self.stepper) if realtime else LockstepClock(self.stepper)
@@ -140,15 +144,15 @@ class MujocoBackend:
         """Positions (qpos), velocities (qvel) and actuator torque/force (qfrc_actuator) of the driven joints,
         SI, at simulated time ``data.time``."""
         d = self.data
-        return RobotState(time=float(d.time), position=d.qpos[self._qpos_idx],
-                          velocity=d.qvel[self._dof_idx], effort=d.qfrc_actuator[self._dof_idx])
+        return RobotState(time=d.time, position=d.qpos[self._qpos_at].copy(),
+                          velocity=d.qvel[self._dof_at].copy(), effort=d.qfrc_actuator[self._dof_at].copy())
 
     def write_goals(self, positions: np.ndarray) -> None:
         """Set the position actuators' targets, shape (n,), SI; the model's ctrlrange clamps them."""
         goals = np.asarray(positions, dtype=float)
-        if goals.shape != self._qpos_idx.shape or not np.all(np.isfinite(goals)):
+        if goals.shape != self._qpos_idx.shape or not np.isfinite(goals).all():
             raise ValueError(f"goals must be {len(self._drives)} finite values, got {goals!r}")
-        self.data.ctrl[self._act_idx] = self._gear * goals
+        self.data.ctrl[self._act_at] = goals if self._unit_gear else self._gear * goals
 
     def set_torque(self, enabled: bool) -> None:
         """On: the driven actuators' original gains, holding the last goal written. Off: their gains and bias
@@ -287,6 +291,13 @@ class MujocoBackend:
             known = ", ".join(sorted(set(self._names) | {n for n in self._joint_names() if n}))
             raise self._error(f"initial pose names unknown joint {name!r}; known joints: {known}")
         return self._drive(name, name)
+
+
+def _contiguous(index: np.ndarray) -> slice | np.ndarray:
+    """``index`` as a slice when it is an increasing run of consecutive integers, else unchanged."""
+    if index.size and np.array_equal(index, np.arange(index[0], index[0] + index.size)):
+        return slice(int(index[0]), int(index[0]) + index.size)
+    return index
 
 
 def _is_position(m: mujoco.MjModel, a: int) -> bool:

@@ -51,9 +51,22 @@ class Stepper:
         """Step to the physics step nearest ``t`` (s): ``round((t - time) / timestep)`` steps, none if behind."""
         self.step(self.steps_until(t))
 
+    def _check_stable(self) -> None:
+        """Raise BackendError if MuJoCo met a non-finite acceleration (it would silently reset the state)."""
+        warning = self.data.warning[_BADQACC]
+        if warning.number != self._unstable:
+            self._unstable = warning.number
+            raise BackendError(f"the simulation became unstable (non-finite acceleration at DOF {warning.lastinfo}) "
+                               f"before t = {self.data.time:.3f} s: check the model's gains, masses and timestep")
+
     def step(self, n: int) -> None:
         """Take ``n`` physics steps, feeding frame sinks on the way, then run the after-advance hooks."""
         model, data = self.model, self.data
+        if not self.frame_sinks:                 # the control loop's case: one call for the whole tick
+            if n > 0:
+                mujoco.mj_step(model, data, nstep=n)
+                self._check_stable()
+            n = 0
         while n > 0:
             due = [s for s in self.frame_sinks if self.steps_until(s.next_time) == 0]
             for sink in due:
@@ -63,11 +76,7 @@ class Stepper:
             chunk = min([n] + [self.steps_until(s.next_time) for s in self.frame_sinks])
             mujoco.mj_step(model, data, nstep=chunk)
             n -= chunk
-            if data.warning[_BADQACC].number != self._unstable:
-                self._unstable = data.warning[_BADQACC].number
-                dof = data.warning[_BADQACC].lastinfo
-                raise BackendError(f"the simulation became unstable (non-finite acceleration at DOF {dof}) before "
-                                   f"t = {data.time:.3f} s: check the model's gains, masses and timestep")
+            self._check_stable()
         for sink in self.frame_sinks:
             if self.steps_until(sink.next_time) == 0:
                 sink.capture(data)
