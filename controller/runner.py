@@ -88,6 +88,9 @@ class _Player(Protocol):
 class _Safety(Protocol):
     def apply(self, desired: np.ndarray, dt: float) -> np.ndarray: ...
 
+    @property
+    def settled(self) -> bool: ...
+
 
 class _Telemetry(Protocol):
     def write(self, time: float, lateness: float, cmd: np.ndarray, meas: np.ndarray) -> None: ...
@@ -150,6 +153,11 @@ def run(backend: Backend, player: _Player, safety: _Safety, rate_hz: float, *,
     return stats
 
 
+SETTLE_TICKS = 10_000
+"""After the player is done, ticks the loop goes on for while the safety filter still brakes onto the last
+pose (a motion that ends moving); it lands exactly, long before this bound."""
+
+
 def _loop(backend, player, safety, period, stats, telemetry, on_tick, flag, ui_interval) -> None:
     """Ticks on absolute deadlines until the player is done or the flag aborts."""
     clock = backend.clock
@@ -157,7 +165,12 @@ def _loop(backend, player, safety, period, stats, telemetry, on_tick, flag, ui_i
     k = 1
     stopping = False
     next_ui = time.perf_counter() + ui_interval
-    while not player.done:
+    settle = None                                   # ticks left for the command to come to rest
+    while not player.done or not safety.settled:
+        if player.done:                             # the filter still brakes onto the last pose
+            settle = SETTLE_TICKS if settle is None else settle - 1
+            if settle < 0:
+                break
         deadline = t0 + k * period
         clock.sleep_until(deadline)
         now = clock.now()

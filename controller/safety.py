@@ -154,6 +154,11 @@ class SafetyFilter:
         self._out[:] = p
 
     @property
+    def settled(self) -> bool:
+        """True when the command is at rest on the last target (the filter lands exactly, no chatter)."""
+        return self._p == self._d and not any(self._v)
+
+    @property
     def state(self) -> tuple[np.ndarray, np.ndarray]:
         """(position, velocity) of the last command, copies of shape (n,), SI."""
         return np.array(self._p), np.array(self._v)

@@ -194,10 +194,10 @@ class PlainDisplay:
               flush=True)
 
     def update(self, stats: RunStats) -> None:
-        if self._player.loop > self._loop:
-            print(f"loop {self._loop} done at {stats.duration:.2f} s ({stats.late_ticks} late ticks)",
+        while self._player.loop > self._loop:         # several may pass between updates (--fast)
+            print(f"loop {self._loop} done by {stats.duration:.2f} s ({stats.late_ticks} late ticks)",
                   file=self._file, flush=True)
-            self._loop = self._player.loop
+            self._loop += 1
 
     def warn(self, message: str) -> None:
         print(message, file=sys.stderr, flush=True)

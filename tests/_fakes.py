@@ -122,7 +122,9 @@ class FakePlayer:
 
 
 class PassThrough:
-    """A safety filter that changes nothing."""
+    """A safety filter that changes nothing (and so is always at rest on its target)."""
+
+    settled = True
 
     def apply(self, desired, dt):
         return desired

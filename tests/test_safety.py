@@ -278,3 +278,19 @@ def test_uneven_ticks_on_a_smooth_curve_raise_no_event():
     cmds = run(filt, desired, dts)
     assert filt.events == []
     assert np.max(np.abs(cmds - desired)) < 1e-3
+
+
+def test_settled_only_once_at_rest_on_the_target():
+    lim = JointLimits.build([-1.0], [1.0], [2.0], [10.0])
+    f = SafetyFilter(lim, np.array([0.0]))
+    assert f.settled                                   # starts at rest where it is
+    target = np.array([0.5])
+    ticks = 0
+    while True:
+        f.apply(target, 0.01)
+        ticks += 1
+        if f.settled:
+            break
+        assert ticks < 1000
+    position, velocity = f.state
+    assert position[0] == 0.5 and velocity[0] == 0.0 and ticks > 10
