@@ -12,9 +12,6 @@ Each timing is the median over many repetitions (time.perf_counter) of a batch o
 from __future__ import annotations
 
 import argparse
-import platform
-import statistics
-import time
 
 import numpy as np
 import scipy
@@ -22,28 +19,7 @@ from scipy.interpolate import CubicHermiteSpline, CubicSpline
 
 from servotween.interp.cubic_spline import cubic_spline
 from servotween.interp.hermite import cubic_hermite
-
-
-def median_time(fn, number: int, repeats: int) -> float:
-    """Median seconds per call of ``fn`` over ``repeats`` batches of ``number`` calls."""
-    times = []
-    for _ in range(repeats):
-        t0 = time.perf_counter()
-        for _ in range(number):
-            fn()
-        times.append((time.perf_counter() - t0) / number)
-    return statistics.median(times)
-
-
-def cpu_model() -> str:
-    try:
-        with open("/proc/cpuinfo") as f:
-            for line in f:
-                if line.startswith("model name"):
-                    return line.split(":", 1)[1].strip()
-    except OSError:
-        pass
-    return platform.processor() or "unknown"
+from _common import machine, median_time
 
 
 def main() -> None:
@@ -76,8 +52,7 @@ def main() -> None:
                  median_time(lambda: cubic_spline(xs, ys, "natural"), 10, R),
                  median_time(lambda: CubicSpline(xs, ys, bc_type="natural"), 10, R)))
 
-    print(f"machine: {platform.platform()} | CPU: {cpu_model()} | Python {platform.python_version()} | "
-          f"numpy {np.__version__} | scipy {scipy.__version__}")
+    print(f"{machine()} | scipy {scipy.__version__}")
     print(f"median of {R} batches\n")
     print(f"{'case':<44}{'ours (us)':>12}{'scipy (us)':>12}{'ratio':>8}  target")
     for name, a, b in rows:

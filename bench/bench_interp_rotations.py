@@ -11,8 +11,6 @@ Each timing is the median over repetitions (time.perf_counter) of a batch of cal
 from __future__ import annotations
 
 import argparse
-import statistics
-import time
 
 import numpy as np
 from scipy.spatial.transform import Rotation, Slerp
@@ -20,17 +18,7 @@ from scipy.spatial.transform import Rotation, Slerp
 from servotween.interp.euler import euler_from_quat, quat_from_euler
 from servotween.interp.quaternion import quat_normalize
 from servotween.interp.rotation_curve import RotationCurve
-
-
-def median_time(fn, number: int, repeats: int) -> float:
-    """Median seconds per call of ``fn`` over ``repeats`` batches of ``number`` calls."""
-    times = []
-    for _ in range(repeats):
-        start = time.perf_counter()
-        for _ in range(number):
-            fn()
-        times.append((time.perf_counter() - start) / number)
-    return statistics.median(times)
+from _common import median_time
 
 
 def main() -> None:

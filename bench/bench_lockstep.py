@@ -34,6 +34,7 @@ from servotween.controller.safety import SafetyFilter
 from servotween.controller.telemetry import TelemetryWriter
 from servotween.sim.backend import MujocoBackend
 from servotween.sim.mjcf import load_model
+from _common import print_rows
 
 RATE = 100.0
 ANIMATION = """\
@@ -125,9 +126,7 @@ def main(argv=None) -> int:
         ("overhead vs bare MuJoCo", f"{w / b:8.2f} ×", "target ≤ 1.5"),
         ("  ticks only (without the planning)", f"{(w - plan) / b:8.2f} ×", ""),
     ]
-    width = max(len(r[0]) for r in rows)
-    for name, value, target in rows:
-        print(f"  {name:<{width}}  {value:>20}  {target}")
+    print_rows(rows, 20)
     ok = sim_time / w >= 20 and w / b <= 1.5
     return 0 if ok else 1
 

@@ -25,6 +25,7 @@ from servotween.controller.runner import StopFlag, run
 from servotween.controller.safety import SafetyFilter
 from servotween.controller.telemetry import TelemetryWriter
 from servotween.sim.backend import MujocoBackend
+from _common import print_rows
 
 
 def main(argv=None) -> int:
@@ -80,9 +81,7 @@ def main(argv=None) -> int:
         ("drift: last tick vs its ideal time", f"{drift * 1e3:+.3f} ms", ""),
         ("wall clock ahead of simulated time at end", f"{sim_lag * 1e3:+.3f} ms", ""),
     ]
-    width = max(len(r[0]) for r in rows)
-    for name, value, target in rows:
-        print(f"  {name:<{width}}  {value:>22}  {target}")
+    print_rows(rows, 22)
     return 0 if p99 <= 1.0 and late_pct <= 0.5 else 1
 
 

@@ -26,6 +26,7 @@ from servotween.controller.motion import Motion
 from servotween.controller.player import Player
 from servotween.controller.safety import SafetyFilter
 from servotween.interp import cubic_hermite
+from _common import cpu_model
 
 JOINTS = ["base", "shoulder", "elbow", "wrist_pitch", "wrist_roll", "gripper"]
 DEG = np.pi / 180
@@ -39,17 +40,6 @@ def animation() -> Motion:
     m = np.zeros_like(y)
     m[1:-1] = (y[2:] - y[:-2]) / (t[2:] - t[:-2])[:, None]
     return Motion(JOINTS, "deg", cubic_hermite(t, y, m), list(range(6)))
-
-
-def cpu_model() -> str:
-    try:
-        with open("/proc/cpuinfo") as f:
-            for line in f:
-                if line.startswith("model name"):
-                    return line.split(":", 1)[1].strip()
-    except OSError:
-        pass
-    return platform.processor() or "unknown"
 
 
 def main() -> None:
