@@ -9,7 +9,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from servotween.interp import PPoly, quintic_hermite
+from servotween.interp import PPoly
+from servotween.interp.hermite import quintic_coefficients
 
 MIN_DURATION = 0.05   # s: the shortest transition planned
 MAX_DURATION = 60.0   # s: the search gives up beyond this and takes the least violating duration tried
@@ -50,7 +51,8 @@ def plan_transition(start: tuple[np.ndarray, np.ndarray, np.ndarray],
     y, v, a = np.stack([p0, p1]), np.stack([v0, v1]), np.stack([a0, a1])
 
     def curve(T: float) -> PPoly:
-        return quintic_hermite([0.0, T], y, v, a)
+        x = np.array([0.0, T])
+        return PPoly.trusted(quintic_coefficients(x, y, v, a), x)
 
     def ratio(T: float) -> float:
         """Worst velocity or acceleration of the transition of duration T, as a fraction of its bound."""

@@ -84,6 +84,12 @@ def quintic_hermite(x, y, v, a) -> PPoly:
     y = as_values(y, x.size)
     v = as_slopes(v, x.size, y.shape[1], "velocities")
     a = as_slopes(a, x.size, y.shape[1], "accelerations")
+    return PPoly.trusted(quintic_coefficients(x, y, v, a), x)
+
+
+def quintic_coefficients(x: np.ndarray, y: np.ndarray, v: np.ndarray, a: np.ndarray) -> np.ndarray:
+    """PPoly coefficients (6, n − 1, D) of the quintic Hermite segments; inputs already validated:
+    x (n,), y, v, a (n, D)."""
     h = np.diff(x)[:, None]
     p0, p1 = y[:-1], y[1:]
     v0, v1 = v[:-1] * h, v[1:] * h          # in u units
@@ -93,4 +99,4 @@ def quintic_hermite(x, y, v, a) -> PPoly:
     c3 = -10 * p0 - 6 * v0 - 1.5 * a0 + 10 * p1 - 4 * v1 + 0.5 * a1
     cu = np.stack([c5, c4, c3, 0.5 * a0, v0, p0])
     scale = h[None] ** -np.arange(5, -1, -1.0)[:, None, None]
-    return PPoly(cu * scale, x)
+    return cu * scale

@@ -185,7 +185,7 @@ class PPoly:
                 for r in range(nu):
                     factor *= powers - r
                 c = self.c[: k + 1 - nu] * factor[:, None, None]
-            d = _ZeroOutside(c, self.x)
+            d = _ZeroOutside.trusted(c, self.x)
             self._deriv[nu] = d
         return d
 
@@ -231,31 +231,35 @@ class PPoly:
             v = self(tq)[0]
             return Extrema(v.copy(), v.copy(), np.full(self.n_channels, a), np.full(self.n_channels, a))
         D = self.n_channels
-        lo = np.searchsorted(self.x, a, side="right") - 1
-        hi = np.searchsorted(self.x, b, side="left")
-        lo = int(np.clip(lo, 0, self.n_segments - 1))
-        hi = int(np.clip(hi, lo + 1, self.n_segments))
+        lo = min(max(bisect.bisect_right(self._xl, a) - 1, 0), self.n_segments - 1)
+        hi = min(max(bisect.bisect_left(self._xl, b), lo + 1), self.n_segments)
         segs = np.arange(lo, hi)
-        starts = np.maximum(self.x[segs], a)
+        xs = self.x[segs]
+        starts = np.maximum(xs, a)
         ends = np.minimum(self.x[segs + 1], b)
-        # Candidate times per (candidate, channel): segment ends first, then derivative roots.
-        cand = [np.broadcast_to(starts[:, None], (segs.size, D)), np.broadcast_to(ends[:, None], (segs.size, D))]
-        cand.extend(self._critical_times(segs, starts, ends))
-        tc = np.concatenate([np.asarray(c).reshape(-1, D) for c in cand], axis=0)  # (n_cand, D)
-        seg_of = np.concatenate([np.broadcast_to(segs[:, None], (segs.size, D))] * len(cand), axis=0)
-        valid = np.isfinite(tc)
-        tcv = np.where(valid, tc, starts[0])
-        dt = tcv - self.x[seg_of]
-        chan = np.broadcast_to(np.arange(D), tc.shape)
-        val = self.c[0, seg_of, chan].copy()
-        for j in range(1, self.c.shape[0]):
-            val = val * dt + self.c[j, seg_of, chan]
+        # Candidates (rows: the same segment for all channels): the segments' ends, then derivative roots.
+        crit = self._critical_times(segs, starts, ends)
+        tc = np.empty(((2 + len(crit)) * segs.size, D))
+        tc[: segs.size] = starts[:, None]
+        tc[segs.size: 2 * segs.size] = ends[:, None]
+        for r, times in enumerate(crit, start=2):
+            tc[r * segs.size: (r + 1) * segs.size] = times
+        rows = np.tile(segs, 2 + len(crit))
+        x_row = self.x[rows][:, None]
+        valid = ~np.isnan(tc)
+        tc = np.where(valid, tc, x_row)
+        dt = tc - x_row
+        cs = self.c[:, rows, :]
+        val = cs[0].copy()
+        for j in range(1, cs.shape[0]):
+            val *= dt
+            val += cs[j]
         vmin = np.where(valid, val, np.inf)
         vmax = np.where(valid, val, -np.inf)
         imin = np.argmin(vmin, axis=0)
         imax = np.argmax(vmax, axis=0)
         cols = np.arange(D)
-        return Extrema(vmin[imin, cols], vmax[imax, cols], tcv[imin, cols], tcv[imax, cols])
+        return Extrema(vmin[imin, cols], vmax[imax, cols], tc[imin, cols], tc[imax, cols])
 
     def _critical_times(self, segs, starts, ends) -> list[np.ndarray]:
         """Roots of p' inside each segment: a list of arrays of shape (n_segs, D), NaN where none."""
