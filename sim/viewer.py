@@ -8,6 +8,7 @@ from typing import Any, Callable
 import mujoco
 
 from servotween.controller.backend import BackendError
+from servotween.controller.errors import UserError
 
 MAX_SYNC_HZ = 60.0
 
@@ -27,6 +28,21 @@ class SyncThrottle:
         return True
 
 
+def _require_display() -> None:
+    """Raise UserError unless GLFW can open windows here: without a display MuJoCo's viewer would end the
+    whole process (exit status 1) from native code, skipping the safe stop."""
+    import warnings
+
+    import glfw
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        ok = glfw.init()
+    if not ok:
+        raise UserError("--viewer needs a display (no X11 or Wayland display here); "
+                        "use --video FILE.gif to watch the motion instead")
+
+
 class Viewer:
     """A passive viewer window on ``data``; :meth:`maybe_sync` pushes the state at most ``max_hz`` (wall time).
 
@@ -41,6 +57,7 @@ class Viewer:
                  launch: Callable[..., Any] | None = None,
                  perf_counter: Callable[[], float] = time.perf_counter):
         if launch is None:
+            _require_display()
             import mujoco.viewer  # imports GLFW: only when a window is wanted
             launch = mujoco.viewer.launch_passive
         try:

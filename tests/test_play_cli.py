@@ -213,3 +213,12 @@ def test_a_terminal_gets_a_progress_bar_and_a_summary_table():
     table = Tty()
     print_summary(stats, table)
     assert "lateness p50 / p99 / max" in table.getvalue() and "outcome" in table.getvalue()
+
+
+def test_viewer_without_a_display_is_a_one_line_error(monkeypatch, capsys):
+    # MuJoCo's viewer would end the process from native code; servotween checks for a display first.
+    monkeypatch.delenv("DISPLAY", raising=False)
+    monkeypatch.delenv("WAYLAND_DISPLAY", raising=False)
+    assert main(["play", DEMO, "--viewer"]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "--viewer needs a display" in err[0]

@@ -8,6 +8,7 @@ import pytest
 
 from servotween.controller.backend import BackendError
 from servotween.sim.backend import MujocoBackend
+import servotween.sim.viewer as viewer_module
 from servotween.sim.viewer import SyncThrottle, Viewer
 
 
@@ -63,6 +64,7 @@ def test_backend_syncs_viewer_from_the_clock_and_signals_stop(monkeypatch):
         return windows[-1]
 
     monkeypatch.setattr(mujoco.viewer, "launch_passive", launch)
+    monkeypatch.setattr(viewer_module, "_require_display", lambda: None)   # a display, as far as it knows
     backend = MujocoBackend("builtin", viewer=True)
     backend.open()
     (window,) = windows
