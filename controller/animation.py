@@ -10,7 +10,7 @@ in seconds, tangents in units per second. Choices made where SPEC.md is silent:
 
 - the default method, when the file sets none, is :data:`DEFAULT_METHOD` (``pchip``: never overshoots);
 - an ``ease`` written as a bare type (``ease: in_out``) uses :data:`DEFAULT_EASE_CURVE` (``min_jerk``);
-- key times are >= 0 s;
+- key times are in [0, :data:`MAX_TIME`] s;
 - a key's ``interpolation`` or ``tangent`` may only name joints that the key poses (they apply to the
   segment that starts at that key of that joint's track); a key's ``interpolation: {method: ...}``
   mapping means one method for all joints the key poses, so no joint can be called ``method`` there;
@@ -41,6 +41,9 @@ DEFAULT_EASE_CURVE = "min_jerk"
 """Curve of an ``ease`` given as a bare type: 10u³ − 15u⁴ + 6u⁵, zero velocity and acceleration at the key."""
 
 ROTATION_METHODS = ("slerp", "squad")
+
+MAX_TIME = 1e6
+"""Latest key time (s), about 11.6 days: times beyond this are a typo more often than an animation."""
 
 
 @dataclass(frozen=True)
@@ -407,8 +410,8 @@ def _parse_joints(f: Field) -> tuple[dict[str, Field], dict[str, tuple[MethodSpe
 
 def _parse_time(f: Field) -> float:
     t = f.number()
-    if t < 0:
-        raise f.expected("a time >= 0 s")
+    if not 0 <= t <= MAX_TIME:
+        raise f.expected(f"a time from 0 to {MAX_TIME:g} s")
     return t
 
 

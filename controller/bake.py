@@ -14,8 +14,8 @@ from .errors import EXIT_OK
 from .output import open_output
 
 
-def sample_times(span: tuple[float, float], rate_hz: float) -> np.ndarray:
-    """Times from the first to the last key inclusive, every 1/rate_hz seconds.
+def sample_times(span: tuple[float, float], rate_hz: float, start: int = 0, stop: int | None = None) -> np.ndarray:
+    """Times from the first to the last key inclusive, every 1/rate_hz seconds (samples start..stop).
 
     The grid is t0 + k/rate (no accumulated rounding); when the span is not a whole number of periods
     the last key time is added as a final, shorter step.
@@ -23,20 +23,35 @@ def sample_times(span: tuple[float, float], rate_hz: float) -> np.ndarray:
     Returns:
         shape (n,), seconds.
     """
+    total = sample_count(span, rate_hz)
+    stop = total if stop is None else min(stop, total)
     t0, t1 = span
-    n = int(np.floor((t1 - t0) * rate_hz + 1e-9))
-    t = t0 + np.arange(n + 1) / rate_hz
-    if t1 - t[-1] > 1e-9:
-        return np.append(t, t1)
-    t[-1] = t1  # on the grid up to rounding: end exactly on the last key
+    k = np.arange(start, stop)
+    t = t0 + k / rate_hz
+    if stop == total and t.size:
+        t[-1] = t1  # the last sample is the last key, exactly
     return t
 
 
-def write_csv(out: io.TextIOBase, joints, t: np.ndarray, values: np.ndarray) -> None:
-    """Write ``time,<joint>,…`` then one row per time (values shape (n, len(joints)))."""
-    out.write(",".join(["time", *joints]) + "\n")
-    block = np.column_stack([t, values])
-    np.savetxt(out, block, delimiter=",", fmt="%.10g")
+def sample_count(span: tuple[float, float], rate_hz: float) -> int:
+    """How many samples :func:`sample_times` gives for the whole span."""
+    t0, t1 = span
+    n = int(np.floor((t1 - t0) * rate_hz + 1e-9))
+    on_grid = t1 - (t0 + n / rate_hz) <= 1e-9
+    return n + 1 if on_grid else n + 2
+
+
+CHUNK = 100_000
+"""Samples evaluated and written at a time (memory stays small, whatever the duration and rate)."""
+
+
+def write_csv(out: io.TextIOBase, motion, rate_hz: float) -> None:
+    """Write ``time,<joint>,…`` then one row per sample of ``motion``, in chunks of :data:`CHUNK`."""
+    out.write(",".join(["time", *motion.joints]) + "\n")
+    total = sample_count(motion.span, rate_hz)
+    for start in range(0, total, CHUNK):
+        t = sample_times(motion.span, rate_hz, start, start + CHUNK)
+        np.savetxt(out, np.column_stack([t, motion.pose(t)]), delimiter=",", fmt="%.10g")
 
 
 def run(args: argparse.Namespace) -> int:
@@ -44,11 +59,9 @@ def run(args: argparse.Namespace) -> int:
     motion = compile_animation(anim)
     for w in motion.warnings:
         print(f"servotween: warning: {w}", file=sys.stderr)
-    t = sample_times(motion.span, args.rate)
-    values = motion.pose(t)
     if args.output:
         with open_output(args.output, force=args.force) as f:
-            write_csv(f, motion.joints, t, values)
+            write_csv(f, motion, args.rate)
     else:
-        write_csv(sys.stdout, motion.joints, t, values)
+        write_csv(sys.stdout, motion, args.rate)
     return EXIT_OK

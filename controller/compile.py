@@ -67,15 +67,23 @@ def _build(anim: Animation, tr: Track, spec: MethodSpec, notes: list[str]) -> PP
 
 
 def _compile_track(anim: Animation, tr: Track, notes: list[str]) -> PPoly:
-    base = _build(anim, tr, tr.method, notes)
-    if len(tr.times) >= 2 and any(s != tr.method for s in tr.segments):
-        base = _mix(tr, {s: (base if s == tr.method else _build(anim, tr, s, notes))
-                         for s in set(tr.segments) | {tr.method}})
-    if any(e is not None for e in tr.eases) and len(tr.times) >= 2:
-        arrive = np.array([e is not None and e.type in ("in", "in_out") for e in tr.eases])
-        leave = np.array([e is not None and e.type in ("out", "in_out") for e in tr.eases])
-        curves = [e.curve if e is not None else None for e in tr.eases]
-        base = apply_ease(base, arrive, leave, curves, times=np.asarray(tr.times))
+    line = tr.keys[0].line
+    with np.errstate(all="ignore"):
+        try:
+            base = _build(anim, tr, tr.method, notes)
+            if len(tr.times) >= 2 and any(s != tr.method for s in tr.segments):
+                base = _mix(tr, {s: (base if s == tr.method else _build(anim, tr, s, notes))
+                                 for s in set(tr.segments) | {tr.method}})
+            if any(e is not None for e in tr.eases) and len(tr.times) >= 2:
+                arrive = np.array([e is not None and e.type in ("in", "in_out") for e in tr.eases])
+                leave = np.array([e is not None and e.type in ("out", "in_out") for e in tr.eases])
+                curves = [e.curve if e is not None else None for e in tr.eases]
+                base = apply_ease(base, arrive, leave, curves, times=np.asarray(tr.times))
+        except InterpolationError as e:
+            raise UserError(f"joint {tr.joint!r}: {e}", **_where(anim, line)) from None
+    if not np.all(np.isfinite(base.c)):
+        raise UserError(f"joint {tr.joint!r}: the curve overflows (keys too close together for their values, "
+                        "or values too large)", **_where(anim, line))
     return base
 
 

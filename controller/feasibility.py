@@ -3,7 +3,7 @@
 Joint tracks are checked exactly: the extrema of a piecewise polynomial and of its derivatives are the
 segment ends and the real roots of the next derivative (``PPoly.extrema``), and a jump at a key (a step
 track's value, a linear track's slope) is an infinite velocity or acceleration. Rotation channels and
-torque are checked on samples (every :data:`SAMPLE_DT` seconds).
+torque are checked on samples (every :data:`SAMPLE_DT` seconds, at most :data:`MAX_SAMPLES`).
 """
 
 from __future__ import annotations
@@ -17,7 +17,9 @@ from .limits import JointLimits
 from .motion import Motion
 
 SAMPLE_DT = 0.002
-"""Sampling step (s) for rotation channels and the torque check."""
+"""Sampling step (s) for rotation channels and the torque check..."""
+MAX_SAMPLES = 200_000
+"""...at most this many samples (an animation longer than 400 s is sampled more coarsely)."""
 
 QUANTITIES = ("position", "velocity", "acceleration", "torque")
 
@@ -170,7 +172,7 @@ def _sampled(name, quantity, t, values, lo, hi) -> list[Violation]:
 def _sample_times(span: tuple[float, float], avoid=()) -> np.ndarray:
     """Every SAMPLE_DT over the span, less the samples within 1 ms of a time in ``avoid`` (keys, where a
     rotation channel's velocity may have a corner that samples of derivatives would blow up)."""
-    n = max(2, int(np.ceil((span[1] - span[0]) / SAMPLE_DT)) + 1)
+    n = min(MAX_SAMPLES, max(2, int(np.ceil((span[1] - span[0]) / SAMPLE_DT)) + 1))
     t = np.linspace(span[0], span[1], n)
     avoid = np.asarray(avoid, dtype=float)
     if avoid.size:

@@ -42,9 +42,11 @@ class RotationDrive:
     ref_angles: np.ndarray
 
     @classmethod
-    def build(cls, name: str, curve: RotationCurve, seq: str, columns, grid_dt: float = 0.01) -> "RotationDrive":
+    def build(cls, name: str, curve: RotationCurve, seq: str, columns, grid_dt: float = 0.01,
+              max_points: int = 100_000) -> "RotationDrive":
+        """Sample the reference grid every ``grid_dt`` s (at most ``max_points`` samples)."""
         t0, t1 = curve.span
-        n = max(2, int(np.ceil((t1 - t0) / grid_dt)) + 1)
+        n = min(max_points, max(2, int(np.ceil((t1 - t0) / grid_dt)) + 1))
         ref_t = np.linspace(t0, t1, n)
         ref = curve.euler(ref_t, seq)  # unwrapped along the grid
         return cls(name, curve, seq, tuple(columns), ref_t, ref)

@@ -288,7 +288,7 @@ def test_missing_pose(tmp_path):
 
 @pytest.mark.parametrize("value, fragment", [
     ("abc", "expected a number, got 'abc'"), (".nan", "expected a finite number"),
-    (".inf", "expected a finite number"), ("-1", "expected a time >= 0 s, got -1"), ("true", "expected a number, got true"),
+    (".inf", "expected a finite number"), ("-1", "expected a time from 0 to 1e+06 s, got -1"), ("2e6", "expected a time from 0 to 1e+06 s, got 2000000.0"), ("true", "expected a number, got true"),
 ])
 def test_bad_time(tmp_path, value, fragment):
     fails(tmp_path, f"keyframes:\n  - t: 0\n    pose: {{a: 0}}\n  - t: {value}\n    pose: {{a: 1}}\n", 4,

@@ -6,12 +6,14 @@ import copy
 import json
 from pathlib import Path
 
+import numpy as np
 import pytest
 import yaml
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 from servotween.controller.animation import load_animation
+from servotween.controller.compile import compile_animation
 from servotween.controller.config import PlaybackSettings, load_robot_config, reload_playback
 from servotween.controller.errors import UserError
 
@@ -44,7 +46,10 @@ def check_all_loaders(path: Path) -> None:
     """Every loader either returns or raises a UserError that is one line and names the file."""
     for load in (load_animation, load_robot_config):
         try:
-            load(path)
+            doc = load(path)
+            if load is load_animation:     # what loads must also compile, or fail as cleanly
+                motion = compile_animation(doc)
+                assert np.all(np.isfinite(motion.pose(np.linspace(*motion.span, 7))))
         except UserError as e:
             text = str(e)
             assert "\n" not in text and "\r" not in text, text
@@ -137,3 +142,25 @@ def test_binary_garbage(workdir, blob, suffix):
 @given(text=st.lists(st.sampled_from(list("[]{}:,-&*!|>'\"#%@` \n\t?<=~0.e") + NAMES), max_size=40).map("".join))
 def test_yaml_punctuation(workdir, text):
     check_all_loaders(_write(workdir, text, ".yaml"))
+
+
+numbers = st.one_of(st.floats(allow_nan=False, allow_infinity=False), st.integers(-10**6, 10**6),
+                    st.sampled_from([0, 1e-300, -1e-300, 1e300, -1e300, 1e-12, 5e-324]))
+
+
+def _renumber(doc, data):
+    """The document with every number replaced: the structure stays valid, so compilation runs."""
+    if isinstance(doc, dict):
+        return {k: _renumber(v, data) for k, v in doc.items()}
+    if isinstance(doc, list):
+        return [_renumber(v, data) for v in doc]
+    if isinstance(doc, (int, float)) and not isinstance(doc, bool):
+        return data.draw(numbers)
+    return doc
+
+
+@FUZZ
+@given(data=st.data(), as_json=st.booleans())
+def test_valid_structure_with_any_numbers(workdir, data, as_json):
+    doc = _renumber(ANIMATION, data)
+    check_all_loaders(_write(workdir, dump(doc, as_json), ".json" if as_json else ".yaml"))
