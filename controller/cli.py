@@ -8,25 +8,37 @@ from __future__ import annotations
 
 import argparse
 import importlib
+import math
 import os
 import sys
 
+from .config import MAX_RATE_HZ, MAX_SPEED
 from .errors import EXIT_BAD_INPUT, EXIT_HARDWARE, EXIT_INTERRUPTED, EXIT_OK, UserError
 
 
 class _Parser(argparse.ArgumentParser):
     def error(self, message: str):  # argparse's usage errors are bad input: exit 2, one line
-        raise UserError(f"{self.prog}: {message}")
+        command = self.prog.removeprefix("servotween").strip()      # main() prints "servotween: " first
+        raise UserError(f"{command}: {message}" if command else message)
 
 
-def _positive_float(text: str) -> float:
+def _positive_float(text: str, maximum: float = math.inf) -> float:
     try:
         value = float(text)
     except ValueError:
         raise argparse.ArgumentTypeError(f"expected a number, got {text!r}") from None
-    if not value > 0:
-        raise argparse.ArgumentTypeError(f"expected a number > 0, got {text!r}")
+    if not 0 < value <= maximum:
+        limit = f" and <= {maximum:g}" if maximum < math.inf else ""
+        raise argparse.ArgumentTypeError(f"expected a number > 0{limit}, got {text!r}")
     return value
+
+
+def _rate(text: str) -> float:
+    return _positive_float(text, MAX_RATE_HZ)
+
+
+def _speed(text: str) -> float:
+    return _positive_float(text, MAX_SPEED)
 
 
 def _count(text: str) -> int:
@@ -66,9 +78,9 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def _playback_flags(s: argparse.ArgumentParser) -> None:
-    s.add_argument("--speed", type=_positive_float, help="playback speed factor (default: config, 1.0)")
+    s.add_argument("--speed", type=_speed, help="playback speed factor (default: config, 1.0)")
     s.add_argument("--loop", type=_count, default=1, help="play N times; 0 loops until stopped")
-    s.add_argument("--rate", type=_positive_float, help="control rate in Hz (default: config)")
+    s.add_argument("--rate", type=_rate, help="control rate in Hz (default: config)")
     s.add_argument("--telemetry", metavar="FILE.csv", help="write one CSV row per tick")
     s.add_argument("--fast", action="store_true", help="simulation only: lock-step, as fast as possible")
     s.add_argument("--viewer", action="store_true", help="simulation only: open MuJoCo's viewer")

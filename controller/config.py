@@ -137,7 +137,7 @@ class RobotConfig:
     Attributes:
         name: ``name:``, else the file's stem.
         backend: ``sim`` or ``dynamixel``.
-        rate_hz: control rate (Hz), > 0.
+        rate_hz: control rate (Hz), in (0, :data:`MAX_RATE_HZ`].
         units: ``deg`` or ``rad``: the unit of limits, offsets, initial pose, telemetry and live-tuned values.
         sim, dynamixel: their sections (defaults when absent).
         joints: the driven joints, in file order (= command order), at least one.
@@ -167,6 +167,11 @@ class RobotConfig:
         raise KeyError(name)
 
 
+MAX_RATE_HZ = 10_000.0
+"""Highest control rate: far above what a serial bus or a Python loop sustains."""
+MAX_SPEED = 100.0
+"""Highest playback speed factor."""
+
 _TOP = ("name", "backend", "rate_hz", "units", "sim", "dynamixel", "joints", "playback")
 _JOINT = ("id", "model", "mujoco", "offset", "direction", "limits")
 _LIMITS = ("min", "max", "velocity", "acceleration")
@@ -186,7 +191,8 @@ def parse_robot_config(root: Field, source: Path) -> RobotConfig:
     top = root.mapping(_TOP, required=("joints",))
     name = top["name"].string() if "name" in top else source.stem
     backend = top["backend"].choice(BACKENDS, "backend") if "backend" in top else "sim"
-    rate_hz = top["rate_hz"].number(0, exclusive_minimum=True) if "rate_hz" in top else DEFAULT_RATE_HZ
+    rate_hz = (top["rate_hz"].number(0, MAX_RATE_HZ, exclusive_minimum=True) if "rate_hz" in top
+               else DEFAULT_RATE_HZ)
     units = top["units"].choice(UNITS, "units") if "units" in top else "deg"
     sim = _parse_sim(top["sim"], source) if "sim" in top else SimSettings()
     dynamixel = _parse_dynamixel(top["dynamixel"]) if "dynamixel" in top else DynamixelSettings()
@@ -295,7 +301,7 @@ def parse_playback(f: Field) -> PlaybackSettings:
     if f.value is None:
         return PlaybackSettings(line=f.line, column=f.column)
     entries = f.mapping(("speed", "torque"))
-    speed = entries["speed"].number(0, exclusive_minimum=True) if "speed" in entries else 1.0
+    speed = entries["speed"].number(0, MAX_SPEED, exclusive_minimum=True) if "speed" in entries else 1.0
     torque = entries["torque"].choice(("hold", "relax"), "torque policy") if "torque" in entries else "hold"
     return PlaybackSettings(speed, torque, f.line, f.column)
 

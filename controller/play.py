@@ -93,7 +93,7 @@ def _play(args, anim, motion, config, backend, rate, speed, torque) -> int:
         display.update(stats)
 
     loops = args.loop or 1
-    expected = int(rate * (motion.duration / speed + 2.0) * loops) + 16
+    expected = min(int(rate * (motion.duration / speed + 2.0) * loops) + 16, 1 << 20)  # grows if need be
     with Keys() as keys:
         display = make_display(player, anim.name, args.loop, keys=keys.active)
         display.start()
