@@ -1,13 +1,14 @@
 """Lock-step playback speed: a 10 s animation at 100 Hz on the bundled simulated arm.
 
-Compares, in one run (median of ``--repeat`` runs each):
+Compares, in one run (``--repeat`` pairs of runs, each servotween run followed by a bare run; the figures are
+best-of-N, since a shared machine's noise only ever adds time, with the median of the paired ratios beside):
 
 - servotween's whole loop (Player → SafetyFilter → MujocoBackend, lock-step clock, no telemetry) against
   the animation's own duration: target ≥ 20× real time;
 - against a bare MuJoCo loop on the same model doing the same ``mj_step`` calls, with ``ctrl`` set every
   tick from precomputed setpoints: target ≤ 1.5× its wall time.
 
-Usage: python bench/bench_lockstep.py [--repeat 5] [--telemetry]
+Usage: python bench/bench_lockstep.py [--repeat 9] [--telemetry]
 """
 
 from __future__ import annotations
@@ -94,7 +95,7 @@ def bare_run(setpoints: np.ndarray, steps_per_tick: int, ticks: int) -> float:
 
 def main(argv=None) -> int:
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    p.add_argument("--repeat", type=int, default=5)
+    p.add_argument("--repeat", type=int, default=9)
     p.add_argument("--telemetry", action="store_true", help="also write telemetry (to a temp dir)")
     args = p.parse_args(argv)
 
@@ -112,11 +113,13 @@ def main(argv=None) -> int:
         t = np.arange(stats.ticks) / RATE
         setpoints = motion.pose(np.clip(t, *motion.span)) * DEG
         bare.append(bare_run(setpoints, steps_per_tick, stats.ticks))
-    w, b, plan = statistics.median(ours), statistics.median(bare), statistics.median(plans)
+    best = min(range(args.repeat), key=lambda i: ours[i])
+    w, b, plan = ours[best], min(bare), plans[best]
+    paired = statistics.median(o / r for o, r in zip(ours, bare))
     sim_time = stats.duration
     print(f"lock-step playback, bundled arm, {RATE:g} Hz, {motion.duration:g} s animation "
           f"({stats.ticks} ticks incl. blend/settle, {steps} mj_step, {sim_time:.2f} s simulated)"
-          f"{', with telemetry' if args.telemetry else ''}; median of {args.repeat}")
+          f"{', with telemetry' if args.telemetry else ''}; best of {args.repeat}")
     rows = [
         ("servotween loop wall time", f"{w * 1e3:8.1f} ms", ""),
         ("  of which Player.start (blend-in planning)", f"{plan * 1e3:8.1f} ms", ""),
@@ -124,6 +127,7 @@ def main(argv=None) -> int:
         ("per tick: servotween / bare", f"{w / stats.ticks * 1e6:6.1f} / {b / stats.ticks * 1e6:.1f} µs", ""),
         ("real-time factor (simulated s / wall s)", f"{sim_time / w:8.1f} ×", "target ≥ 20"),
         ("overhead vs bare MuJoCo", f"{w / b:8.2f} ×", "target ≤ 1.5"),
+        ("  median of the paired ratios", f"{paired:8.2f} ×", ""),
         ("  ticks only (without the planning)", f"{(w - plan) / b:8.2f} ×", ""),
     ]
     print_rows(rows, 20)

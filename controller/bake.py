@@ -60,7 +60,7 @@ def run(args: argparse.Namespace) -> int:
     for w in motion.warnings:
         print(f"servotween: warning: {w}", file=sys.stderr)
     if args.output:
-        with open_output(args.output, force=args.force) as f:
+        with open_output(args.output, args.force, "CSV") as f:
             write_csv(f, motion, args.rate)
     else:
         write_csv(sys.stdout, motion, args.rate)

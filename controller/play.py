@@ -27,11 +27,12 @@ from .bundled import DEFAULT_ROBOT, DEMO_ANIMATION, bundled_path
 from .compile import compile_animation
 from .config import RobotConfig, load_robot_config, reload_playback
 from .errors import EXIT_INTERRUPTED, EXIT_OK
-from .robot import DEG, check_joints, joint_limits, make_backend, unit_factors
+from .robot import check_joints, joint_limits, make_backend, unit_factors, unit_scale
 from .runner import StopFlag
 from .runner import run as run_loop
 from .stats import print_summary
-from .telemetry import TelemetryWriter, claim_output
+from .output import claim_output
+from .telemetry import TelemetryWriter
 from .terminal import Keys, handle_keys, make_display
 
 RELOAD_INTERVAL = 0.5
@@ -51,7 +52,7 @@ def run(args: argparse.Namespace) -> int:
     speed = args.speed or config.playback.speed
     if args.telemetry:
         claim_output(args.telemetry, args.force, "telemetry")   # fail before anything moves
-    for w in getattr(motion, "warnings", ()):
+    for w in motion.warnings:
         print(f"servotween: warning: {w}", file=sys.stderr)
 
     backend = make_backend(config, fast=args.fast, viewer=args.viewer, video=args.video, force=args.force,
@@ -69,8 +70,7 @@ def _play(args, anim, motion, config, backend, rate, speed, torque) -> int:
 
     specs = list(backend.joints)
     state = backend.read_state()
-    scale = [DEG if anim.units == "deg" and s.kind == "hinge" else 1.0 for s in specs]
-    bound = motion.bind([s.name for s in specs], scale, state.position)
+    bound = motion.bind([s.name for s in specs], unit_scale(anim.units, specs), state.position)
     limits = joint_limits(config, specs)
     player = Player(bound, limits, loops=args.loop, speed=speed)
     pending: list = []                                          # limit events, printed from on_tick

@@ -18,18 +18,8 @@ from typing import Sequence
 import numpy as np
 
 from .backend import JointSpec
-from .errors import UserError
+from .output import open_output
 from .robot import unit_factors
-
-
-def claim_output(path: str | os.PathLike, force: bool, what: str = "output") -> Path:
-    """Check that ``path`` may be written: an existing file needs ``force`` (else UserError naming it)."""
-    p = Path(path)
-    if p.is_dir():
-        raise UserError(f"is a directory, expected a {what} file name", str(path))
-    if p.exists() and not force:
-        raise UserError(f"{what} file exists; pass --force to overwrite it", str(path))
-    return p
 
 
 class TelemetryWriter:
@@ -45,7 +35,7 @@ class TelemetryWriter:
 
     def __init__(self, path: str | os.PathLike, joints: Sequence[JointSpec], units: str,
                  force: bool = False, flush_every: float = 1.0):
-        self.path = claim_output(path, force, "telemetry")
+        self.path = Path(path)
         self._scale, unit_names = unit_factors(joints, units)
         n = len(joints)
         self._scale2 = np.repeat(self._scale, 2)            # interleaved cmd, meas
@@ -60,12 +50,7 @@ class TelemetryWriter:
         self._rows: list[str] = []
         self._flush_every = float(flush_every)
         self._next_flush = self._flush_every
-        try:
-            self._file = open(self.path, "wb" if force else "xb", buffering=0)
-        except FileExistsError:
-            raise UserError("telemetry file exists; pass --force to overwrite it", str(path)) from None
-        except OSError as e:
-            raise UserError(f"cannot write telemetry: {e.strerror}", str(path)) from None
+        self._file = open_output(path, force, "telemetry", binary=True)
         self._write_all((",".join(fields) + "\n").encode())
 
     def write(self, time: float, lateness: float, cmd: np.ndarray, meas: np.ndarray) -> None:

@@ -16,6 +16,7 @@ import imageio.v3 as iio
 import mujoco
 
 from servotween.controller.errors import UserError
+from servotween.controller.output import claim_output
 
 from .offscreen import OffscreenRenderer
 
@@ -41,11 +42,7 @@ def check_video_path(path: str | os.PathLike, force: bool = False) -> Path:
     if out.suffix.lower() not in FORMATS:
         raise UserError(f"unsupported video format {out.suffix or '(none)'!r}: expected "
                         + " or ".join(FORMATS), file=os.fspath(path))
-    if out.exists() and not force:
-        raise UserError("video file already exists (use --force to overwrite it)", file=os.fspath(path))
-    if not out.parent.is_dir():
-        raise UserError(f"directory {out.parent} does not exist", file=os.fspath(path))
-    return out
+    return claim_output(out, force, "video")
 
 
 class VideoRecorder:

@@ -48,7 +48,7 @@ def test_mp4_is_written(tmp_path):
 def test_existing_file_needs_force(tmp_path):
     path = tmp_path / "old.gif"
     path.write_bytes(b"old")
-    with pytest.raises(UserError, match="already exists"):
+    with pytest.raises(UserError, match="video file exists; pass --force"):
         MujocoBackend("builtin", video=path)
     record(path, seconds=0.2, force=True)
     assert iio.imread(path, index=None).shape[0] == 6  # replaced, 25 fps
@@ -58,7 +58,7 @@ def test_bad_video_paths(tmp_path):
     with pytest.raises(UserError, match="unsupported video format '.avi'") as err:
         check_video_path(tmp_path / "x.avi")
     assert err.value.file == str(tmp_path / "x.avi")
-    with pytest.raises(UserError, match="does not exist"):
+    with pytest.raises(UserError, match="no such folder"):
         check_video_path(tmp_path / "nowhere" / "x.gif")
     backend = MujocoBackend("builtin", video=tmp_path / "big.gif", video_size=(4000, 3000))
     with pytest.raises(UserError, match="offscreen buffer 640x480"):
