@@ -27,15 +27,31 @@ def machine() -> str:
             f"numpy {np.__version__}")
 
 
-def median_time(fn, number: int, repeats: int) -> float:
-    """Median seconds per call of ``fn`` over ``repeats`` batches of ``number`` calls."""
+def batch_times(fn, number: int, repeats: int) -> list[float]:
+    """Seconds per call of ``fn`` in each of ``repeats`` batches of ``number`` calls."""
     times = []
     for _ in range(repeats):
         start = time.perf_counter()
         for _ in range(number):
             fn()
         times.append((time.perf_counter() - start) / number)
-    return statistics.median(times)
+    return times
+
+
+def median_time(fn, number: int, repeats: int) -> float:
+    """Median seconds per call of ``fn`` over ``repeats`` batches of ``number`` calls."""
+    return statistics.median(batch_times(fn, number, repeats))
+
+
+def best_pair(ours, reference, number: int, repeats: int) -> tuple[float, float]:
+    """Best (smallest) seconds per call of each of two functions over ``repeats`` rounds, each round one
+    batch of ``number`` calls of either, alternating, so both see the same machine; a shared machine's
+    noise only adds time, so the best batch is the measurement."""
+    a, b = [], []
+    for _ in range(repeats):
+        a += batch_times(ours, number, 1)
+        b += batch_times(reference, number, 1)
+    return min(a), min(b)
 
 
 def print_rows(rows: list[tuple[str, str, str]], value_width: int = 20) -> None:

@@ -6,7 +6,7 @@ Cases (targets: ratio ours/scipy <= 1.0):
   (a) one time, all joints: PPoly.at(t) on a 20-channel, 200-key curve vs CubicHermiteSpline(t_scalar);
   (b) 10,000 times x 20 joints: PPoly(t) vs CubicHermiteSpline(t) on the same array;
   (c) build a natural cubic spline for 20 joints x 1,000 keys: cubic_spline vs CubicSpline.
-Each timing is the median over many repetitions (time.perf_counter) of a batch of calls.
+Each timing is the best of many batches of calls (time.perf_counter), ours and scipy's batches alternating.
 """
 
 from __future__ import annotations
@@ -19,12 +19,12 @@ from scipy.interpolate import CubicHermiteSpline, CubicSpline
 
 from servotween.interp.cubic_spline import cubic_spline
 from servotween.interp.hermite import cubic_hermite
-from _common import machine, median_time
+from _common import best_pair, machine
 
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--repeats", type=int, default=51, help="batches per timing (median taken)")
+    ap.add_argument("--repeats", type=int, default=51, help="batches per timing (best taken)")
     args = ap.parse_args()
     rng = np.random.default_rng(0)
     R = args.repeats
@@ -37,23 +37,23 @@ def main() -> None:
     out = np.empty(20)
     assert np.allclose(ours.at(t1), ref(t1), rtol=1e-12, atol=1e-12)
     rows = [("(a) at(t), 20 joints x 200 keys",
-             median_time(lambda: ours.at(t1, out), 2000, R), median_time(lambda: ref(t1), 2000, R))]
+             *best_pair(lambda: ours.at(t1, out), lambda: ref(t1), 2000, R))]
 
     tt = rng.uniform(x[0], x[-1], 10_000)
     assert np.allclose(ours(tt), ref(tt), rtol=1e-12, atol=1e-12)
     rows.append(("(b) 10,000 times x 20 joints",
-                 median_time(lambda: ours(tt), 20, R), median_time(lambda: ref(tt), 20, R)))
+                 *best_pair(lambda: ours(tt), lambda: ref(tt), 20, R)))
 
     xs = np.cumsum(rng.uniform(0.05, 0.5, 1000))
     ys = rng.normal(size=(1000, 20))
     assert np.allclose(cubic_spline(xs, ys)(xs[:-1] + 0.01), CubicSpline(xs, ys, bc_type="natural")(xs[:-1] + 0.01),
                        rtol=1e-10, atol=1e-10)
     rows.append(("(c) build natural spline, 20 x 1,000 keys",
-                 median_time(lambda: cubic_spline(xs, ys, "natural"), 10, R),
-                 median_time(lambda: CubicSpline(xs, ys, bc_type="natural"), 10, R)))
+                 *best_pair(lambda: cubic_spline(xs, ys, "natural"),
+                            lambda: CubicSpline(xs, ys, bc_type="natural"), 10, R)))
 
     print(f"{machine()} | scipy {scipy.__version__}")
-    print(f"median of {R} batches\n")
+    print(f"best of {R} batches (ours and scipy's alternating, one process)\n")
     print(f"{'case':<44}{'ours (us)':>12}{'scipy (us)':>12}{'ratio':>8}  target")
     for name, a, b in rows:
         r = a / b

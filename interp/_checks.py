@@ -18,13 +18,12 @@ def as_times(x, min_keys: int = 1, what: str = "times") -> np.ndarray:
         raise InterpolationError(f"{what} must be a 1-D array, got shape {x.shape}")
     if x.size < min_keys:
         raise InterpolationError(f"need at least {min_keys} keys, got {x.size}")
-    bad = np.flatnonzero(~np.isfinite(x))
-    if bad.size:
+    if not np.isfinite(x).all():
+        bad = np.flatnonzero(~np.isfinite(x))
         raise InterpolationError(f"{what} must be finite: t[{bad[0]}] = {float(x[bad[0]])}")
     step = np.diff(x)
-    bad = np.flatnonzero(step <= 0)
-    if bad.size:
-        i = bad[0] + 1
+    if not (step > 0).all():
+        i = np.flatnonzero(~(step > 0))[0] + 1
         raise InterpolationError(
             f"{what} must be strictly increasing: t[{i}] = {float(x[i])!r} <= t[{i - 1}] = {float(x[i - 1])!r}")
     return x
@@ -41,9 +40,8 @@ def as_values(y, n: int, what: str = "values") -> np.ndarray:
         y = y[:, None]
     if y.ndim != 2 or y.shape[0] != n:
         raise InterpolationError(f"{what} must have shape ({n},) or ({n}, D), got {y.shape}")
-    bad = np.argwhere(~np.isfinite(y))
-    if bad.size:
-        i, d = bad[0]
+    if not np.isfinite(y).all():
+        i, d = np.argwhere(~np.isfinite(y))[0]
         raise InterpolationError(f"{what} must be finite: key {i}, channel {d} is {y[i, d]}")
     return y
 

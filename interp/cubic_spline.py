@@ -150,21 +150,27 @@ def solve_tridiagonal(a: np.ndarray, b: np.ndarray, c: np.ndarray, r: np.ndarray
     n = b.size
     if n <= _DIRECT:
         return _solve_small(a, b, c, r)
-    if n % 2 == 0:                        # pad with the identity row s_n = 0 to get an odd count
-        pad = np.zeros((1, r.shape[1]))
-        return solve_tridiagonal(np.append(a, 0.0), np.append(b, 1.0), np.append(c, 0.0),
-                                 np.vstack([r, pad]))[:-1]
     ae, be, ce, re = a[0::2], b[0::2], c[0::2], r[0::2]
-    # Odd rows 1, 3, ..., n−2 keep their unknowns; the even neighbours on both sides are eliminated.
-    lo = -a[1::2] / be[:-1]
-    hi = -c[1::2] / be[1:]
-    so = solve_tridiagonal(lo * ae[:-1], b[1::2] + lo * ce[:-1] + hi * ae[1:], hi * ce[1:],
-                           r[1::2] + lo[:, None] * re[:-1] + hi[:, None] * re[1:])
+    m = n // 2                            # odd rows 1, 3, …; the last has no right neighbour when n is even
+    # Odd rows keep their unknowns; the even neighbours on both sides are eliminated.
+    lo = -a[1::2] / be[:m]
+    hi = np.zeros(m)
+    k = (n - 1) // 2                      # odd rows that have an even row to their right
+    hi[:k] = -c[1::2][:k] / be[1:k + 1]
+    a_red = lo * ae[:m]
+    b_red = b[1::2] + lo * ce[:m]
+    c_red = np.zeros(m)
+    r_red = r[1::2] + lo[:, None] * re[:m]
+    b_red[:k] += hi[:k] * ae[1:k + 1]
+    c_red[:k] = hi[:k] * ce[1:k + 1]
+    r_red[:k] += hi[:k, None] * re[1:k + 1]
+    so = solve_tridiagonal(a_red, b_red, c_red, r_red)
     s = np.empty_like(r)
     s[1::2] = so
+    ne = n - m                            # even rows 0, 2, …: substitute the odd neighbours back
     ee = re.copy()
-    ee[1:] -= ae[1:, None] * so
-    ee[:-1] -= ce[:-1, None] * so
+    ee[1:ne] -= ae[1:ne, None] * so[: ne - 1]
+    ee[:m] -= ce[:m, None] * so
     s[0::2] = ee / be[:, None]
     return s
 
