@@ -132,8 +132,8 @@ def run(backend: Backend, player: _Player, safety: _Safety, rate_hz: float, *,
     to_units, unit_names = unit_factors(backend.joints, units)
     stats = RunStats([j.name for j in backend.joints], rate_hz, to_units, unit_names,
                      period / 5 if late_tolerance is None else late_tolerance, expected_ticks)
-    try:
-        with stop_on_signals(flag) if handle_signals else nullcontext():
+    with stop_on_signals(flag) if handle_signals else nullcontext():   # also while telemetry is flushed
+        try:
             state = backend.read_state()
             backend.write_goals(state.position)     # latch the current pose: enabling torque won't move
             backend.set_torque(True)
@@ -147,9 +147,9 @@ def run(backend: Backend, player: _Player, safety: _Safety, rate_hz: float, *,
             stats.aborted = flag.aborted
             if torque == "relax" and not flag.aborted:
                 backend.set_torque(False)
-    finally:
-        if telemetry is not None:
-            telemetry.close()
+        finally:
+            if telemetry is not None:
+                telemetry.close()
     return stats
 
 

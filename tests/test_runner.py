@@ -153,3 +153,20 @@ def test_backend_error_propagates_and_closes_telemetry():
         run(FakeBackend(fail_after=30), FakePlayer(fake_motion(1.0)), PassThrough(), 100, telemetry=Sink(),
             handle_signals=False)
     assert closed == [True]
+
+
+def test_a_signal_while_telemetry_is_flushed_does_not_cut_the_flush_short():
+    # Ctrl-C pressed again and again: one that lands while the last rows are written is a stop request,
+    # never a KeyboardInterrupt in the middle of the file.
+    written = []
+
+    class Sink:
+        def write(self, *row):
+            pass
+
+        def close(self):
+            os.kill(os.getpid(), signal.SIGINT)
+            written.append("rows")
+
+    stats = run(FakeBackend(), FakePlayer(fake_motion(0.1)), PassThrough(), 100, telemetry=Sink())
+    assert written == ["rows"] and not stats.interrupted
