@@ -86,6 +86,7 @@ class _Player(Protocol):
 
 
 class _Safety(Protocol):
+    def reset(self, position: np.ndarray) -> None: ...
     def apply(self, desired: np.ndarray, dt: float) -> np.ndarray: ...
 
     @property
@@ -107,7 +108,8 @@ def run(backend: Backend, player: _Player, safety: _Safety, rate_hz: float, *,
     Args:
         backend: the robot; its clock schedules the ticks.
         player: produces the desired positions (n,) SI per tick; ``start(measured)`` is called first.
-        safety: clamps each desired position to the limits; ``apply(desired, dt) -> cmd``.
+        safety: clamps each desired position to the limits; ``apply(desired, dt) -> cmd``; restarted with
+            ``reset(measured)`` from the pose latched at torque-on, as the player is.
         rate_hz: control rate (ticks per second of the backend's clock).
         telemetry: receives one row per tick; closed (flushed) when the run ends, crash included.
         on_tick: UI callback, given the stats at most every ``ui_interval`` seconds of wall time,
@@ -138,6 +140,7 @@ def run(backend: Backend, player: _Player, safety: _Safety, rate_hz: float, *,
             backend.write_goals(state.position)     # latch the current pose: enabling torque won't move
             backend.set_torque(True)
             player.start(state.position)
+            safety.reset(state.position)
             gc.freeze()     # garbage collections during the loop skip everything allocated before it
             try:
                 _loop(backend, player, safety, period, stats, telemetry, on_tick, flag, ui_interval)

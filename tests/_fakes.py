@@ -126,5 +126,8 @@ class PassThrough:
 
     settled = True
 
+    def reset(self, position):
+        pass
+
     def apply(self, desired, dt):
         return desired

@@ -170,3 +170,19 @@ def test_a_signal_while_telemetry_is_flushed_does_not_cut_the_flush_short():
 
     stats = run(FakeBackend(), FakePlayer(fake_motion(0.1)), PassThrough(), 100, telemetry=Sink())
     assert written == ["rows"] and not stats.interrupted
+
+
+def test_the_safety_filter_starts_from_the_pose_latched_at_torque_on():
+    # The robot moved (a hand, gravity, encoder noise) between the caller's first reading and torque-on:
+    # the filter starts where the goal was latched, so the first command is no step back to the old pose.
+    from servotween.controller.limits import JointLimits
+    from servotween.controller.player import Player
+    from servotween.controller.safety import SafetyFilter
+
+    start = np.array([0.2, -0.1, 0.04])
+    limits = JointLimits.build([-np.inf] * 3, [np.inf] * 3, [3.0, 3.0, 0.5], [15.0, 15.0, 2.5])
+    safety = SafetyFilter(limits, np.zeros(3))                 # constructed from an older reading
+    backend = FakeBackend(start=start)
+    run(backend, Player(fake_motion(2.0), limits), safety, 100, handle_signals=False)
+    np.testing.assert_allclose(backend.goals[1], start, atol=1e-4)   # the blend-in starts at rest there
+    assert safety.events == []
