@@ -290,8 +290,12 @@ class PPoly:
                 r2 = np.where(A != 0, np.where(q != 0, C / q, np.nan), np.nan)
             return [inside(r1), inside(r2)]
         # Higher degree: real roots of the derivative polynomial, per segment and channel, as eigenvalues of
-        # companion matrices, batched by the polynomials' actual degree (leading zeros dropped).
-        dc = self.derivative().c[:, segs, :].reshape(k, -1).T       # (B, k), highest power first
+        # companion matrices, batched by the polynomials' actual degree (leading zeros dropped). The roots
+        # are found in u = (t − x[i])/h_i, so "negligible leading coefficient" does not depend on the unit
+        # of time (in powers of t − x[i], c_j scales as h^−j: a 1,000 s segment would lose its top terms).
+        h = (self.x[segs + 1] - self.x[segs])[:, None]
+        dc = self.derivative().c[:, segs, :] * h ** np.arange(k - 1, -1, -1.0)[:, None, None]
+        dc = dc.reshape(k, -1).T                                     # (B, k), highest power of u first
         out = np.full((dc.shape[0], k - 1), np.nan)
         big = np.abs(dc) > 1e-14 * np.max(np.abs(dc), axis=1, keepdims=True)
         lead = np.where(big.any(axis=1), np.argmax(big, axis=1), k)
@@ -307,7 +311,7 @@ class PPoly:
             roots = np.linalg.eigvals(comp)
             real = np.abs(roots.imag) <= 1e-9 * (1 + np.abs(roots.real))
             out[rows, :deg] = np.where(real, roots.real, np.nan)
-        out = out.T.reshape(k - 1, segs.size, self.n_channels)
+        out = out.T.reshape(k - 1, segs.size, self.n_channels) * h
         return [inside(out[j]) for j in range(k - 1)]
 
 

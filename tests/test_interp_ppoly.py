@@ -1,4 +1,4 @@
-"""PPoly evaluation paths (array, one-time, derivatives, outside the span) against scipy's PPoly."""
+"""PPoly evaluation paths (array, one-time, derivatives, outside the span) against scipy's PPoly; extrema."""
 
 from __future__ import annotations
 
@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 from scipy.interpolate import PPoly as SciPPoly
 
-from servotween.interp import InterpolationError, PPoly
+from servotween.interp import InterpolationError, PPoly, RungeWarning, polynomial
 from servotween.interp.hermite import HERMITE_BASIS, cubic_hermite
 
 
@@ -89,3 +89,13 @@ def test_cubic_hermite_equals_the_basis_matrix_form():
 def test_bad_breakpoints_are_rejected():
     with pytest.raises(InterpolationError, match="strictly increasing"):
         PPoly(np.zeros((2, 2, 1)), [0.0, 1.0, 1.0])
+
+
+def test_extrema_of_high_degree_segments_do_not_depend_on_the_time_unit():
+    y = np.array([0.0, 1.0, -1.0, 2.0, 0.0, 1.0, -2.0, 1.0, 0.0])
+    with pytest.warns(RungeWarning):
+        unit = polynomial(np.linspace(0.0, 1.0, 9), y).extrema()
+    with pytest.warns(RungeWarning):
+        long = polynomial(np.linspace(0.0, 1e5, 9), y).extrema()   # keys 12,500 s apart
+    np.testing.assert_allclose([long.min, long.max], [unit.min, unit.max], rtol=1e-9)
+    np.testing.assert_allclose([long.t_min, long.t_max], [1e5 * unit.t_min, 1e5 * unit.t_max], rtol=1e-9)
