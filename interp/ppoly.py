@@ -219,24 +219,33 @@ class PPoly:
         """Exact minimum and maximum of every channel over ``[t0, t1]`` (default: the span).
 
         Candidates are the interval ends, the breakpoints inside it and the real roots of the derivative
-        inside each segment: closed form up to cubic segments, companion-matrix roots above.
+        inside each segment: closed form up to cubic segments, companion-matrix roots above. Outside the
+        span a curve holds its end values and a derivative curve is zero; an interval reaching out there
+        counts those values too.
         """
         x0, x1 = self.span
-        a = x0 if t0 is None else max(float(t0), x0)
-        b = x1 if t1 is None else min(float(t1), x1)
-        if t0 is not None and t1 is not None and t1 < t0:
+        a = x0 if t0 is None else float(t0)
+        b = x1 if t1 is None else float(t1)
+        if np.isnan(a) or np.isnan(b):
+            raise InterpolationError(f"extrema interval must be numbers, got t0 = {t0}, t1 = {t1}")
+        if t0 is None:   # only t1 given, before the span: the interval is the one time t1
+            a = min(a, b)
+        if t1 is None:   # only t0 given, after the span: the interval is the one time t0
+            b = max(a, b)
+        if b < a:
             raise InterpolationError(f"extrema interval is empty: t1 = {t1} < t0 = {t0}")
-        if b < a:  # the interval lies wholly outside the span: the curve holds one value there
-            tq = np.array([a])
-            v = self(tq)[0]
-            return Extrema(v.copy(), v.copy(), np.full(self.n_channels, a), np.full(self.n_channels, a))
         D = self.n_channels
-        lo = min(max(bisect.bisect_right(self._xl, a) - 1, 0), self.n_segments - 1)
-        hi = min(max(bisect.bisect_left(self._xl, b), lo + 1), self.n_segments)
+        lo_t, hi_t = max(a, x0), min(b, x1)
+        if hi_t < lo_t:  # the interval lies wholly outside the span, where the curve is constant
+            v = self(np.array([a]))[0]
+            return Extrema(v, v.copy(), np.full(D, a), np.full(D, a))
+        lo = min(max(bisect.bisect_right(self._xl, lo_t) - 1, 0), self.n_segments - 1)
+        # The segment starting at hi_t (if hi_t is an interior breakpoint) holds the value at hi_t.
+        hi = min(max(bisect.bisect_right(self._xl, hi_t), lo + 1), self.n_segments)
         segs = np.arange(lo, hi)
         xs = self.x[segs]
-        starts = np.maximum(xs, a)
-        ends = np.minimum(self.x[segs + 1], b)
+        starts = np.maximum(xs, lo_t)
+        ends = np.minimum(self.x[segs + 1], hi_t)
         # Candidates (rows: the same segment for all channels): the segments' ends, then derivative roots.
         crit = self._critical_times(segs, starts, ends)
         tc = np.empty(((2 + len(crit)) * segs.size, D))
@@ -259,7 +268,13 @@ class PPoly:
         imin = np.argmin(vmin, axis=0)
         imax = np.argmax(vmax, axis=0)
         cols = np.arange(D)
-        return Extrema(vmin[imin, cols], vmax[imax, cols], tc[imin, cols], tc[imax, cols])
+        e = Extrema(vmin[imin, cols], vmax[imax, cols], tc[imin, cols], tc[imax, cols])
+        if self._zero_outside and (a < x0 or b > x1):
+            tz = a if a < x0 else b
+            for v, t, better in ((e.min, e.t_min, e.min > 0), (e.max, e.t_max, e.max < 0)):
+                v[better] = 0.0
+                t[better] = tz
+        return e
 
     def _critical_times(self, segs, starts, ends) -> list[np.ndarray]:
         """Roots of p' inside each segment: a list of arrays of shape (n_segs, D), NaN where none."""

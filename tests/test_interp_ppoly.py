@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 from scipy.interpolate import PPoly as SciPPoly
 
-from servotween.interp import InterpolationError, PPoly, RungeWarning, polynomial
+from servotween.interp import InterpolationError, PPoly, RungeWarning, linear, polynomial, step
 from servotween.interp.hermite import HERMITE_BASIS, cubic_hermite
 
 
@@ -89,6 +89,34 @@ def test_cubic_hermite_equals_the_basis_matrix_form():
 def test_bad_breakpoints_are_rejected():
     with pytest.raises(InterpolationError, match="strictly increasing"):
         PPoly(np.zeros((2, 2, 1)), [0.0, 1.0, 1.0])
+
+
+def test_extrema_over_an_interval():
+    s = step([0.0, 1.0, 2.0], [0.0, 5.0, 10.0])
+    e = s.extrema(0.0, 1.0)                       # ends at a key: the step's value there is the next key's
+    assert (e.max[0], e.t_max[0], e.min[0], e.t_min[0]) == (5.0, 1.0, 0.0, 0.0)
+    assert s.extrema(0.2, 0.7).max[0] == 0.0      # inside one segment
+    rng = np.random.default_rng(5)
+    x = np.cumsum(rng.uniform(0.2, 2.0, 6))
+    p = cubic_hermite(x, rng.normal(size=(6, 2)), rng.normal(size=(6, 2)))
+    for t0, t1 in ((x[1] + 0.1 * (x[2] - x[1]), x[1] + 0.8 * (x[2] - x[1])), (x[1], x[3]), (x[0] - 1, x[2])):
+        e = p.extrema(t0, t1)
+        v = p(np.linspace(t0, t1, 20001))
+        np.testing.assert_allclose(e.max, v.max(axis=0), atol=1e-6)
+        np.testing.assert_allclose(e.min, v.min(axis=0), atol=1e-6)
+        assert np.all((e.t_min >= t0) & (e.t_min <= t1) & (e.t_max >= t0) & (e.t_max <= t1))
+    before = p.extrema(x[0] - 3, x[0] - 1)        # wholly before the span: the first pose, at a time inside
+    np.testing.assert_array_equal(before.max, p(x[0]))
+    np.testing.assert_array_equal(before.t_min, x[0] - 3)
+    v = linear([0.0, 1.0], [1.0, 3.0]).derivative()            # velocity 2 inside, 0 outside the span
+    assert v.extrema().min[0] == 2.0
+    assert (v.extrema(-1.0, 0.5).min[0], v.extrema(-1.0, 0.5).t_min[0]) == (0.0, -1.0)
+    assert (v.extrema(0.5, 2.0).min[0], v.extrema(0.5, 2.0).t_min[0]) == (0.0, 2.0)
+    assert v.extrema(-3.0, -2.0).max[0] == 0.0
+    with pytest.raises(InterpolationError, match="interval is empty"):
+        p.extrema(2.0, 1.0)
+    with pytest.raises(InterpolationError, match="must be numbers"):
+        p.extrema(np.nan, 1.0)
 
 
 def test_extrema_of_high_degree_segments_do_not_depend_on_the_time_unit():
