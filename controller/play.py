@@ -28,7 +28,7 @@ from .compile import compile_animation
 from .config import RobotConfig, load_robot_config, reload_playback
 from .errors import EXIT_INTERRUPTED, EXIT_OK
 from .robot import check_joints, joint_limits, make_backend, unit_factors, unit_scale
-from .runner import StopFlag
+from .runner import StopFlag, stop_on_signals
 from .runner import run as run_loop
 from .stats import print_summary
 from .output import claim_output
@@ -57,8 +57,8 @@ def run(args: argparse.Namespace) -> int:
 
     backend = make_backend(config, fast=args.fast, viewer=args.viewer, video=args.video, force=args.force,
                            port=getattr(args, "port", None))
-    backend.open()
     try:
+        backend.open()      # inside: a window opened before a failing video is closed again
         return _play(args, anim, motion, config, backend, rate, speed, torque)
     finally:
         backend.close()
@@ -94,12 +94,15 @@ def _play(args, anim, motion, config, backend, rate, speed, torque) -> int:
 
     loops = args.loop or 1
     expected = min(int(rate * (motion.duration / speed + 2.0) * loops) + 16, 1 << 20)  # grows if need be
-    with Keys() as keys:
+    # The handlers span the whole time the terminal is in cbreak mode: a SIGTERM then never ends the
+    # process without restoring it (one before the loop starts is a stop request at its first tick).
+    with stop_on_signals(flag), Keys() as keys:
         display = make_display(player, anim.name, args.loop, keys=keys.active)
         display.start()
         try:
             stats = run_loop(backend, player, safety, rate, telemetry=telemetry, on_tick=on_tick,
-                             stop_requested=flag, torque=torque, units=config.units, expected_ticks=expected)
+                             stop_requested=flag, torque=torque, units=config.units, expected_ticks=expected,
+                             handle_signals=False)
             on_tick(stats)
         finally:
             display.finish()

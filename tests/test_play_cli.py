@@ -222,3 +222,31 @@ def test_viewer_without_a_display_is_a_one_line_error(monkeypatch, capsys):
     assert main(["play", DEMO, "--viewer"]) == 2
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and "--viewer needs a display" in err[0]
+
+
+def test_sigterm_before_the_loop_starts_stops_and_restores_the_terminal():
+    # The terminal is in cbreak mode from before the first tick to after the last; a SIGTERM in that
+    # time (here: while the display is being built) is a smooth stop, never the end of the process.
+    import pty
+    import termios
+
+    child = ("import os, signal, sys\n"
+             "from servotween.controller import play\n"
+             "make = play.make_display\n"
+             "def make_and_terminate(*a, **k):\n"
+             "    os.kill(os.getpid(), signal.SIGTERM)\n"
+             "    return make(*a, **k)\n"
+             "play.make_display = make_and_terminate\n"
+             "from servotween.controller.cli import main\n"
+             f"sys.exit(main(['play', {DEMO!r}, '--fast']))\n")
+    master, slave = pty.openpty()
+    try:
+        before = termios.tcgetattr(slave)
+        proc = subprocess.run([sys.executable, "-c", child], stdin=slave, capture_output=True, text=True,
+                              timeout=60)
+        assert proc.returncode == 130, proc.stderr
+        assert "outcome: stopped" in proc.stdout
+        assert termios.tcgetattr(slave) == before
+    finally:
+        os.close(master)
+        os.close(slave)
