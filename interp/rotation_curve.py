@@ -6,6 +6,7 @@ from typing import Literal
 
 import numpy as np
 
+from ._checks import as_times
 from .errors import InterpolationError
 from .euler import euler_from_quat, unwrap
 from .quaternion import (
@@ -77,15 +78,7 @@ class RotationCurve:
         x = np.asarray(t, dtype=float)
         if x.ndim != 1 or x.size == 0:
             raise InterpolationError(f"key times must be a non-empty 1-D array, got shape {x.shape}")
-        bad = np.flatnonzero(~np.isfinite(x))
-        if bad.size:
-            raise InterpolationError(f"times must be finite: t[{bad[0]}] = {float(x[bad[0]])}")
-        bad = np.flatnonzero(np.diff(x) <= 0)
-        if bad.size:
-            i = bad[0] + 1
-            raise InterpolationError(
-                f"times must be strictly increasing: "
-                f"t[{i}] = {float(x[i])!r} <= t[{i - 1}] = {float(x[i - 1])!r}")
+        x = as_times(x)
         q = np.asarray(q, dtype=float)
         if q.shape != (x.size, 4):
             raise InterpolationError(
