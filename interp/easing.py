@@ -79,9 +79,10 @@ DEFAULT_CURVE = "min_jerk"
 
 
 def ease_curve(name: str, u) -> np.ndarray:
-    """Evaluate the in-out easing E of curve ``name`` at u in [0, 1] (array-like). For tests and plots."""
+    """Evaluate the in-out easing E of curve ``name`` at u in [0, 1] (array-like; NaN outside). For tests
+    and plots."""
     u = np.asarray(u, dtype=float)
-    out = np.empty_like(u)
+    out = np.full_like(u, np.nan)
     for a, b, c in _curve(name):
         sel = (u >= a) & (u <= b)
         out[sel] = P.polyval(u[sel], c)

@@ -173,3 +173,8 @@ def test_sine_ease_approximation():
     assert err <= SINE_MAX_ERROR <= 1e-9
     assert ease_curve("sine", np.array([0.0]))[0] == 0.0
     assert abs(ease_curve("sine", np.array([1.0]))[0] - 1.0) <= 4e-16
+
+
+def test_ease_curve_is_nan_outside_the_unit_interval():
+    u = np.array([-0.5, 0.25, 1.5, np.nan])
+    np.testing.assert_array_equal(ease_curve("quad", u), [np.nan, 0.125, np.nan, np.nan])
