@@ -47,7 +47,7 @@ class RealtimeClock:
         self._perf_counter = perf_counter
         self._sleep = sleep
         self._spin = spin
-        self._origin = perf_counter() - stepper.data.time
+        self.restart()
 
     def restart(self) -> None:
         """Make ``now()`` equal the simulated time, so the two clocks run together from here."""
