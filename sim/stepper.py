@@ -36,7 +36,8 @@ class Stepper:
         self.data = data
         self.frame_sinks: list[FrameSink] = []
         self.after_advance: list[Callable[[], None]] = []
-        self._unstable = data.warning[_BADQACC].number
+        self._warnings = data.warning.number        # a live view: no MjWarningStat wrapper built per tick
+        self._unstable = int(self._warnings[_BADQACC])
 
     @property
     def timestep(self) -> float:
@@ -53,8 +54,8 @@ class Stepper:
 
     def _check_stable(self) -> None:
         """Raise BackendError if MuJoCo met a non-finite acceleration (it would silently reset the state)."""
-        warning = self.data.warning[_BADQACC]
-        if warning.number != self._unstable:
+        if self._warnings[_BADQACC] != self._unstable:
+            warning = self.data.warning[_BADQACC]
             self._unstable = warning.number
             raise BackendError(f"the simulation became unstable (non-finite acceleration at DOF {warning.lastinfo}) "
                                f"before t = {self.data.time:.3f} s: check the model's gains, masses and timestep")
