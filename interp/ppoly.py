@@ -103,7 +103,7 @@ class PPoly:
 
     # ------------------------------------------------------------------------------------ evaluation
     def __call__(self, t, nu: int = 0) -> np.ndarray:
-        """Evaluate the ``nu``-th derivative.
+        """Evaluate the ``nu``-th derivative (NaN at a NaN time).
 
         Args:
             t: a scalar time, or times of shape (n,).
@@ -131,6 +131,7 @@ class PPoly:
         y = np.einsum("nk,nkd->nd", pw, self._blocks()[i])
         if self._zero_outside:
             y[(tt < self._xl[0]) | (tt > self._xl[-1])] = 0.0
+        y[np.isnan(tt)] = np.nan
         return y.reshape(t.shape + (self.n_channels,))
 
     def _blocks(self) -> np.ndarray:
@@ -161,8 +162,13 @@ class PPoly:
             return out
         elif t <= xl[0]:
             i, dt = 0, 0.0
-        else:
+        elif t >= xl[-1]:
             i, dt = len(xl) - 2, xl[-1] - xl[-2]
+        else:  # NaN
+            if out is None:
+                return np.full(self.n_channels, np.nan)
+            out[:] = np.nan
+            return out
         return np.dot(dt ** self._pw, seg[i], out=out)
 
     # A position curve holds its end values outside the span; its derivatives are zero there.

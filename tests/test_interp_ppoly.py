@@ -40,6 +40,13 @@ def test_holds_end_values_outside_and_derivatives_vanish(curve):
     np.testing.assert_allclose(ours.at(x1 + 1.0), ref(x1), rtol=1e-12)
 
 
+@pytest.mark.parametrize("p", [step([0.0, 1.0], [2.0, 3.0]), linear([0.0, 1.0], [2.0, 3.0]).derivative()])
+def test_a_nan_time_gives_nan_on_every_path(p):
+    assert np.isnan(p.at(np.nan)).all() and np.isnan(p(np.nan)).all()
+    assert np.isnan(p.at(np.nan, np.zeros(1))).all()
+    np.testing.assert_array_equal(p(np.array([np.nan, 0.5])), [[np.nan], p.at(0.5)])
+
+
 def test_repeated_calls_of_different_sizes_and_shapes_reuse_no_stale_scratch(curve):
     ours, ref = curve
     rng = np.random.default_rng(2)
