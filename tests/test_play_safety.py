@@ -56,9 +56,8 @@ def test_far_start_pose_blends_in_within_the_limits(tmp_path, capsys):
     far = robot(tmp_path, initial={"base": -150, "shoulder": 80, "elbow": 120, "gripper": 50})
     header, rows = play(tmp_path, Path(bundled_path("animations/demo.yaml")), far)
     assert_within_limits(header, rows)
-    # no jump when torque comes on: the first command is where the arm was
-    assert rows[0, header.index("base.cmd")] == np.float64(-150.0) or \
-        abs(rows[0, header.index("base.cmd")] + 150.0) < 180.0 / RATE
+    # no jump when torque comes on: the first command is within one tick's travel of where the arm was
+    assert abs(rows[0, header.index("base.cmd")] + 150.0) <= LIMITS["base"]["velocity"] / RATE
 
 
 def test_an_overshooting_curve_keyed_at_a_limit_is_clamped(tmp_path, capsys):
