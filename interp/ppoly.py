@@ -197,13 +197,14 @@ class PPoly:
 
     # ------------------------------------------------------------------------------------- algebra
     def scaled(self, factors) -> "PPoly":
-        """A copy with channel d multiplied by ``factors[d]`` (shape (D,), or a scalar)."""
+        """A copy with channel d multiplied by ``factors[d]`` (shape (D,), or a scalar); a derivative curve
+        stays zero outside the span."""
         f = np.broadcast_to(np.asarray(factors, dtype=float), (self.n_channels,))
-        return PPoly(self.c * f[None, None, :], self.x)
+        return type(self)(self.c * f[None, None, :], self.x)
 
     def select(self, channels) -> "PPoly":
         """A curve with only the given channel indices, in that order."""
-        return PPoly(self.c[:, :, list(channels)], self.x)
+        return type(self)(self.c[:, :, list(channels)], self.x)
 
     def jumps(self, nu: int = 0) -> tuple[np.ndarray, np.ndarray]:
         """Discontinuities of the ``nu``-th derivative at the interior breakpoints.

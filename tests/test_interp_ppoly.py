@@ -40,6 +40,12 @@ def test_holds_end_values_outside_and_derivatives_vanish(curve):
     np.testing.assert_allclose(ours.at(x1 + 1.0), ref(x1), rtol=1e-12)
 
 
+def test_scaled_and_selected_derivatives_stay_zero_outside_the_span():
+    v = linear([0.0, 1.0], [[1.0, 0.0], [3.0, 4.0]]).derivative()
+    np.testing.assert_array_equal(v.scaled(2.0)([0.5, 2.0]), [[4.0, 8.0], [0.0, 0.0]])
+    np.testing.assert_array_equal(v.select([1])([0.5, 2.0]), [[4.0], [0.0]])
+
+
 @pytest.mark.parametrize("p", [step([0.0, 1.0], [2.0, 3.0]), linear([0.0, 1.0], [2.0, 3.0]).derivative()])
 def test_a_nan_time_gives_nan_on_every_path(p):
     assert np.isnan(p.at(np.nan)).all() and np.isnan(p(np.nan)).all()
