@@ -171,10 +171,20 @@ def _sampled(name, quantity, t, values, lo, hi) -> list[Violation]:
 
 def _sample_times(span: tuple[float, float], avoid=()) -> np.ndarray:
     """Every SAMPLE_DT over the span, less the samples within 1 ms of a time in ``avoid`` (keys, where a
-    rotation channel's velocity may have a corner that samples of derivatives would blow up)."""
+    rotation channel's velocity may have a corner that samples of derivatives would blow up). When that
+    leaves none (keys closer than 2 ms, or a single key), the midpoints between the avoided times, or the
+    span's ends."""
     n = min(MAX_SAMPLES, max(2, int(np.ceil((span[1] - span[0]) / SAMPLE_DT)) + 1))
     t = np.linspace(span[0], span[1], n)
-    avoid = np.asarray(avoid, dtype=float)
-    if avoid.size:
-        t = t[np.min(np.abs(t[:, None] - avoid[None, :]), axis=1) > 1e-3]
-    return t
+    avoid = np.unique(np.asarray(avoid, dtype=float))
+    if not avoid.size:
+        return t
+    i = np.searchsorted(avoid, t)
+    below, above = avoid[np.maximum(i - 1, 0)], avoid[np.minimum(i, avoid.size - 1)]
+    nearest = np.minimum(np.abs(t - below), np.abs(above - t))
+    kept = t[nearest > 1e-3]
+    if kept.size:
+        return kept
+    mid = 0.5 * (avoid[:-1] + avoid[1:])
+    mid = mid[(mid >= span[0]) & (mid <= span[1])]
+    return mid if mid.size else t

@@ -130,3 +130,17 @@ def test_console_script_runs_as_a_module(tmp_path):
     proc = subprocess.run([sys.executable, "-m", "servotween.controller.cli", "check",
                            str(ANIMATIONS / "pchip.yaml")], capture_output=True, text=True, timeout=120)
     assert proc.returncode == 0, proc.stderr
+
+
+@pytest.mark.parametrize("keys", ["  - {t: 2, pose: {shoulder: 10}}\n",
+                                  "  - {t: 0, pose: {shoulder: 0}}\n  - {t: 0.0015, pose: {shoulder: 1}}\n"],
+                         ids=["one key", "keys 1.5 ms apart"])
+def test_check_on_robot_samples_a_single_key_and_keys_closer_than_the_grid(capsys, tmp_path, keys):
+    anim = tmp_path / "short.yaml"
+    anim.write_text("keyframes:\n" + keys)
+    code, out, err = run(capsys, "check", anim, "--robot", ARM)
+    assert "Traceback" not in err and "torque checked by inverse dynamics" in out
+    if "0.0015" in keys:   # 1° in 1.5 ms: 667 °/s and far beyond the actuator's torque
+        assert code == 1 and "velocity reaches 666.7 deg/s" in out and "torque reaches" in out
+    else:
+        assert code == 0 and "ok on arm" in out
