@@ -27,9 +27,9 @@ def _positive_float(text: str, maximum: float = math.inf) -> float:
         value = float(text)
     except ValueError:
         raise argparse.ArgumentTypeError(f"expected a number, got {text!r}") from None
-    if not 0 < value <= maximum:
-        limit = f" and <= {maximum:g}" if maximum < math.inf else ""
-        raise argparse.ArgumentTypeError(f"expected a number > 0{limit}, got {text!r}")
+    if not (0 < value <= maximum and math.isfinite(value)):
+        what = f"a number > 0 and <= {maximum:g}" if maximum < math.inf else "a finite number > 0"
+        raise argparse.ArgumentTypeError(f"expected {what}, got {text!r}")
     return value
 
 

@@ -120,10 +120,11 @@ def test_check_joint_missing_from_robot_is_bad_input(capsys, tmp_path):
     one_line_error(err, f"{anim}:2", "'tail'")   # the key that first sets it
 
 
-def test_bad_arguments_exit_2_without_traceback(capsys):
-    code, _, err = run(capsys, "bake", ANIMATIONS / "demo.yaml", "--rate", "-5")
+@pytest.mark.parametrize("rate", ["-5", "inf", "nan", "0"])
+def test_bad_arguments_exit_2_without_traceback(capsys, rate):
+    code, _, err = run(capsys, "bake", ANIMATIONS / "demo.yaml", "--rate", rate)
     assert code == 2
-    one_line_error(err, "--rate")
+    one_line_error(err, "--rate", "expected a finite number > 0")
 
 
 def test_console_script_runs_as_a_module(tmp_path):
