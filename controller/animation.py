@@ -532,7 +532,7 @@ def _parse_rotation_key(kf: Field) -> RotationKey:
                        + (", got both" if "quat" in entries else ""))
     if "quat" in entries:
         q = _numbers(entries["quat"], 4, "a quaternion [w, x, y, z]")
-        norm = math.sqrt(sum(c * c for c in q))
+        norm = math.hypot(*q)   # no overflow for huge components
         if not norm > 1e-9:
             raise entries["quat"].error("the quaternion has zero length; expected [w, x, y, z] with w = 1 "
                                         "for no rotation")

@@ -415,6 +415,11 @@ def test_rotation_only_animation(tmp_path):
     assert anim.rotations[0].interpolation == "slerp" and anim.duration == 1.0
 
 
+def test_huge_quaternions_are_normalised_not_zeroed(tmp_path):
+    anim = load_animation(write(tmp_path, ROT.replace("[2, 0, 0, 0]", "[1e200, 0, 0, 1e200]")))
+    assert anim.rotations[0].keys[0].quat == pytest.approx((0.5 ** 0.5, 0.0, 0.0, 0.5 ** 0.5))
+
+
 def test_rotation_joints_may_be_listed_for_order(tmp_path):
     anim = load_animation(write(tmp_path, "joints: [roll, a, b]\n" + KEYS + ROT))
     assert anim.joints == ("roll", "a", "b", "yaw", "pitch")
