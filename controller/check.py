@@ -8,7 +8,6 @@ model's range as for `play`), and for a simulated robot the actuators' torque, b
 from __future__ import annotations
 
 import argparse
-import math
 import sys
 
 from .animation import load_animation
@@ -16,7 +15,7 @@ from .compile import compile_animation
 from .config import load_robot_config
 from .errors import EXIT_OK, EXIT_VIOLATIONS
 from .feasibility import Violation, limit_violations, torque_violations
-from .robot import check_joints, joint_limits, make_backend, unit_scale
+from .robot import check_joints, joint_limits, make_backend, unit_factors, unit_scale
 
 
 def run(args: argparse.Namespace) -> int:
@@ -43,17 +42,13 @@ def run(args: argparse.Namespace) -> int:
         hold = backend.read_state().position
         found += torque_violations(motion, names, scale, hold, backend.required_effort, backend.effort_limits())
         torque = "checked by inverse dynamics"
-    to_units = {s.name: 1.0 / _si_per_unit(config.units, s.kind) for s in specs}
-    unit = {s.name: (config.units if s.kind == "hinge" else "m") for s in specs}
+    to_units, unit = unit_factors(specs, config.units)
     for v in found:
-        print(f"{args.animation}: {_describe(v, to_units[v.joint], unit[v.joint])}")
+        r = names.index(v.joint)
+        print(f"{args.animation}: {_describe(v, to_units[r], unit[r])}")
     verdict = f"{len(found)} limit violation{'s' if len(found) != 1 else ''}" if found else "ok"
     print(f"{args.animation}: {verdict} on {config.name} ({summary}; torque {torque})")
     return EXIT_VIOLATIONS if found else EXIT_OK
-
-
-def _si_per_unit(units: str, kind: str) -> float:
-    return math.pi / 180 if units == "deg" and kind == "hinge" else 1.0
 
 
 def _describe(v: Violation, to_units: float, unit: str) -> str:
