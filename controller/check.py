@@ -23,8 +23,8 @@ def run(args: argparse.Namespace) -> int:
     motion = compile_animation(anim)
     for w in motion.warnings:
         print(f"servotween: warning: {w}", file=sys.stderr)
-    summary = (f"{len(motion.joints)} joints, {motion.duration:.3f} s, {len(anim.keyframes)} keyframes, "
-               f"{len(anim.rotations)} rotation channels")
+    summary = (f"{_count(len(motion.joints), 'joint')}, {motion.duration:.3f} s, "
+               f"{_count(len(anim.keyframes), 'keyframe')}, {_count(len(anim.rotations), 'rotation channel')}")
     if not args.robot:
         print(f"{args.animation}: ok: {summary}")
         return EXIT_OK
@@ -46,9 +46,13 @@ def run(args: argparse.Namespace) -> int:
     for v in found:
         r = names.index(v.joint)
         print(f"{args.animation}: {_describe(v, to_units[r], unit[r])}")
-    verdict = f"{len(found)} limit violation{'s' if len(found) != 1 else ''}" if found else "ok"
+    verdict = _count(len(found), "limit violation") if found else "ok"
     print(f"{args.animation}: {verdict} on {config.name} ({summary}; torque {torque})")
     return EXIT_VIOLATIONS if found else EXIT_OK
+
+
+def _count(n: int, noun: str) -> str:
+    return f"{n} {noun}{'s' * (n != 1)}"
 
 
 def _describe(v: Violation, to_units: float, unit: str) -> str:

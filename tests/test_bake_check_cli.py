@@ -144,4 +144,4 @@ def test_check_on_robot_samples_a_single_key_and_keys_closer_than_the_grid(capsy
     if "0.0015" in keys:   # 1° in 1.5 ms: 667 °/s and far beyond the actuator's torque
         assert code == 1 and "velocity reaches 666.7 deg/s" in out and "torque reaches" in out
     else:
-        assert code == 0 and "ok on arm" in out
+        assert code == 0 and "ok on arm (1 joint, 0.000 s, 1 keyframe, 0 rotation channels;" in out
