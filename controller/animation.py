@@ -463,7 +463,7 @@ def _require_posed(f: Field, joint: str, pose: Mapping[str, float], what: str) -
 
 def _check_tracks(anim: Animation, written: list[tuple[dict[str, Field], dict[str, Field]]]) -> None:
     """Cross-key rules: no key overrides a whole-track method; periodic splines end where they start."""
-    for (pose_fields, method_fields), key in zip(written, anim.keyframes):
+    for _, method_fields in written:
         for joint, mf in method_fields.items():
             own = anim.method(joint)
             if own.whole_track:
