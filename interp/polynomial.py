@@ -1,11 +1,13 @@
 """The single polynomial of degree n − 1 through all n keys, re-expanded as a PPoly on the key intervals.
 
-Two solvers give the per-segment Taylor coefficients p^(r)(t_i)/r!:
+Two solvers give each segment's coefficients:
 
-- ``barycentric`` (default, stable): with barycentric weights w_j = 1/∏_{k≠j}(t_j − t_k), the
-  differentiation matrix D_ij = (w_j/w_i)/(t_i − t_j), D_ii = −Σ_{j≠i} D_ij maps the values at the keys to
-  the derivative's values at the keys (exactly, for a polynomial of degree n − 1); applying it r times gives
-  p^(r) at every key.
+- ``barycentric`` (default, stable): the barycentric form p(t) = Σ w_j y_j/(t − t_j) / Σ w_j/(t − t_j), with
+  weights w_j = 1/∏_{k≠j}(t_j − t_k), is evaluated at the same n Chebyshev–Lobatto points u of every segment
+  (u = 0 and u = 1 are its keys, so keys come out exact), and one n × n system in the segment's normalised
+  time u = (t − t_i)/h_i turns those values into power coefficients for all segments and channels at once.
+  Its conditioning depends on n only, not on how unevenly the keys are spaced. (Powers of the barycentric
+  differentiation matrix, the textbook route to Taylor coefficients, lose digits as (1/h_min)^(n−1).)
 - ``vandermonde``: the lecture's V·a = p for the power-basis coefficients in the scaled time
   s = (t − t_0)/(t_{n−1} − t_0) (raw seconds make V far worse conditioned), then a Taylor shift to each key.
   Kept for teaching and comparison; it loses digits quickly as n grows.
@@ -59,7 +61,9 @@ def polynomial(x, y, solver: str = "barycentric") -> PPoly:
     if n > RUNGE_KEYS:
         warnings.warn(f"polynomial through {n} keys (degree {n - 1}) may oscillate wildly between keys "
                       f"(Runge's phenomenon); consider cubic_spline or pchip", RungeWarning, stacklevel=2)
-    taylor = _taylor_barycentric(x, y) if solver == "barycentric" else _taylor_vandermonde(x, y)
+    if solver == "barycentric":
+        return PPoly(_segments_barycentric(x, y), x)
+    taylor = _taylor_vandermonde(x, y)
     # taylor[r, i] = p^(r)(t_i)/r!; PPoly wants highest power first, segments 0..n−2.
     return PPoly(taylor[::-1, :-1], x)
 
@@ -72,27 +76,30 @@ def barycentric_weights(x: np.ndarray) -> np.ndarray:
     return 1.0 / np.prod(diff, axis=1)
 
 
-def differentiation_matrix(x: np.ndarray) -> np.ndarray:
-    """D (n, n) with (D @ f)_i = p'(x_i) for the interpolant p of values f at the nodes x."""
+def barycentric_values(x: np.ndarray, y: np.ndarray, t: np.ndarray) -> np.ndarray:
+    """The interpolant of keys (x (n,), y (n, D)) at times t (any shape), shape t.shape + (D,); exact at keys."""
     w = barycentric_weights(x)
-    diff = x[:, None] - x[None, :]
-    np.fill_diagonal(diff, 1.0)
-    Dm = (w[None, :] / w[:, None]) / diff
-    np.fill_diagonal(Dm, 0.0)
-    np.fill_diagonal(Dm, -Dm.sum(axis=1))
-    return Dm
-
-
-def _taylor_barycentric(x: np.ndarray, y: np.ndarray) -> np.ndarray:
-    n = x.size
-    Dm = differentiation_matrix(x)
-    out = np.empty((n,) + y.shape)
-    out[0] = y
-    deriv = y
-    for r in range(1, n):
-        deriv = Dm @ deriv
-        out[r] = deriv / math.factorial(r)
+    diff = t[..., None] - x                              # (..., n)
+    at_key = diff == 0
+    diff[at_key] = 1.0
+    k = w / diff
+    out = (k @ y) / k.sum(axis=-1, keepdims=True)
+    hit = at_key.any(axis=-1)
+    out[hit] = y[np.argmax(at_key[hit], axis=-1)]
     return out
+
+
+def _segments_barycentric(x: np.ndarray, y: np.ndarray) -> np.ndarray:
+    """PPoly coefficients (n, n − 1, D), highest power first, from the barycentric form (module docstring)."""
+    n = x.size
+    u = 0.5 - 0.5 * np.cos(np.pi * np.arange(n) / (n - 1))   # Chebyshev–Lobatto points of [0, 1]
+    h = np.diff(x)
+    t = x[:-1, None] + h[:, None] * u                         # (segments, n)
+    t[:, 0], t[:, -1] = x[:-1], x[1:]                         # the keys themselves, exactly
+    values = barycentric_values(x, y, t)                      # (segments, n, D)
+    V = np.vander(u, n)                                       # u ** (n − 1 − k)
+    a = np.linalg.solve(V, values.transpose(1, 0, 2).reshape(n, -1)).reshape(n, n - 1, -1)
+    return a / h[None, :, None] ** np.arange(n - 1, -1, -1.0)[:, None, None]
 
 
 def _taylor_vandermonde(x: np.ndarray, y: np.ndarray) -> np.ndarray:

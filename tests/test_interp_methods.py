@@ -178,3 +178,17 @@ def test_sine_ease_approximation():
 def test_ease_curve_is_nan_outside_the_unit_interval():
     u = np.array([-0.5, 0.25, 1.5, np.nan])
     np.testing.assert_array_equal(ease_curve("quad", u), [np.nan, 0.125, np.nan, np.nan])
+
+
+def test_polynomial_keeps_its_keys_on_unevenly_spaced_keys():
+    # Found by hypothesis: clustered and wide key intervals; the former Taylor re-expansion missed the
+    # last key by 2.5e-5.
+    x = np.array([1, 2, 3, 4, 4.5, 4.5625, 4.6171875, 5.6171875, 8.6171875])
+    y = np.zeros(9)
+    y[6] = 1.0
+    with pytest.warns(RungeWarning):
+        p = polynomial(x, y)
+    np.testing.assert_allclose(p(x)[:, 0], y, atol=1e-9)
+    t = np.linspace(x[0], x[-1], 501)
+    ref = BarycentricInterpolator(x, y)(t)
+    np.testing.assert_allclose(p(t)[:, 0], ref, rtol=0, atol=1e-8 * np.max(np.abs(ref)))
