@@ -27,6 +27,8 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Literal, Mapping
 
+import servotween.interp as curve
+
 from .source import Field, describe, load_document, suggest, unknown
 
 Units = Literal["deg", "rad"]
@@ -36,11 +38,11 @@ DEFAULT_METHOD = "pchip"
 """Method of every track when neither the file nor the joint sets one."""
 
 EASE_TYPES = ("in", "out", "in_out")
-EASE_CURVES = ("sine", "quad", "cubic", "quint", "min_jerk")
+EASE_CURVES = tuple(curve.EASE_CURVES)
 DEFAULT_EASE_CURVE = "min_jerk"
 """Curve of an ``ease`` given as a bare type: 10u³ − 15u⁴ + 6u⁵, zero velocity and acceleration at the key."""
 
-ROTATION_METHODS = ("slerp", "squad")
+ROTATION_METHODS = tuple(curve.ROTATION_METHODS)
 
 MAX_TIME = 1e6
 """Latest key time (s), about 11.6 days: times beyond this are a typo more often than an animation."""
@@ -56,22 +58,22 @@ class _Option:
     maximum: float = math.inf
 
 
-_TCB = _Option(0.0, minimum=-1.0, maximum=1.0)
+_CHOICES = {"boundary": tuple(curve.BOUNDARIES), "solver": tuple(curve.POLYNOMIAL_SOLVERS)}
+
+
+def _option(name: str, default) -> _Option:
+    """How a file may set an option of the curve library: one of its choices, or (tension, continuity,
+    bias) a number in [-1, 1]."""
+    if name in _CHOICES:
+        return _Option(default, _CHOICES[name])
+    return _Option(float(default), minimum=-1.0, maximum=1.0)
+
 
 METHODS: dict[str, dict[str, _Option]] = {
-    "step": {},
-    "linear": {},
-    "polynomial": {"solver": _Option("barycentric", ("barycentric", "vandermonde"))},
-    "cubic_spline": {"boundary": _Option("natural", ("natural", "clamped", "not-a-knot", "periodic"))},
-    "hermite": {},
-    "catmull_rom": {},
-    "cardinal": {"tension": _TCB},
-    "kochanek_bartels": {"tension": _TCB, "continuity": _TCB, "bias": _TCB},
-    "pchip": {},
-}
-"""Interpolation methods of SPEC.md and their options (numbers are limited to [-1, 1])."""
+    m.name: {o: _option(o, d) for o, d in m.options.items()} for m in curve.METHODS.values()}
+"""Interpolation methods of SPEC.md (the curve library's registry) and how a file may set their options."""
 
-WHOLE_TRACK_METHODS = ("cubic_spline", "polynomial")
+WHOLE_TRACK_METHODS = tuple(m.name for m in curve.METHODS.values() if m.whole_track)
 """Methods defined by all keys of a track at once: not allowed on a key."""
 
 
