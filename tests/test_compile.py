@@ -161,3 +161,9 @@ keyframes:
   - {t: 1, pose: {a: 1}}
 """)
     assert "a.yaml" in str(e.value) and "\n" not in str(e.value)
+
+
+def test_a_method_on_the_last_key_is_noted(tmp_path):
+    motion = compile_animation(load_animation(DATA / "spec_wave.yaml"))  # SPEC's example sets one
+    assert any("joint 'elbow': interpolation at its last key (t = 3 s) has no effect" in w
+               for w in motion.warnings)
