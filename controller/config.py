@@ -143,6 +143,7 @@ class RobotConfig:
         joints: the driven joints, in file order (= command order), at least one.
         playback: live-tunable values as the file says at load time.
         source: the file it was read from.
+        lines: top-level field -> the line it is written on (for errors raised after loading).
     """
 
     name: str
@@ -154,6 +155,7 @@ class RobotConfig:
     joints: tuple[JointConfig, ...]
     playback: PlaybackSettings
     source: Path
+    lines: Mapping[str, int] = field(default_factory=dict, compare=False)
 
     @property
     def joint_names(self) -> tuple[str, ...]:
@@ -198,7 +200,8 @@ def parse_robot_config(root: Field, source: Path) -> RobotConfig:
     dynamixel = _parse_dynamixel(top["dynamixel"]) if "dynamixel" in top else DynamixelSettings()
     joints = _parse_joints(top["joints"], id_required=backend == "dynamixel")
     playback = parse_playback(top["playback"]) if "playback" in top else PlaybackSettings()
-    return RobotConfig(name, backend, rate_hz, units, sim, dynamixel, joints, playback, source)
+    lines = {key: f.line for key, f in top.items() if f.line is not None}
+    return RobotConfig(name, backend, rate_hz, units, sim, dynamixel, joints, playback, source, lines)
 
 
 def _parse_sim(f: Field, source: Path) -> SimSettings:

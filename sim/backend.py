@@ -48,6 +48,8 @@ class MujocoBackend:
         force: overwrite an existing video file.
         relative_to: directory a relative model path is taken from (the robot config's directory).
         config_file: the robot config's path, named in errors about ``joints`` and ``initial``.
+        config_lines: where the config writes each joint (and ``"initial"``, the start pose), for the line of
+            those errors.
 
     Raises:
         UserError: model missing or invalid (with its file and line), a mapped joint absent from the model, not
@@ -62,16 +64,19 @@ class MujocoBackend:
                  initial: Mapping[str, float] | None = None, realtime: bool = False, *,
                  viewer: bool = False, video: str | os.PathLike | None = None, video_fps: float | None = None,
                  video_size: tuple[int, int] | None = None, force: bool = False,
-                 relative_to: str | os.PathLike | None = None, config_file: str | None = None):
+                 relative_to: str | os.PathLike | None = None, config_file: str | None = None,
+                 config_lines: Mapping[str, int] | None = None):
         self.model, self.model_path = load_model(model, relative_to)
         self.data = mujoco.MjData(self.model)
         self._config_file = config_file
+        self._config_lines = dict(config_lines or {})
         pairs = list(joints) if joints is not None else self._position_driven()
         self._drives = [self._drive(name, mj_name) for name, mj_name in pairs]
         seen: dict[int, str] = {}
         for (name, mj_name), drive in zip(pairs, self._drives):
             if drive.joint in seen:
-                raise self._error(f"joints {seen[drive.joint]!r} and {name!r} both drive MJCF joint {mj_name!r}")
+                raise self._error(f"joints {seen[drive.joint]!r} and {name!r} both drive MJCF joint {mj_name!r}",
+                                  name)
             seen[drive.joint] = name
         self._joints = tuple(self._spec(name, d) for (name, _), d in zip(pairs, self._drives))
         self._names = {name: d for (name, _), d in zip(pairs, self._drives)}
@@ -212,8 +217,9 @@ class MujocoBackend:
 
     # -- construction ----------------------------------------------------------------------------------
 
-    def _error(self, message: str) -> UserError:
-        return UserError(message, file=self._config_file)
+    def _error(self, message: str, about: str | None = None) -> UserError:
+        """A UserError in the robot config, at the line of ``about`` (a joint, or ``"initial"``) if known."""
+        return UserError(message, file=self._config_file, line=self._config_lines.get(about))
 
     def _joint_names(self) -> list[str]:
         return [self.model.joint(j).name for j in range(self.model.njnt)]
@@ -238,20 +244,20 @@ class MujocoBackend:
         if j < 0:
             listed = ", ".join(n for n in self._joint_names() if n) or "(none)"
             raise self._error(f"joint {name!r}: the model {self.model_path} has no joint {mj_name!r}; "
-                              f"its joints are: {listed}")
+                              f"its joints are: {listed}", name)
         if int(m.jnt_type[j]) not in _KINDS:
             kind = mujoco.mjtJoint(m.jnt_type[j]).name.removeprefix("mjJNT_").lower()
             raise self._error(f"joint {name!r}: MJCF joint {mj_name!r} is a {kind} joint; "
-                              "only hinge and slide joints can be driven")
+                              "only hinge and slide joints can be driven", name)
         acts = self._position_actuators(j)
         if not acts:
             raise self._error(f"joint {name!r}: MJCF joint {mj_name!r} in {self.model_path} has no actuator; "
-                              "add <position joint=\"" + mj_name + "\" .../> to its <actuator> section")
+                              "add <position joint=\"" + mj_name + "\" .../> to its <actuator> section", name)
         positional = [a for a in acts if _is_position(m, a)]
         if len(positional) != 1:
             what = "no position actuator" if not positional else "more than one position actuator"
             raise self._error(f"joint {name!r}: MJCF joint {mj_name!r} in {self.model_path} has {what} "
-                              "(a <position> actuator with joint transmission is needed)")
+                              "(a <position> actuator with joint transmission is needed)", name)
         a = positional[0]
         return _Drive(joint=j, qpos=int(m.jnt_qposadr[j]), dof=int(m.jnt_dofadr[j]), actuator=a,
                       gear=float(m.actuator_gear[a, 0]))
@@ -280,7 +286,7 @@ class MujocoBackend:
             lower, upper = m.jnt_range[drive.joint] if m.jnt_limited[drive.joint] else (-np.inf, np.inf)
             if not lower <= value <= upper:
                 raise self._error(f"initial pose of joint {name!r}: {value:.6g} is outside the model's range "
-                                  f"[{lower:.6g}, {upper:.6g}] (SI: rad or m)")
+                                  f"[{lower:.6g}, {upper:.6g}] (SI: rad or m)", "initial")
             data.qpos[drive.qpos] = value
             data.ctrl[drive.actuator] = drive.gear * value
         mujoco.mj_forward(m, data)
@@ -289,7 +295,7 @@ class MujocoBackend:
         """An ``initial`` entry naming an MJCF joint that is not driven (it is held at that value)."""
         if mujoco.mj_name2id(self.model, mujoco.mjtObj.mjOBJ_JOINT, name) < 0:
             known = ", ".join(sorted(set(self._names) | {n for n in self._joint_names() if n}))
-            raise self._error(f"initial pose names unknown joint {name!r}; known joints: {known}")
+            raise self._error(f"initial pose names unknown joint {name!r}; known joints: {known}", "initial")
         return self._drive(name, name)
 
 

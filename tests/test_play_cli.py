@@ -250,3 +250,31 @@ def test_sigterm_before_the_loop_starts_stops_and_restores_the_terminal():
     finally:
         os.close(master)
         os.close(slave)
+
+
+def _arm_config(tmp_path, edit) -> Path:
+    import yaml
+
+    doc = yaml.safe_load(Path(ARM).read_text())
+    edit(doc)
+    path = tmp_path / "robot.yaml"
+    path.write_text(yaml.safe_dump(doc, sort_keys=False))
+    return path
+
+
+def _line_of(path: Path, text: str) -> int:
+    return next(i for i, line in enumerate(path.read_text().splitlines(), 1) if text in line)
+
+
+@pytest.mark.parametrize("edit, where, message", [
+    (lambda d: d["joints"]["elbow"].update(mujoco="elbo"), "  elbow:", "has no joint 'elbo'"),
+    (lambda d: d["sim"].update(initial={"base": 400}), "  model:", "'base' at 400 deg is outside the model's range"),
+    (lambda d: d["sim"].update(initial={"basex": 1}), "  model:", "initial pose names unknown joint 'basex'"),
+    (lambda d: d.update(backend="dynamixel"), "backend:", "the Dynamixel backend is not built yet"),
+])
+def test_robot_config_errors_name_their_line(tmp_path, capsys, edit, where, message):
+    robot = _arm_config(tmp_path, edit)
+    assert main(["play", DEMO, "--robot", str(robot), "--fast"]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and message in err[0]
+    assert f"{robot}:{_line_of(robot, where)}:" in err[0]
