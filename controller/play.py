@@ -113,13 +113,7 @@ def _play(args, anim, motion, config, backend, rate, speed, torque) -> int:
 def _event_text(event, rate, to_units, unit_names) -> str:
     """One warning line for a safety filter's LimitEvent, in the config's units."""
     j = event.joint
-    at = f"at {(event.tick + 1) / rate:.2f} s"
-    if event.kind == "nan":
-        return f"servotween: warning: joint {event.name!r}: desired position is not a number {at}; holding"
-    unit = unit_names[j] + {"velocity": "/s", "acceleration": "/s²"}.get(event.kind, "")
-    side = "above" if event.value > event.limit else "below"
-    return (f"servotween: warning: joint {event.name!r}: desired {event.kind} {event.value * to_units[j]:.4g} "
-            f"{unit} {side} the limit {event.limit * to_units[j]:.4g} {unit} {at}; commands limited")
+    return "servotween: warning: " + event.describe(to_units[j], unit_names[j], f"at {(event.tick + 1) / rate:.2f} s")
 
 
 class _ConfigWatch:

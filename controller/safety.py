@@ -69,13 +69,24 @@ class LimitEvent:
     limit: float
     tick: int
 
-    def __str__(self) -> str:
+    def describe(self, scale: float = 1.0, unit: str = "SI", when: str | None = None) -> str:
+        """One line for a person: what the curve asked for and the limit it broke.
+
+        Args:
+            scale: factor from SI to the display unit (e.g. 180/π for degrees).
+            unit: the position unit's name (``/s`` and ``/s²`` are appended for velocity, acceleration).
+            when: e.g. ``"at 1.42 s"``; default the tick index.
+        """
+        when = when or f"at tick {self.tick}"
         if self.kind == "nan":
-            return f"{self.name}: desired position is not a number at tick {self.tick}; holding"
-        side = "above max" if self.value > self.limit else "below min"
-        unit = {"position": "", "velocity": "/s", "acceleration": "/s²"}[self.kind]
-        return (f"{self.name}: desired {self.kind} {self.value:.4g}{unit} {side} {self.limit:.4g}{unit} "
-                f"(SI) at tick {self.tick}")
+            return f"joint {self.name!r}: desired position is not a number {when}; holding"
+        u = unit + {"velocity": "/s", "acceleration": "/s²"}.get(self.kind, "")
+        side = "above" if self.value > self.limit else "below"
+        return (f"joint {self.name!r}: desired {self.kind} {self.value * scale:.4g} {u} {side} the limit "
+                f"{self.limit * scale:.4g} {u} {when}; commands limited")
+
+    def __str__(self) -> str:
+        return self.describe()
 
 
 def _brake_step(dist: float, dt: float, h: float, acc: float) -> float:

@@ -227,7 +227,7 @@ def test_nan_holds_the_last_desired_and_is_reported_once():
     assert np.all(out[:, 0] == 0.0)
     assert [(e.joint, e.kind, e.name, e.tick) for e in filt.events] == [(0, "nan", "a", 1)]
     assert seen == filt.events
-    assert "a:" in str(filt.events[0])
+    assert "joint 'a': desired position is not a number" in str(filt.events[0])
 
 
 def test_events_once_per_joint_and_kind_with_values():
@@ -237,7 +237,7 @@ def test_events_once_per_joint_and_kind_with_values():
     assert set(ev) == {(0, "position"), (0, "velocity"), (0, "acceleration")}
     assert ev[0, "position"].value == 1.7 and ev[0, "position"].limit == 1.5
     assert ev[0, "velocity"].value == pytest.approx(150.0) and ev[0, "velocity"].limit == 2.0
-    assert "base: desired position 1.7 above max 1.5" in str(ev[0, "position"])
+    assert "joint 'base': desired position 1.7 SI above the limit 1.5 SI" in str(ev[0, "position"])
 
 
 def test_state_and_reset():
