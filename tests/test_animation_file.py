@@ -7,6 +7,7 @@ from pathlib import Path
 
 import pytest
 
+import _documents
 from servotween.controller.animation import (
     DEFAULT_EASE_CURVE, DEFAULT_METHOD, Ease, MethodSpec, load_animation)
 from servotween.controller.errors import UserError
@@ -15,22 +16,12 @@ DATA = Path(__file__).parent / "data"
 
 
 def write(tmp_path, text: str, name: str = "anim.yaml") -> Path:
-    path = tmp_path / name
-    path.write_text(text)
-    return path
+    return _documents.write(tmp_path, text, name)
 
 
 def fails(tmp_path, text: str, line: int, *fragments: str) -> UserError:
     """Loading ``text`` raises a one-line UserError at ``line`` whose message has every fragment."""
-    path = write(tmp_path, text)
-    with pytest.raises(UserError) as info:
-        load_animation(path)
-    e = info.value
-    assert "\n" not in str(e) and str(e).startswith(f"{path}:{line}:"), str(e)
-    assert e.file == str(path) and e.line == line
-    for fragment in fragments:
-        assert fragment in e.message, e.message
-    return e
+    return _documents.fails_to_load(load_animation, write(tmp_path, text), line, *fragments)
 
 
 KEYS = """keyframes:

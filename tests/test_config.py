@@ -7,6 +7,7 @@ from xml.etree import ElementTree
 
 import pytest
 
+import _documents
 from servotween.controller.config import (
     BAUDRATES, DynamixelSettings, Limits, PlaybackSettings, load_robot_config, reload_playback)
 from servotween.controller.errors import UserError
@@ -49,20 +50,12 @@ MINIMAL = "joints:\n  a: {id: 1}\n  b: {id: 2}\n"
 
 
 def write(tmp_path, text: str, name: str = "robot.yaml") -> Path:
-    path = tmp_path / name
-    path.write_text(text)
-    return path
+    return _documents.write(tmp_path, text, name)
 
 
 def fails(tmp_path, text: str, line: int, *fragments: str) -> UserError:
-    path = write(tmp_path, text)
-    with pytest.raises(UserError) as info:
-        load_robot_config(path)
-    e = info.value
-    assert "\n" not in str(e) and str(e).startswith(f"{path}:{line}:"), str(e)
-    for fragment in fragments:
-        assert fragment in e.message, e.message
-    return e
+    """Loading ``text`` raises a one-line UserError at ``line`` whose message has every fragment."""
+    return _documents.fails_to_load(load_robot_config, write(tmp_path, text), line, *fragments)
 
 
 def test_spec_example(tmp_path):
