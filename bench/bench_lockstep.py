@@ -8,7 +8,7 @@ best-of-N, since a shared machine's noise only ever adds time, with the median o
 - against a bare MuJoCo loop on the same model doing the same ``mj_step`` calls, with ``ctrl`` set every
   tick from precomputed setpoints: target ≤ 1.5× its wall time.
 
-Usage: python bench/bench_lockstep.py [--repeat 9] [--telemetry]
+Usage: python bench/bench_lockstep.py [--repeat 21] [--telemetry]
 """
 
 from __future__ import annotations
@@ -95,7 +95,7 @@ def bare_run(setpoints: np.ndarray, steps_per_tick: int, ticks: int) -> float:
 
 def main(argv=None) -> int:
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    p.add_argument("--repeat", type=int, default=9)
+    p.add_argument("--repeat", type=int, default=21)
     p.add_argument("--telemetry", action="store_true", help="also write telemetry (to a temp dir)")
     args = p.parse_args(argv)
 

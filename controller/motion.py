@@ -190,6 +190,9 @@ class BoundMotion:
             self._tracks = None
         self._rot = [(r, columns[list(r.columns)], scale[columns[list(r.columns)]] * motion.angle_scale)
                      for r in motion.rotations]
+        # The common case: the tracks are every robot joint, in order; the tick then writes them in place.
+        self._all_tracks = (self._tracks is not None and not self._rot
+                            and np.array_equal(self._track_cols, np.arange(hold.size)))
 
     @property
     def n_joints(self) -> int:
@@ -202,6 +205,8 @@ class BoundMotion:
 
     def position(self, t: float, out: np.ndarray | None = None) -> np.ndarray:
         """Setpoints at time t (s), shape (r,), SI."""
+        if self._all_tracks:
+            return self._tracks.at(t, out)
         if out is None:
             out = self._hold.copy()
         else:

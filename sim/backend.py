@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 import os
 from dataclasses import dataclass
 from typing import Mapping, Sequence
@@ -155,7 +156,8 @@ class MujocoBackend:
     def write_goals(self, positions: np.ndarray) -> None:
         """Set the position actuators' targets, shape (n,), SI; the model's ctrlrange clamps them."""
         goals = np.asarray(positions, dtype=float)
-        if goals.shape != self._qpos_idx.shape or not np.isfinite(goals).all():
+        # A NaN or ±inf anywhere makes the sum non-finite (joint angles cannot overflow it).
+        if goals.shape != self._qpos_idx.shape or not math.isfinite(goals.sum()):
             raise ValueError(f"goals must be {len(self._drives)} finite values, got {goals!r}")
         self.data.ctrl[self._act_at] = goals if self._unit_gear else self._gear * goals
 
