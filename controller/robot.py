@@ -66,40 +66,11 @@ def make_backend(config: RobotConfig, *, fast: bool = True, viewer: bool = False
     from servotween.sim.backend import MujocoBackend
 
     return MujocoBackend(config.sim.model, joints=[(j.name, j.mujoco) for j in config.joints],
-                         initial=initial_si(config), realtime=not fast, viewer=viewer,
+                         initial=config.sim.initial, initial_units=config.units, realtime=not fast, viewer=viewer,
                          video=video, force=force, relative_to=config.source.parent,
                          config_file=str(config.source),
                          config_lines={**{j.name: j.line for j in config.joints if j.line is not None},
                                        "initial": config.sim.line})
-
-
-def initial_si(config: RobotConfig) -> dict[str, float]:
-    """``sim.initial`` in SI: degrees → radians for hinge joints of a degree config (slides stay metres).
-
-    Raises:
-        UserError: at the ``sim`` section, for a value outside the model's joint range (in config units).
-    """
-    if not config.sim.initial:
-        return {}
-    import mujoco
-
-    from servotween.sim.mjcf import load_model
-
-    model, _ = load_model(config.sim.model, config.source.parent)
-    mj_name = {j.name: j.mujoco for j in config.joints}
-    out = {}
-    for name, value in config.sim.initial.items():
-        j = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_JOINT, mj_name.get(name, name))
-        slide = j >= 0 and model.jnt_type[j] == mujoco.mjtJoint.mjJNT_SLIDE
-        to_si = 1.0 if slide or config.units == "rad" else DEG
-        if j >= 0 and model.jnt_limited[j]:       # an unknown name is the backend's error to report
-            lo, hi = model.jnt_range[j] / to_si
-            if not lo <= value <= hi:
-                unit = "m" if slide else config.units
-                raise UserError(f"sim.initial: joint {name!r} at {value:g} {unit} is outside the model's range "
-                                f"[{lo:.6g}, {hi:.6g}] {unit}", str(config.source), config.sim.line)
-        out[name] = value * to_si
-    return out
 
 
 def unit_factors(joints: Sequence[JointSpec], units: str) -> tuple[np.ndarray, tuple[str, ...]]:

@@ -51,6 +51,8 @@ class MujocoBackend:
         config_file: the robot config's path, named in errors about ``joints`` and ``initial``.
         config_lines: where the config writes each joint (and ``"initial"``, the start pose), for the line of
             those errors.
+        initial_units: the unit of ``initial`` for hinge joints, ``rad`` (SI, the default) or ``deg`` (a robot
+            config's units); slide joints are metres either way.
 
     Raises:
         UserError: model missing or invalid (with its file and line), a mapped joint absent from the model, not
@@ -66,11 +68,14 @@ class MujocoBackend:
                  viewer: bool = False, video: str | os.PathLike | None = None, video_fps: float | None = None,
                  video_size: tuple[int, int] | None = None, force: bool = False,
                  relative_to: str | os.PathLike | None = None, config_file: str | None = None,
-                 config_lines: Mapping[str, int] | None = None):
+                 config_lines: Mapping[str, int] | None = None, initial_units: str = "rad"):
         self.model, self.model_path = load_model(model, relative_to)
         self.data = mujoco.MjData(self.model)
         self._config_file = config_file
         self._config_lines = dict(config_lines or {})
+        if initial_units not in ("rad", "deg"):
+            raise ValueError(f"initial_units must be 'rad' or 'deg', got {initial_units!r}")
+        self._initial_units = initial_units
         pairs = list(joints) if joints is not None else self._position_driven()
         self._drives = [self._drive(name, mj_name) for name, mj_name in pairs]
         seen: dict[int, str] = {}
@@ -285,10 +290,14 @@ class MujocoBackend:
                 data.ctrl[a] = m.actuator_gear[a, 0] * data.qpos[m.jnt_qposadr[j]]
         for name, value in initial.items():
             drive = self._names.get(name) or self._undriven(name)
+            slide = m.jnt_type[drive.joint] == mujoco.mjtJoint.mjJNT_SLIDE
+            unit = "m" if slide else self._initial_units
+            to_si = math.pi / 180 if unit == "deg" else 1.0
             lower, upper = m.jnt_range[drive.joint] if m.jnt_limited[drive.joint] else (-np.inf, np.inf)
+            value *= to_si
             if not lower <= value <= upper:
-                raise self._error(f"initial pose of joint {name!r}: {value:.6g} is outside the model's range "
-                                  f"[{lower:.6g}, {upper:.6g}] (SI: rad or m)", "initial")
+                raise self._error(f"initial pose of joint {name!r} at {value / to_si:.6g} {unit} is outside the "
+                                  f"model's range [{lower / to_si:.6g}, {upper / to_si:.6g}] {unit}", "initial")
             data.qpos[drive.qpos] = value
             data.ctrl[drive.actuator] = drive.gear * value
         mujoco.mj_forward(m, data)
