@@ -92,8 +92,8 @@ def test_every_example_on_its_robot(name, tmp_path, capsys):
 
     # The violations drawn are the ones `check` reports, on the same joints.
     code, out, _ = run(capsys, "check", anim_path, "--robot", robot)
-    # (check also reports what playback adds, the ease-in, ease-out and loop join; preview draws the motion)
-    reported = Counter(re.findall(r": joint '([^']+)':(?![^\n]*(?:easing (?:in|out)\)|loop join))", out))
+    # (what playback adds, the ease-in, ease-out and loop join, included)
+    reported = Counter(re.findall(r": joint '([^']+)':", out))
     assert code == (1 if re.search(r": joint '", out) else 0)
     drawn = Counter(motion.joints[r] for r, axes in rows.items() for ax in axes for _ in lines(ax, "violation:"))
     assert drawn == reported
@@ -281,3 +281,37 @@ def test_bad_arguments_are_one_line_errors(tmp_path, capsys):
     assert code == 2
     one_line_error(err, "preview:", "-o/--output")
     assert not list(tmp_path.iterdir())
+
+
+def test_what_playback_adds_is_drawn_as_check_reports_it(tmp_path, capsys):
+    # Ends at 160° moving at 90°/s: played once it eases out; looped, the join back to 0 swings past 170°
+    # (check: "position reaches 183.x deg in the loop join after t = 2.000 s").
+    anim = tmp_path / "join.yaml"
+    anim.write_text("interpolation: hermite\nkeyframes:\n"
+                    "  - {t: 0, pose: {base: 0}, tangent: {base: 0}}\n"
+                    "  - {t: 2, pose: {base: 160}, tangent: {base: 90}}\n")
+    robot = ROBOTS / "arm.yaml"
+    once = rows_of(preview_figure(anim, robot, dpi=LOW_DPI))[0]
+    assert not lines(once[0], "played:") and not lines(once[0], "violation:")
+    out_line = lines(once[1], "played:easing out")                # the clock slows to rest at the last key
+    (ln,) = out_line
+    t, v = ln.get_xydata().T
+    assert t.min() < 2.0 and t.max() == pytest.approx(2.0) and v[-1] == pytest.approx(0.0, abs=1e-9)
+    own = compile_animation(load_animation(anim)).pose(np.array([t[0]]), 1)[0, 0]
+    assert v[0] == pytest.approx(own, rel=1e-6) and abs(v).max() <= abs(own) + 1e-6   # from the curve's speed
+
+    code, out, _ = run(capsys, "check", anim, "--robot", robot, "--loop", "2")
+    assert code == 1 and "loop join" in out
+    looped = rows_of(preview_figure(anim, robot, dpi=LOW_DPI, loops=2))[0]
+    (join,) = lines(looped[0], "played:loop join")
+    t, q = join.get_xydata().T
+    assert t[0] == pytest.approx(2.0) and q[0] == pytest.approx(160.0) and q[-1] == pytest.approx(0.0, abs=1e-9)
+    peak = re.search(r"position reaches (\d+\.\d) deg in the loop join", out).group(1)
+    assert q.max() == pytest.approx(float(peak), abs=0.1)         # the swing check names, drawn
+    assert lines(looped[1], "played:easing out")                 # at the end of the second pass
+    forever = rows_of(preview_figure(anim, robot, dpi=LOW_DPI, loops=0))[0]
+    assert lines(forever[0], "played:loop join") and not lines(forever[1], "played:easing out")
+    texts = [a.get_text() for ax in looped for a in ax.texts]
+    assert any("in the loop join after 2.00 s: beyond max 170" in x for x in texts), texts
+    code, _, _ = run(capsys, "preview", anim, "-o", tmp_path / "j.png", "--robot", robot, "--loop", "2")
+    assert code == 0 and (tmp_path / "j.png").stat().st_size > 0

@@ -111,6 +111,8 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("-o", "--output", required=True, metavar="FILE.png", help="the PNG to write")
     s.add_argument("--robot", help="robot config: its units, limits, violations and torque")
     s.add_argument("--telemetry", metavar="FILE.csv", help="overlay a recorded run (needs --robot)")
+    s.add_argument("--loop", type=_count, default=1,
+                   help="draw it played N times, as play --loop: the ease-out and the loop join (0: until stopped)")
     s.add_argument("--force", action="store_true", help="overwrite an existing output file")
 
     s = sub.add_parser("identify", help="measure each joint's response for lag compensation (moves the robot)")

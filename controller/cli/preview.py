@@ -4,6 +4,9 @@ Position and velocity over time, coloured by interpolation method, keys marked b
 in the config's units, with its limits (as ``play`` enforces them, see :mod:`.robot`), the violations
 ``check`` finds, and the torque each joint needs (inverse dynamics of the robot's MJCF twin, when the config
 names one in ``sim.model``).
+With ``--robot`` also what playback adds to the curves, as ``check`` reports it: the slow-in and slow-out
+of the playback clock at the first and last keys (the velocity as played, dotted) and, with ``--loop`` other
+than 1, the join from the last key back to the first (drawn after the last key).
 With ``--telemetry``: a recorded run's reference and measured positions on top.
 
 Choices (README):
@@ -32,13 +35,15 @@ from servotween.controller.document.compile import compile_animation
 from servotween.controller.document.config import load_robot_config
 from servotween.controller.document.motion import Motion
 from servotween.controller.document.recording import Recording, read_recording
-from servotween.controller.engine.feasibility import Violation, limit_violations, torque_violations
+from servotween.controller.engine.feasibility import Violation
+from servotween.controller.engine.transition import PlaybackPlan
 from servotween.controller.errors import EXIT_OK, UserError
 from servotween.controller.output import claim_output, open_output
 from servotween.controller.terms import to_si, unit_factors
 
 from .backends import make_twin
-from .preview_plot import DPI, Key, Mark, Overlay, Preview, Row, Segment, render
+from .check import assess
+from .preview_plot import DPI, Key, Mark, Overlay, Played, Preview, Row, Segment, render
 from .robot import check_joints, config_specs, joint_limits
 
 if TYPE_CHECKING:
@@ -60,7 +65,7 @@ def run(args: argparse.Namespace) -> int:
     out = _output(args.output, args.force)
     if args.telemetry and not args.robot:
         raise UserError("--telemetry needs --robot: the robot config gives the recording's joints and units")
-    preview, notes = build_preview(args.animation, args.robot, args.telemetry)
+    preview, notes = build_preview(args.animation, args.robot, args.telemetry, loops=getattr(args, "loop", 1))
     for w in notes:
         print(f"servotween: warning: {w}", file=sys.stderr)
     fig = render(preview)
@@ -72,9 +77,9 @@ def run(args: argparse.Namespace) -> int:
 
 
 def preview_figure(animation: str | Path, robot: str | Path | None = None,
-                   telemetry: str | Path | None = None, dpi: float = DPI) -> Figure:
+                   telemetry: str | Path | None = None, dpi: float = DPI, loops: int = 1) -> Figure:
     """The figure ``servotween preview`` writes (for tests and scripts); UserError on bad input."""
-    return render(build_preview(animation, robot, telemetry)[0], dpi=dpi)
+    return render(build_preview(animation, robot, telemetry, loops=loops)[0], dpi=dpi)
 
 
 def _output(path: str, force: bool) -> Path:
@@ -86,13 +91,16 @@ def _output(path: str, force: bool) -> Path:
 # ------------------------------------------------------------------------------------------ the data
 
 def build_preview(animation: str | Path, robot: str | Path | None = None,
-                  telemetry: str | Path | None = None) -> tuple[Preview, list[str]]:
-    """Everything the figure shows, in display units, and the compilation's warnings."""
+                  telemetry: str | Path | None = None, loops: int = 1) -> tuple[Preview, list[str]]:
+    """Everything the figure shows, in display units, and the compilation's warnings.
+
+    ``loops`` is the number of times it is played (0: until stopped), as ``play --loop``: the ease-out and
+    the loop join depend on it."""
     with np.errstate(invalid="ignore", divide="ignore"):   # a one-key rotation channel's velocity is NaN
-        return _build(animation, robot, telemetry)
+        return _build(animation, robot, telemetry, loops)
 
 
-def _build(animation, robot, telemetry) -> tuple[Preview, list[str]]:
+def _build(animation, robot, telemetry, loops: int) -> tuple[Preview, list[str]]:
     anim = load_animation(animation)
     motion = compile_animation(anim)
     joints = motion.joints
@@ -105,6 +113,7 @@ def _build(animation, robot, telemetry) -> tuple[Preview, list[str]]:
     title = f"{anim.name}: {_count(n, 'joint')}, {motion.duration:.2f} s"
     alarm = False
     robot_joints: Sequence[str] = ()
+    plan: PlaybackPlan | None = None
     if robot:                                   # the wiring of `check`: config, MJCF twin, limits
         config = load_robot_config(robot)
         check_joints(anim, config)
@@ -118,10 +127,9 @@ def _build(animation, robot, telemetry) -> tuple[Preview, list[str]]:
         factor = np.array([scale[r] * to_units[r] for r in rows_of])
         units = [unit_names[r] for r in rows_of]
         limits = joint_limits(config, specs)
-        found = limit_violations(motion, robot_joints, scale, limits)
-        if twin is not None:
-            found += torque_violations(motion, robot_joints, scale, twin.start, twin.required_effort,
-                                       twin.effort_limits())
+        assessed = assess(anim, motion, config, loops=loops, twin=twin)     # what `check` finds
+        found, plan = assessed.violations, assessed.plan
+        bound = motion.bind(robot_joints, scale, twin.start if twin is not None else np.zeros(len(specs)))
         for v in found:
             r = robot_joints.index(v.joint)
             marks[v.joint].append(_mark(v, 1.0 if v.quantity == "torque" else to_units[r], unit_names[r],
@@ -137,12 +145,18 @@ def _build(animation, robot, telemetry) -> tuple[Preview, list[str]]:
         recording = read_recording(telemetry, joints, robot_joints)
 
     t0, t1 = motion.span
+    played: dict[str, list[Played]] = {j: [] for j in joints}
+    if plan is not None:
+        for c, j in enumerate(joints):
+            played[j] = _played(plan, bound, robot_joints.index(j), factor[c] / scale[robot_joints.index(j)], t1)
 
     def planned(t):
         return motion.pose(t) * factor
 
     shift, note = 0.0, ""
     time_range = (t0, t1) if t1 > t0 else (t0 - 0.5, t1 + 0.5)
+    if plan is not None and plan.join is not None:              # the join is drawn after the last key
+        time_range = (time_range[0], t1 + float(plan.join.span[1]))
     if recording is not None:
         shift = align(recording, joints, planned, motion.span)
         note = f"(run time − {shift:.2f} s)" if abs(shift) >= 5e-4 else ""
@@ -179,7 +193,8 @@ def _build(animation, robot, telemetry) -> tuple[Preview, list[str]]:
             kw.update(torque_t=tq_t, torque=tq[:, r], torque_limit=float(effort_limit[r]),
                       torque_unit="N" if units[c] == "m" else "N·m")
         rows.append(Row(joint=j, unit=units[c], t=t, position=position[:, c], velocity=velocity[:, c],
-                        keys=keys[j], segments=segments[j], marks=tuple(marks[j]), recorded=overlay, **kw))
+                        keys=keys[j], segments=segments[j], marks=tuple(marks[j]), recorded=overlay,
+                        played=tuple(played[j]), **kw))
     label = None
     if recording is not None:
         label = f"run: {'target' if recording.reference_column == 'target' else 'command'}"
@@ -209,6 +224,24 @@ def _keys_and_segments(anim: Animation, motion: Motion, factor: np.ndarray):
     return keys, segments
 
 
+def _played(plan: PlaybackPlan, bound, r: int, k: float, t_end: float) -> list[Played]:
+    """What playback adds for robot joint ``r``, in display units (SI × ``k``): the velocity as played
+    over each warp (on the animation's time line) and the loop join's position and velocity after
+    ``t_end``. A joint the warp leaves still (it does not move there) gets no line."""
+    out = []
+    for warp in (plan.ease_in, plan.ease_out):
+        if warp is None:
+            continue
+        u = np.linspace(0.0, warp.duration, 200)
+        tau, q, qd, _ = warp.states(bound, u)
+        if np.ptp(q[:, r]) > 0:
+            out.append(Played("easing " + warp.kind, tau, None, qd[:, r] * k))
+    if plan.join is not None:
+        u = np.linspace(0.0, float(plan.join.span[1]), 200)
+        out.append(Played("loop join", t_end + u, plan.join(u)[:, r] * k, plan.join(u, 1)[:, r] * k))
+    return out
+
+
 def method_label(spec: MethodSpec) -> str:
     """A method's name and the options it sets away from their defaults, e.g. ``cardinal (tension 0.5)``."""
     changed = [(k, v) for k, v in spec.options.items() if k in METHODS[spec.name] and
@@ -228,7 +261,9 @@ def _mark(v: Violation, to_units: float, unit: str, kind: str) -> Mark:
                     f"{v.time:.2f} s (∞ {v.quantity})", jump=True)
     side = "max" if v.value > v.limit else "min"
     value = v.value * to_units
-    return Mark(v.quantity, v.time, value, f"{v.quantity} {_num(value)} {per} at {v.time:.2f} s: beyond "
+    where = f"in the loop join after {v.time:.2f} s" if v.phase == "loop join" else (
+        f"at {v.time:.2f} s{' ' + v.phase if v.phase else ''}")
+    return Mark(v.quantity, v.time, value, f"{v.quantity} {_num(value)} {per} {where}: beyond "
                 f"{side} {_num(v.limit * to_units)}")
 
 

@@ -8,7 +8,9 @@ What the figure shows, per row: the planned curve coloured by the interpolation 
 (grey where the joint holds, before its first or after its last key), its keys marked by ease (circle:
 none; ▶ ``in``, flat side arriving; ◀ ``out``; ■ ``in_out``; a non-default ease curve is named above
 the key), the regions beyond the robot's limits shaded, the parts of a curve beyond a limit in red with
-the worst point marked and described, and a recorded run (reference dashed, measured in orange).
+the worst point marked and described, what playback adds (the velocity as played while the clock slows
+in and out, dotted; the loop join after the last key, dotted), and a recorded run (reference dashed,
+measured in orange).
 """
 
 from __future__ import annotations
@@ -44,6 +46,7 @@ LIMIT_LINE = "#c77"
 MEASURED_COLOUR = "#ff7f0e"
 REFERENCE_COLOUR = "#222222"
 KEY_LINE = "#e4e4e4"
+PLAYED_COLOUR = "#6a3d9a"
 
 EASE_MARKERS = {None: ("o", "key"), "in": (">", "ease in (arrives at rest)"),
                 "out": ("<", "ease out (leaves at rest)"), "in_out": ("s", "ease in_out (at rest)")}
@@ -93,6 +96,24 @@ class Mark:
 
 
 @dataclass(frozen=True)
+class Played:
+    """What playback adds to a joint's curve (display units).
+
+    Attributes:
+        kind: ``easing in``, ``easing out`` (the clock slows at the first or last key: the joint follows
+            the curve's path, ``velocity`` is its velocity as played, at animation times ``t``) or
+            ``loop join`` (from the last key back to the first; ``t`` runs on after the last key).
+        t: times (s), shape (m,); position: shape (m,) or None (a warp keeps the curve's positions);
+        velocity: shape (m,).
+    """
+
+    kind: str
+    t: np.ndarray
+    position: np.ndarray | None
+    velocity: np.ndarray
+
+
+@dataclass(frozen=True)
 class Overlay:
     """A recorded run on the animation's time line: times (m,), reference and measured positions (m,)."""
 
@@ -113,6 +134,7 @@ class Row:
         velocity_limit: the largest speed, or None.
         torque_t, torque: sample times (k,) and the torque the joint needs, shape (k,), or None.
         torque_limit: the actuator's largest |torque| (inf for none), or None.
+        played: what playback adds (slow-in, slow-out, loop join), drawn dotted.
     """
 
     joint: str
@@ -130,6 +152,7 @@ class Row:
     torque_unit: str = "N·m"
     marks: Sequence[Mark] = ()
     recorded: Overlay | None = None
+    played: Sequence[Played] = ()
 
 
 @dataclass(frozen=True)
@@ -234,6 +257,11 @@ def _row(axes: Sequence[Axes], row: Row, colours: dict, torque: bool) -> None:
                     gid="run:reference")
         pos_ax.plot(rec.time, rec.measured, color=MEASURED_COLOUR, lw=1.2, zorder=3, alpha=0.9, gid="run:measured")
     _beyond(pos_ax, row.t, row.position, lo, hi)
+    for p in row.played:
+        if p.position is not None:
+            pos_ax.plot(p.t, p.position, color=PLAYED_COLOUR, lw=1.4, ls=":", zorder=3, gid=f"played:{p.kind}")
+            _beyond(pos_ax, p.t, p.position, lo, hi)
+            data.append(p.position)
     _fit(pos_ax, data + [np.array([k.value for k in row.keys])], (lo, hi) if row.limits is not None else None,
          row.unit)
     _keys(pos_ax, row.keys)
@@ -248,6 +276,11 @@ def _row(axes: Sequence[Axes], row: Row, colours: dict, torque: bool) -> None:
         vel_data.append(speed)
     if v is not None:
         _beyond(vel_ax, row.t, row.velocity, -v, v)
+    for p in row.played:
+        vel_ax.plot(p.t, p.velocity, color=PLAYED_COLOUR, lw=1.4, ls=":", zorder=3, gid=f"played:{p.kind}")
+        if v is not None:
+            _beyond(vel_ax, p.t, p.velocity, -v, v)
+        vel_data.append(p.velocity)
     _fit(vel_ax, vel_data, (-v, v) if v is not None else None, f"{row.unit}/s")
 
     if torque:
@@ -422,6 +455,12 @@ def _legend(preview: Preview, colours: dict) -> list:
                                   label=text))
     if any(row.limits is not None for row in preview.rows):
         handles.append(Patch(fc=LIMIT_FILL, ec=LIMIT_LINE, ls="--", label="beyond the robot's limits"))
+    kinds = {p.kind for row in preview.rows for p in row.played}
+    if kinds:
+        what = [name for kind, name in (("easing in", "slow-in"), ("easing out", "slow-out")) if kind in kinds]
+        text = "as played: " + " and ".join(([" / ".join(what) + " of the clock"] if what else []) +
+                                            (["loop join"] if "loop join" in kinds else []))
+        handles.append(Line2D([], [], color=PLAYED_COLOUR, lw=1.4, ls=":", label=text))
     if any(row.marks for row in preview.rows):
         handles.append(Line2D([], [], color=VIOLATION_COLOUR, lw=2.6, marker="X", ms=8, mec="white",
                               label="violation (worst point)"))
