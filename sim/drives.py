@@ -172,7 +172,9 @@ def inverse_dynamics(m: mujoco.MjModel, rest: np.ndarray, drives: Sequence[Drive
     """Torque (N·m) or force (N) each drive needs to follow a trajectory, shape (k, n).
 
     Gravity, inertia, Coriolis and the joints' damping and armature are included; undriven joints are held
-    at rest at ``rest`` (a full ``qpos``).
+    at rest at ``rest`` (a full ``qpos``). Joint-range constraints are left out: beyond a joint's range the
+    limit's spring would be counted as torque the drive needs (a pose beyond the range is a position
+    problem, reported as such).
 
     Args:
         position, velocity, acceleration: shape (k, n), SI, one row per sample time.
@@ -183,14 +185,19 @@ def inverse_dynamics(m: mujoco.MjModel, rest: np.ndarray, drives: Sequence[Drive
     dof = np.array([x.dof for x in drives], dtype=int)
     position = np.asarray(position, dtype=float)
     out = np.empty_like(position)
-    for k in range(out.shape[0]):
-        d.qpos[qpos] = position[k]
-        d.qvel[:] = 0.0
-        d.qvel[dof] = velocity[k]
-        d.qacc[:] = 0.0
-        d.qacc[dof] = acceleration[k]
-        mujoco.mj_inverse(m, d)
-        out[k] = d.qfrc_inverse[dof]
+    flags = m.opt.disableflags
+    m.opt.disableflags = flags | mujoco.mjtDisableBit.mjDSBL_LIMIT
+    try:
+        for k in range(out.shape[0]):
+            d.qpos[qpos] = position[k]
+            d.qvel[:] = 0.0
+            d.qvel[dof] = velocity[k]
+            d.qacc[:] = 0.0
+            d.qacc[dof] = acceleration[k]
+            mujoco.mj_inverse(m, d)
+            out[k] = d.qfrc_inverse[dof]
+    finally:
+        m.opt.disableflags = flags
     return out
 
 

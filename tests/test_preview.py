@@ -311,6 +311,8 @@ def test_what_playback_adds_is_drawn_as_check_reports_it(tmp_path, capsys):
     assert lines(looped[1], "played:easing out")                 # at the end of the second pass
     forever = rows_of(preview_figure(anim, robot, dpi=LOW_DPI, loops=0))[0]
     assert lines(forever[0], "played:loop join") and not lines(forever[1], "played:easing out")
+    (cross,) = lines(looped[0], "violation:position")             # on the join, at its peak
+    assert cross.get_xydata()[0] == pytest.approx((t[np.argmax(q)], q.max()))
     texts = [a.get_text() for ax in looped for a in ax.texts]
     assert any("in the loop join after 2.00 s: beyond max 170" in x for x in texts), texts
     code, _, _ = run(capsys, "preview", anim, "-o", tmp_path / "j.png", "--robot", robot, "--loop", "2")

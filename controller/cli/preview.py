@@ -25,6 +25,7 @@ from __future__ import annotations
 import argparse
 import math
 import sys
+from dataclasses import replace
 from pathlib import Path
 from typing import TYPE_CHECKING, Callable, Sequence
 
@@ -192,6 +193,7 @@ def _build(animation, robot, telemetry, loops: int) -> tuple[Preview, list[str]]
             r = robot_joints.index(j)
             kw.update(torque_t=tq_t, torque=tq[:, r], torque_limit=float(effort_limit[r]),
                       torque_unit="N" if units[c] == "m" else "N·m")
+        marks[j] = [_on_played(m, played[j]) for m in marks[j]]
         rows.append(Row(joint=j, unit=units[c], t=t, position=position[:, c], velocity=velocity[:, c],
                         keys=keys[j], segments=segments[j], marks=tuple(marks[j]), recorded=overlay,
                         played=tuple(played[j]), **kw))
@@ -242,6 +244,25 @@ def _played(plan: PlaybackPlan, bound, r: int, k: float, t_end: float) -> list[P
     return out
 
 
+def _on_played(mark: Mark, played: Sequence[Played]) -> Mark:
+    """A violation of what playback adds, its cross put on the dotted line where that happens: the
+    sample nearest its value (acceleration: the velocity where it changes fastest)."""
+    phase = mark.phase
+    line = next((p for p in played if p.kind == phase), None)
+    if line is None or mark.jump:
+        return mark
+    if mark.quantity == "position" and line.position is not None:
+        i = int(np.argmin(np.abs(line.position - mark.value)))
+        return replace(mark, point=(float(line.t[i]), float(line.position[i])))
+    if mark.quantity == "velocity":
+        i = int(np.argmin(np.abs(line.velocity - mark.value)))
+    elif mark.quantity == "acceleration":
+        i = int(np.argmax(np.abs(np.gradient(line.velocity, line.t)))) if line.t.size > 2 else 0
+    else:
+        return mark
+    return replace(mark, point=(float(line.t[i]), float(line.velocity[i])))
+
+
 def method_label(spec: MethodSpec) -> str:
     """A method's name and the options it sets away from their defaults, e.g. ``cardinal (tension 0.5)``."""
     changed = [(k, v) for k, v in spec.options.items() if k in METHODS[spec.name] and
@@ -264,7 +285,7 @@ def _mark(v: Violation, to_units: float, unit: str, kind: str) -> Mark:
     where = f"in the loop join after {v.time:.2f} s" if v.phase == "loop join" else (
         f"at {v.time:.2f} s{' ' + v.phase if v.phase else ''}")
     return Mark(v.quantity, v.time, value, f"{v.quantity} {_num(value)} {per} {where}: beyond "
-                f"{side} {_num(v.limit * to_units)}")
+                f"{side} {_num(v.limit * to_units)}", phase=v.phase)
 
 
 def _sample_times(time_range: tuple[float, float], key_times: np.ndarray) -> np.ndarray:

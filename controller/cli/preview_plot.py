@@ -86,6 +86,9 @@ class Mark:
             velocity axis.
         time: when (s); value: the worst value (±inf for a jump at a key); text: one short line.
         jump: True for a jump at a key (an infinite velocity or acceleration).
+        phase: ``easing in``, ``easing out`` or ``loop join`` for what playback adds, else None.
+        point: where the cross goes (time, value on its axis) when not at (time, value): on what playback
+            adds (the loop join runs after the last key) or, for acceleration, on the velocity curve.
     """
 
     quantity: str
@@ -93,6 +96,8 @@ class Mark:
     value: float
     text: str
     jump: bool = False
+    point: tuple[float, float] | None = None
+    phase: str | None = None
 
 
 @dataclass(frozen=True)
@@ -405,11 +410,13 @@ def _marks(axes: Sequence[Axes], row: Row, torque: bool, size: tuple[float, floa
             ax.axvline(m.time, color=VIOLATION_COLOUR, lw=1.6, alpha=0.8, zorder=4,
                        gid=f"violation:{m.quantity}")
             continue
-        if m.quantity == "acceleration":   # where the velocity changes too fast: mark the velocity curve
-            y = float(np.interp(m.time, row.t, row.velocity))
+        if m.point is not None:
+            x, y = m.point
+        elif m.quantity == "acceleration":   # where the velocity changes too fast: mark the velocity curve
+            x, y = m.time, float(np.interp(m.time, row.t, row.velocity))
         else:
-            y = m.value
-        ax.plot([m.time], [y], ls="none", marker="X", ms=9, mfc=VIOLATION_COLOUR, mec="white", mew=0.8,
+            x, y = m.time, m.value
+        ax.plot([x], [y], ls="none", marker="X", ms=9, mfc=VIOLATION_COLOUR, mec="white", mew=0.8,
                 zorder=8, gid=f"violation:{m.quantity}")
     for c, lines in texts.items():
         ax = axes[c]
