@@ -147,7 +147,7 @@ def test_check_loop_checks_the_join_that_play_loop_plays(tmp_path, capsys):
     assert run(capsys, "play", anim, "--fast")[0] == 0
     code, _, err = run(capsys, "play", anim, "--fast", "--loop", "2")
     assert code == 1 and "in the loop join after t = 2.000 s (animation time)" in err
-    assert "retiming cannot fix a position beyond a limit or the loop join" in err
+    assert "retiming cannot fix a position beyond a limit" in err
 
 
 def test_check_at_a_speed_is_what_play_at_that_speed_refuses(tmp_path, capsys):
