@@ -2,7 +2,8 @@
 
 Without ``--baud`` every baud rate a robot config may name is tried, without ``--protocol`` both protocols
 (Protocol 2.0 by one broadcast PING per rate, Protocol 1.0 by pinging each ID). One row per servo found:
-ID, model, firmware, baud rate, protocol. Exit 3 when no servo answers.
+ID, model, firmware, baud rate, protocol; a baud rate the servo's own Baud Rate item could not confirm ends
+in ``?`` (see :mod:`servotween.hardware.scan`). Exit 3 when no servo answers.
 """
 
 from __future__ import annotations
@@ -44,7 +45,8 @@ def run(args: argparse.Namespace) -> int:
         printed.append(servo)
         firmware = "?" if servo.firmware is None else servo.firmware
         model = servo.model or f"#{servo.model_number}"
-        print(_row((servo.servo_id, model, firmware, servo.baudrate, servo.protocol)), flush=True)
+        baud = f"{servo.baudrate}" if servo.baud_confirmed else f"{servo.baudrate}?"
+        print(_row((servo.servo_id, model, firmware, baud, servo.protocol)), flush=True)
 
     found = scan_bus(args.port, bauds, protocols, on_found=show)
     if not found:
