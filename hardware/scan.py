@@ -115,7 +115,7 @@ Verdict = tuple[FoundServo, bool | None]
 def _scan_p2(handler: UrlPortHandler, ph, baud: int) -> list[Verdict]:
     handler.is_using = False
     answers, _ = ph.broadcastPing(handler)
-    return [_confirm(handler, ph, sid, *answers[sid], baud, 2) for sid in sorted(answers)]
+    return [_confirm(handler, ph, sid, answers[sid][0], answers[sid][1], baud, 2) for sid in sorted(answers)]
 
 
 def _scan_p1(handler: UrlPortHandler, ph, baud: int, ids: Iterable[int] | None, slack_s: float) -> list[Verdict]:

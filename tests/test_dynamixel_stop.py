@@ -6,7 +6,6 @@ process, as a user runs it, so the signal arrives exactly as a Ctrl-C does.
 
 from __future__ import annotations
 
-import os
 import signal
 import subprocess
 import sys
