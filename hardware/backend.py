@@ -32,8 +32,9 @@ Health: a joint whose reading failed this tick is ``stale`` (its last good posit
 asked every :data:`POLL_SILENT_S`). A status packet's Alert bit (Protocol 2.0) makes the backend read the servo's
 Hardware Error Status and report each bit by name (``overload``, ``overheating``, ``input_voltage``,
 ``electrical_shock``, ``motor_encoder``); Protocol 1.0 servos report their alarms in every status packet. With
-``reboot_on_error`` such a servo is rebooted, its settings restored, and it holds where it is (torque on, Goal =
-Present) for the rest of the run: the engine's goals for it are no longer sent, so it cannot jump.
+``reboot_on_error`` such a servo is rebooted, its settings restored (:meth:`DynamixelBackend._rebooted`: the RAM
+settings, the gains last written, Goal = Present before torque on, the watchdog), and it holds where it is for the
+rest of the run: the engine's goals for it are no longer sent, so it cannot jump.
 
 Units: ``ticks = centre + direction × (angle + offset) / resolution`` (rad); signed registers decoded.
 ``current`` is in A where the model has Present Current (NaN where it has Present Load, which is not converted
@@ -109,6 +110,7 @@ class _Servo:
     error_read_at: float = -math.inf
     reboot_at: float | None = None     # when a REBOOT was sent, until the servo is back
     held: bool = False                 # rebooted: holds its goal, the engine's goals are not sent
+    gains: tuple[int, int, int] | None = None     # Position P, I, D Gain last written (RAM: lost on reboot)
     health_items: list[str] = field(default_factory=list)
 
     @property
@@ -406,6 +408,7 @@ class DynamixelBackend:
         try:
             for name, value in zip(names, (p, i, d)):
                 self._write(s, name, int(value))
+            s.gains = (int(p), int(i), int(d))
         except (OSError, serial.SerialException) as e:
             raise BackendError(f"port {self._bus.port!r}: {e}") from None
         finally:
@@ -625,7 +628,9 @@ class DynamixelBackend:
                    f"(it then holds where it is for the rest of the run)")
 
     def _rebooted(self, i: int, s: _Servo, now: float) -> bool:
-        """Whether the rebooting servo is back (then restored: settings, Goal = Present, torque as before)."""
+        """Whether the rebooting servo is back (then restored: Status Return Level, Return Delay Time, position
+        mode, the position limits read again, the gains last written, Goal = Present, then torque and the
+        watchdog as before)."""
         assert self._port is not None and s.reboot_at is not None
         if now - s.reboot_at < REBOOT_WAIT_S:
             return False
@@ -638,6 +643,9 @@ class DynamixelBackend:
         torque = s.torque
         try:
             self._configure(s)
+            if s.gains is not None:
+                for name, value in zip(("position_p_gain", "position_i_gain", "position_d_gain"), s.gains):
+                    self._write(s, name, value)
             if torque:
                 s.held = True
                 self._write(s, "torque_enable", 1)
