@@ -37,8 +37,11 @@ settings, the gains last written, Goal = Present before torque on, the watchdog)
 rest of the run: the engine's goals for it are no longer sent, so it cannot jump.
 
 Units: ``ticks = centre + direction × (angle + offset) / resolution`` (rad); signed registers decoded.
-``current`` is in A where the model has Present Current (NaN where it has Present Load, which is not converted
-to a torque); ``effort`` is not measured.
+``current`` is in A where the model has Present Current (XL330, XM430, XM540, XH430, MX-64); ``effort`` is in
+N·m where it has Present Load instead (XL430-W250, MX-28, AX-12A): the load (0.1 % units of the stall torque,
+signed; sign and magnitude on Protocol 1.0) times the model's stall torque at its nominal voltage
+(:attr:`~.tables.ModelTable.stall_torque`). The firmware infers the load from its output, it is not a torque
+sensor: an estimate of direction and size. Each is NaN where the servo does not measure it, and until read.
 """
 
 from __future__ import annotations
@@ -177,6 +180,7 @@ class DynamixelBackend:
         n = len(self._joints)
         self._position = np.zeros(n)
         self._current = np.full(n, np.nan)
+        self._effort = np.full(n, np.nan)
         self.temperature = np.full(n, np.nan)
         """Present Temperature per joint (°C), from the health reads; NaN until read."""
         self._fails = np.zeros(n, dtype=int)
@@ -186,7 +190,8 @@ class DynamixelBackend:
         self._last_write = 0.0
         self._health_at = 0.0
         self._health_next = 0
-        self._has_current = False
+        self._current_joints: tuple[int, ...] = ()
+        self._effort_joints: tuple[int, ...] = ()
 
     # -- Backend -----------------------------------------------------------------------------------------
 
@@ -197,8 +202,14 @@ class DynamixelBackend:
 
     @property
     def capabilities(self) -> Capabilities:
-        """Positions every tick; ``current`` (A) where a model has Present Current; wall-clock ticks."""
-        return Capabilities(velocity=False, effort=False, current=self._has_current, wall_clock=True)
+        """Positions every tick; ``current`` (A) where a model has Present Current, ``effort`` (N·m) where it has
+        Present Load (after :meth:`open`; ``current_joints`` / ``effort_joints`` name them on a mixed bus);
+        wall-clock ticks."""
+        n = len(self._joints)
+        current, effort = self._current_joints, self._effort_joints
+        return Capabilities(velocity=False, effort=bool(effort), current=bool(current), wall_clock=True,
+                            effort_joints=effort if 0 < len(effort) < n else None,
+                            current_joints=current if 0 < len(current) < n else None)
 
     @property
     def clock(self) -> WallClock:
@@ -242,7 +253,8 @@ class DynamixelBackend:
             if bus.return_delay_us is not None:
                 self._port.return_delay_s = delay_s
             self._specs = tuple(self._spec(s) for s in self._servos)
-            self._has_current = any(s.table.has("present_current") for s in self._servos)
+            self._current_joints = tuple(i for i, s in enumerate(self._servos) if s.table.has("present_current"))
+            self._effort_joints = tuple(i for i, s in enumerate(self._servos) if s.table.has("present_load"))
             for k, s in enumerate(self._servos):        # the first readings of what the ticks refresh slowly
                 for item in s.health_items:
                     if item != "bus_watchdog":
@@ -321,7 +333,8 @@ class DynamixelBackend:
         else:
             self._position[~stale] = angles[~stale]
         return RobotState(self._clock.now(), self._position.copy(),
-                          current=self._current.copy() if self._has_current else None,
+                          current=self._current.copy() if self._current_joints else None,
+                          effort=self._effort.copy() if self._effort_joints else None,
                           stale=stale, faults=tuple(faults))
 
     def write_goals(self, positions: np.ndarray) -> None:
@@ -527,7 +540,7 @@ class DynamixelBackend:
         present = self._present_ticks(s)
         self._write(s, "goal_position", present)
         s.goal = present
-        s.health_items = [name for name in ("present_temperature", "present_current", "bus_watchdog")
+        s.health_items = [name for name in ("present_temperature", "present_current", "present_load", "bus_watchdog")
                           if s.table.has(name)]
 
     def _spec(self, s: _Servo) -> JointSpec:
@@ -689,6 +702,8 @@ class DynamixelBackend:
         elif item == "present_current":
             unit = s.table.current_unit or 0.0
             self._current[k] = s.joint.direction * tables.decode_signed(value, reg.size) * unit
+        elif item == "present_load":
+            self._effort[k] = s.joint.direction * tables.torque_from_load(value, s.table)
         elif item == "bus_watchdog" and s.watchdog and tables.decode_signed(value, 1) == -1:
             try:
                 self._arm_watchdog(s)

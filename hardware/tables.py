@@ -67,7 +67,9 @@ class ModelTable:
         velocity_unit: rad/s per unit of Present/Goal Velocity (0.229 rpm on X/MX, 0.111 rpm on AX).
         current_unit: A per unit of Present Current, or None if the model reports Present Load instead.
         load_unit: fraction of the stall torque per unit of Present Load (0.001 = 0.1 %), or None.
-        stall_torque: N·m at the nominal voltage (what a load of 100 % means).
+        stall_torque: N·m at the nominal voltage (what a load of 100 % means), from the model's e-Manual
+            specifications (XL430-W250 1.5 N·m at 12 V, 1.4 A; MX-28(2.0) 2.5 N·m at 12 V, 1.4 A; MX-64(2.0)
+            6.0 N·m at 12 V, 4.1 A).
         stall_current: A at stall (for converting torque to current).
         voltage: nominal input voltage (V).
         fast_sync_read_firmware: lowest firmware version that has Fast Sync/Bulk Read, None if none has.
@@ -409,6 +411,19 @@ def velocity_from_units(value: int, table: ModelTable, direction: int = 1) -> fl
     if table.protocol == 1:
         value = -(value & 0x3FF) if value & 0x400 else value & 0x3FF
     return direction * value * table.velocity_unit
+
+
+def torque_from_load(value: int, table: ModelTable) -> float:
+    """The torque (N·m, the servo's own sense: positive counter-clockwise) of an unsigned Present Load value:
+    ``load × load_unit × stall_torque``. Protocol 2.0: signed, -1000..1000 in 0.1 %; Protocol 1.0: bit 10 the
+    direction (set: clockwise), bits 0-9 the size. NaN for a model without Present Load."""
+    if table.load_unit is None or not table.has("present_load"):
+        return math.nan
+    if table.protocol == 1:
+        load = -(value & 0x3FF) if value & 0x400 else value & 0x3FF
+    else:
+        load = decode_signed(value, table.register("present_load").size)
+    return load * table.load_unit * table.stall_torque
 
 
 def units_from_velocity(velocity: float, table: ModelTable) -> int:

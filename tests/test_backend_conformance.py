@@ -140,11 +140,15 @@ def test_readings_are_si_arrays_of_the_declared_shape(backend):
     state = backend.read_state()
     assert state.position.shape == (n,) and state.position.dtype == float
     assert np.all(np.isfinite(state.position))
-    for field, declared in (("velocity", caps.velocity), ("effort", caps.effort), ("current", caps.current)):
+    for field, declared, where in (("velocity", caps.velocity, None), ("effort", caps.effort, caps.effort_joints),
+                                   ("current", caps.current, caps.current_joints)):
         value = getattr(state, field)
         assert (value is not None) == declared, field
         if value is not None:
-            assert value.shape == (n,) and np.all(np.isfinite(value))
+            measured = np.zeros(n, dtype=bool)
+            measured[list(range(n)) if where is None else list(where)] = True
+            assert value.shape == (n,) and np.all(np.isfinite(value[measured])), field
+            assert np.all(np.isnan(value[~measured])), field      # a joint that does not measure it says so
     later = wait(backend, 0.05)
     assert later.time >= state.time
 

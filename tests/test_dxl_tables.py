@@ -99,3 +99,17 @@ def test_signed_registers():
     assert t.velocity_from_units(-10, x) == pytest.approx(-10 * 0.229 * 2 * math.pi / 60)
     ax = t.model("AX-12A")
     assert t.velocity_from_units(0x400 | 100, ax) == pytest.approx(-100 * 0.111 * 2 * math.pi / 60)
+
+
+def test_present_load_as_torque_the_manuals_examples():
+    # Protocol 2.0 Present Load: 0.1 % units, -1000..1000, positive counter-clockwise ("512 means a CCW load of
+    # about 50 % of the maximum torque"); the stall torques are the e-Manuals' at 12 V
+    xl, mx = t.model("XL430-W250"), t.model("MX-28")
+    assert (xl.stall_torque, mx.stall_torque) == (1.5, 2.5)
+    assert t.torque_from_load(512, xl) == pytest.approx(0.512 * 1.5)
+    assert t.torque_from_load(t.encode_signed(-1000, 2), mx) == pytest.approx(-2.5)
+    # Protocol 1.0 (AX-12A): bits 0-9 the size, bit 10 set for a clockwise load
+    ax = t.model("AX-12A")
+    assert t.torque_from_load(512, ax) == pytest.approx(0.512 * 1.5)
+    assert t.torque_from_load(1024 + 512, ax) == pytest.approx(-0.512 * 1.5)
+    assert math.isnan(t.torque_from_load(100, t.model("XM430-W350")))      # Present Current instead

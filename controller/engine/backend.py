@@ -66,12 +66,17 @@ class Capabilities:
         effort: ``RobotState.effort`` (N·m / N) is filled.
         current: ``RobotState.current`` (A) is filled.
         wall_clock: ticks run on the wall clock (else on simulated time, lock-step).
+        effort_joints, current_joints: where ``effort`` / ``current`` is set but not every joint measures it
+            (servos of different models on one bus), the indices of the joints that do; the others read NaN.
+            None: every joint.
     """
 
     velocity: bool = False
     effort: bool = False
     current: bool = False
     wall_clock: bool = True
+    effort_joints: tuple[int, ...] | None = None
+    current_joints: tuple[int, ...] | None = None
 
 
 @dataclass(frozen=True)
