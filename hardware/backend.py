@@ -63,7 +63,7 @@ from servotween.controller.terms import FAULTS
 from . import tables
 from .budget import BusBudget
 from .bus import PositionReader, SyncWriter, read_register, result_text, write_register
-from .port import PATIENT_SLACK_S, UrlPortHandler, adapter_latency, open_port
+from .port import PATIENT_SLACK_S, Latency, UrlPortHandler, adapter_latency, measure_network_latency, open_port
 from .settings import BusSettings, ServoJoint
 
 NO_REPLY_TICKS = 3
@@ -177,6 +177,8 @@ class DynamixelBackend:
         self._reader: PositionReader | None = None
         self.budget: BusBudget | None = None
         """The bus budget, once open."""
+        self.latency: Latency | None = None
+        """The port's latency as the reply timeouts use it (where the figure comes from: ``source``), once open."""
         n = len(self._joints)
         self._position = np.zeros(n)
         self._current = np.full(n, np.nan)
@@ -236,6 +238,9 @@ class DynamixelBackend:
             for j, expected in zip(self._joints, self._expected):
                 self._servos.append(self._identify(j, expected))
             self._check_layout()
+            if latency.network and bus.latency_ms is None:
+                latency = self._measure_latency(latency)
+            self.latency = latency
             fast = (bus.protocol == 2 and bus.fast_sync_read
                     and all(s.table.fast_sync_read_firmware is not None
                             and s.firmware >= s.table.fast_sync_read_firmware for s in self._servos))
@@ -465,6 +470,27 @@ class DynamixelBackend:
         servo = _Servo(joint, found, len(self._servos))
         servo.firmware = self._read(servo, "firmware_version")
         return servo
+
+    def _measure_latency(self, latency: Latency) -> Latency:
+        """A network port's latency, measured by PINGs of the first servo (see
+        :func:`~.port.measure_network_latency`); the port's reply timeouts use it from now on."""
+        port, first = self._port, self._servos[0]
+        assert port is not None
+        return_delay = 2e-6 * self._read(first, "return_delay_time")
+        request, reply = (10, 14) if self._bus.protocol == 2 else (6, 6)
+
+        def ping() -> bool:
+            port.is_using = False
+            return self._ph.ping(port, first.sid)[1] == COMM_SUCCESS
+
+        measured = measure_network_latency(ping, (request + reply) * port.byte_s, return_delay)
+        if measured is None:
+            return latency
+        port.latency_s = measured.ms / 1000.0
+        warning = measured.warning()
+        if warning is not None:
+            self._warn(warning)
+        return measured
 
     def _check_layout(self) -> None:
         """Every servo must keep Goal and Present Position at the same addresses (one Sync Write / Read)."""

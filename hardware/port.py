@@ -4,16 +4,20 @@ dynamixel-sdk's ``PortHandler`` opens ``serial.Serial(name)`` itself (no ``socke
 ``bytes × byte time + 2 × 16 ms + 2 ms`` for every reply, 16 ms being a USB adapter's default latency timer.
 :class:`UrlPortHandler` opens with ``serial.serial_for_url`` instead (a device path, a pseudo-terminal,
 ``socket://`` and ``rfc2217://`` alike) and waits ``bytes × byte time + 2 × latency + slack``, the latency
-being what :func:`adapter_latency` finds for the port.
+being what :func:`adapter_latency` finds for the port; on a network URL (``socket://``, ``rfc2217://``), where a
+serial server and perhaps its own USB adapter sit between, it is measured once the servos answer
+(:func:`measure_network_latency`: half the median PING round trip beyond the bytes' wire time).
 """
 
 from __future__ import annotations
 
+import math
 import os
 import socket
 import sys
 import time
 from dataclasses import dataclass
+from typing import Callable
 
 import serial
 from dynamixel_sdk import PortHandler
@@ -33,6 +37,10 @@ ASSUMED_LATENCY_MS = 16.0
 """Latency (ms) assumed for a USB-serial adapter whose latency timer cannot be read (FTDI's default)."""
 DEFAULT_RETURN_DELAY_S = 500e-6
 """A servo's factory Return Delay Time (250 × 2 µs), assumed until the backend has set its own."""
+RFC2217_POLL_S = 0.2e-3
+"""On ``rfc2217://`` a read waits up to this long (s) for bytes instead of returning at once: pyserial's RFC 2217
+client receives in a thread of its own, which the SDK's polling loop would otherwise keep from running for
+Python's thread switch interval (5 ms) at a time."""
 SYSFS_LATENCY = "/sys/bus/usb-serial/devices/{name}/latency_timer"
 """Where Linux shows a USB-serial adapter's latency timer (ms)."""
 
@@ -46,12 +54,14 @@ class Latency:
         source: where the figure comes from, for messages (``the adapter's latency timer``, ``assumed``, …).
         timer_path: the Linux sysfs file of a USB adapter's latency timer, or None.
         program: a program answers at the other end (a pseudo-terminal or a network URL), not a serial line.
+        network: a network URL (``socket://``, ``rfc2217://``): the latency is measured once open.
     """
 
     ms: float
     source: str
     timer_path: str | None = None
     program: bool = False
+    network: bool = False
 
     @property
     def slack_s(self) -> float:
@@ -62,6 +72,10 @@ class Latency:
         """A one-line fix when the latency is above 1 ms (and not the config's own figure), else None."""
         if self.ms <= 1.0 or self.source == "configured":
             return None
+        if self.network:
+            return (f"replies over the network take {2 * self.ms:g} ms beyond their bytes on the wire ({self.source}), "
+                    f"so every transaction waits that long; where the serial server has a USB adapter, set its "
+                    f"latency timer to 1 ms there, or give `dynamixel.latency_ms` in the robot config")
         if self.timer_path is not None:
             name = os.path.basename(os.path.dirname(self.timer_path))
             return (f"the USB adapter's latency timer ({self.timer_path}) is {self.ms:g} ms, so every reply waits "
@@ -95,7 +109,7 @@ def adapter_latency(port: str, configured_ms: float | None = None) -> Latency:
         if ms is not None:
             return Latency(ms, "the adapter's latency timer", timer)
     if is_url(port):
-        return Latency(0.0, "a network port", program=True)
+        return Latency(0.0, "a network port", program=True, network=True)
     if program:
         return Latency(0.0, "a pseudo-terminal", program=True)
     if os.path.basename(real).startswith("ttyACM"):
@@ -110,6 +124,32 @@ def read_latency_timer(path: str) -> float | None:
             return float(f.read().strip())
     except (OSError, ValueError):
         return None
+
+
+NETWORK_PINGS = 7
+"""PINGs timed to measure a network port's latency (their median counts: a stall of the machine is not it)."""
+
+
+def measure_network_latency(ping: Callable[[], bool], wire_s: float, return_delay_s: float,
+                            pings: int = NETWORK_PINGS) -> Latency | None:
+    """A network port's latency from timed PINGs: half of the median round trip beyond the bytes' wire time
+    (``wire_s``, request and reply) and the servo's Return Delay Time, rounded up to 0.1 ms; None when fewer than
+    half the PINGs were answered.
+
+    Args:
+        ping: sends one PING and returns whether it was answered.
+    """
+    trips = []
+    for _ in range(pings):
+        start = time.perf_counter()
+        if ping():
+            trips.append(time.perf_counter() - start)
+    if 2 * len(trips) < pings:
+        return None
+    trips.sort()
+    excess = max(0.0, trips[len(trips) // 2] - wire_s - return_delay_s)
+    ms = math.ceil(excess / 2 * 1e4) / 10
+    return Latency(ms, f"measured: the median of {len(trips)} PINGs", program=True, network=True)
 
 
 class UrlPortHandler(PortHandler):
@@ -136,6 +176,7 @@ class UrlPortHandler(PortHandler):
         self.slack_s = float(slack_s)
         self.byte_s = 10.0 / self.baudrate
         self.return_delay_s = DEFAULT_RETURN_DELAY_S
+        self._network_purge = False
 
     # -- the SDK's hooks -------------------------------------------------------------------------------
 
@@ -149,8 +190,10 @@ class UrlPortHandler(PortHandler):
     def setupPort(self, cflag_baud: int) -> bool:  # noqa: N802
         if self.is_open:
             self.closePort()
+        rfc2217 = self.port_name.lower().startswith("rfc2217://")
         self.ser = serial.serial_for_url(self.port_name, baudrate=self.baudrate, bytesize=serial.EIGHTBITS,
-                                         timeout=0)
+                                         timeout=RFC2217_POLL_S if rfc2217 else 0)
+        self._network_purge = rfc2217
         sock = getattr(self.ser, "_socket", None)        # socket:// and rfc2217://: no Nagle delay, or
         if sock is not None:                              # each short packet waits for the last one's ACK
             sock.setsockopt(socket.IPPROTO_TCP, socket.TCP_NODELAY, 1)
@@ -167,6 +210,17 @@ class UrlPortHandler(PortHandler):
 
     def getCurrentTime(self) -> float:  # noqa: N802
         return time.perf_counter() * 1000.0
+
+    def clearPort(self) -> None:  # noqa: N802
+        """Drop the bytes received and not read (the SDK does before every packet it sends). On ``rfc2217://``
+        they are read out here: pyserial's purge is a request to the server that waits for its answer in 50 ms
+        sleeps, which would cost every packet 50 ms."""
+        if self._network_purge:
+            waiting = self.ser.in_waiting
+            if waiting:
+                self.ser.read(waiting)
+        else:
+            self.ser.reset_input_buffer()
 
     # -- ours --------------------------------------------------------------------------------------------
 
