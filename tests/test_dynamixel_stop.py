@@ -21,6 +21,8 @@ from _dxl import arm_servos, dxl_config, listen
 from _telemetry import read_telemetry
 
 TICK_DEG = 360.0 / 4096
+POS_ROUND, TIME_ROUND = 0.5e-4, 0.5e-6
+"""The telemetry file's rounding: positions to 1e-4 °, times to 1 µs."""
 SWEEP = """\
 name: sweep
 keyframes:
@@ -95,12 +97,17 @@ def test_ctrl_c_ramps_the_stop_on_the_wire_then_applies_the_torque_policy_and_di
             wire = wire[1:]                                  # the first one latches the pose at torque-on
             assert len(wire) == len(cmd)                     # every command went out, in order, nothing after
             assert np.abs((wire - 2048) * TICK_DEG - cmd).max() <= TICK_DEG * 0.51
-            # the commands' finite differences (over the ticks' own times) stay within the joint's limits
-            velocity = np.diff(cmd) / np.diff(t)
-            accel = np.diff(velocity) / np.diff(t)[1:]
+            # the commands' finite differences over the ticks' own times (the filter's own terms) stay within the
+            # joint's limits, up to what the file's rounding (1e-4 °, 1 µs) does to them over a short tick
+            dt = np.diff(t)
+            velocity = np.diff(cmd) / dt
+            accel = np.diff(velocity) / dt[1:]
             v_max, a_max = limits[joint]["limits"]["velocity"], limits[joint]["limits"]["acceleration"]
-            assert np.abs(velocity).max() <= v_max * 1.001
-            assert np.abs(accel).max() <= a_max * 1.001
+            v_err = (2 * POS_ROUND + 2 * TIME_ROUND * v_max) / dt
+            assert np.all(np.abs(velocity) <= v_max + v_err), (joint, np.abs(velocity).max())
+            a_err = (v_err[1:] + v_err[:-1]) / dt[1:] + a_max * 2 * TIME_ROUND / dt[1:]
+            worst = int(np.argmax(np.abs(accel) - a_max - a_err))
+            assert abs(accel[worst]) <= a_max + a_err[worst], (joint, accel[worst], dt[worst:worst + 2])
             # it was moving fast when the signal came and ramped down over many ticks, no jump on the wire
             after = wire_t[1:] > sent_at
             moving = np.abs(velocity[after[1:]])
