@@ -112,6 +112,7 @@ class _Servo:
     error_bits: int = 0                # latched hardware error bits, as last read
     error_read_at: float = -math.inf
     reboot_at: float | None = None     # when a REBOOT was sent, until the servo is back
+    torque_at_reboot: bool = False     # whether torque was on when the REBOOT went out (to restore it)
     held: bool = False                 # rebooted: holds its goal, the engine's goals are not sent
     gains: tuple[int, int, int] | None = None     # Position P, I, D Gain last written (RAM: lost on reboot)
     health_items: list[str] = field(default_factory=list)
@@ -663,6 +664,7 @@ class DynamixelBackend:
         self._port.is_using = False
         self._ph.reboot(self._port, s.sid)
         s.reboot_at = now
+        s.torque_at_reboot = s.torque
         self._warn(f"joint {s.joint.name!r} (ID {s.sid}): hardware error 0x{s.error_bits:02X}; rebooting it "
                    f"(it then holds where it is for the rest of the run)")
 
@@ -679,19 +681,21 @@ class DynamixelBackend:
             if now - s.reboot_at > REBOOT_GIVE_UP_S:
                 s.reboot_at = None               # from now on an ordinary silent servo: stale, then no_reply
             return False
-        torque = s.torque
+        self._port.slack_s = max(self._tick_slack, PATIENT_SLACK_S)     # confirmed writes: a rare event, be patient
         try:
             self._configure(s)
             if s.gains is not None:
                 for name, value in zip(("position_p_gain", "position_i_gain", "position_d_gain"), s.gains):
                     self._write(s, name, value)
-            if torque:
+            if s.torque_at_reboot:
                 s.held = True
                 self._write(s, "torque_enable", 1)
                 s.torque = True
                 self._arm_watchdog(s)
         except BackendError:
-            return False
+            return False                         # tried again from the start next tick
+        finally:
+            self._port.slack_s = self._tick_slack
         s.error_bits = 0
         s.reboot_at = None
         self._fails[i] = 0

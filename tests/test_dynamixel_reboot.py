@@ -88,19 +88,19 @@ def test_reboot_on_error_through_play_restores_the_servo_without_a_jump(tmp_path
         err = capsys.readouterr().err.strip().splitlines()
         base = emu.servo(1)
         # rebooted and restored: no error latched, torque on, the RAM settings written again
-        assert base.hardware_error == 0 and base.torque_on
-        assert base.regs.get("status_return_level") == 2 and base.regs.get("return_delay_time") == 0
-        assert base.regs.get("operating_mode") == 3
+        assert base.hardware_error == 0 and base.torque_on, err
+        assert base.regs.get("status_return_level") == 2 and base.regs.get("return_delay_time") == 0, err
+        assert base.regs.get("operating_mode") == 3, err
         assert [base.regs.get(f"position_{k}_gain") for k in "pid"] == [GAINS[k] for k in "pid"]
         assert base.regs.get("bus_watchdog") == 0                 # disarmed on exit, as every servo's
         after = writes_after_reboot(heard, 1)
         addresses = [a for a, _, _ in after]
         torque_on = addresses.index(64)                          # Torque Enable 1 ...
-        assert after[torque_on][1] == 1
+        assert after[torque_on][1] == 1, after
         goal = max(k for k in range(torque_on) if addresses[k] == 116)
-        assert abs(after[goal][1] - after[goal][2]) <= 2          # ... after Goal = Present (ticks)
-        assert {84, 82, 80} <= set(addresses[:torque_on])        # gains before torque on
-        assert any(a == 98 and v > 0 for a, v, _ in after[torque_on:])   # the watchdog armed again
+        assert abs(after[goal][1] - after[goal][2]) <= 2, after   # ... after Goal = Present (ticks)
+        assert {84, 82, 80} <= set(addresses[:torque_on]), after  # gains before torque on
+        assert any(a == 98 and v > 0 for a, v, _ in after[torque_on:]), (after, err)   # the watchdog armed again
     assert any("'base' (ID 1): hardware error 0x20; rebooting it" in line for line in err), err
     held = after[goal][1]
     # no jump: from torque on the servo stays where it was put (it holds; its goals are not sent any more)
@@ -126,4 +126,4 @@ def test_reboot_on_error_through_play_restores_the_servo_without_a_jump(tmp_path
         assert any(line.startswith("servotween: warning: joint 'base' (ID 1): overload (Hardware Error Status "
                                    "0x20 on ID 1)") and line.endswith("playing on") for line in err), err
         assert elbow[-1] == pytest.approx(0.0) and rows[-1, 0] >= 3.0
-    assert any("base:overload" in f for f in faults)
+    assert any("base:overload" in f for f in faults), (faults, err)
