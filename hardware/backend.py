@@ -22,7 +22,9 @@ goals until cleared) and followed by one arming it again.
 
 Each tick: :meth:`~DynamixelBackend.read_state` reads every present position in one Sync Read (Fast Sync Read
 where every servo has it; Protocol 1.0: one READ per servo), retrying the servos that did not answer while the
-tick's budget allows (:mod:`.bus`), the first of them moved to the end of the order for the ticks after;
+tick's budget allows (:mod:`.bus`), the first of them moved to the end of the order for the ticks after; after a
+tick in which a servo failed, by plain Sync Read (each servo's own status packet) where its cycle fits the period,
+that servo asked once per tick, until every servo answers again;
 :meth:`~DynamixelBackend.write_goals` sends every goal in one Sync Write and then, when the tick has time left,
 one small health READ (temperature, Present Current, the watchdog), round-robin, at most every
 :data:`HEALTH_INTERVAL_S`.
@@ -190,6 +192,7 @@ class DynamixelBackend:
         self._last_good = np.zeros(n)
         self._polled = np.full(n, -math.inf)
         self._tick_start = 0.0
+        self._plain_fits = False           # a cycle with plain Sync Read fits the period (after a failure)
         self._last_write = 0.0
         self._health_at = 0.0
         self._health_next = 0
@@ -251,6 +254,9 @@ class DynamixelBackend:
                                     self._port.latency_s, first.reg("goal_position").size,
                                     first.reg("present_position").size)
             self._check_rate(self.budget)
+            plain = BusBudget(len(self._servos), bus.baudrate, bus.protocol, False, delay_s, self._port.latency_s,
+                              first.reg("goal_position").size, first.reg("present_position").size)
+            self._plain_fits = plain.cycle_s <= 0.9 / self._rate
             now = time.perf_counter()
             for i, s in enumerate(self._servos):
                 self._configure(s)
@@ -302,8 +308,13 @@ class DynamixelBackend:
         self._tick_start = now
         deadline = now + max(0.0, (0.9 / self._rate) - self._write_s)
         order = self._read_order(now)
+        fast: bool | None = None
+        once: list[int] = []
+        if self._fails.any():                 # after a failure: each servo its own reply, no retry for the same
+            fast = False if self._plain_fits else None
+            once = [s.sid for s, f in zip(self._servos, self._fails) if f]
         try:
-            values, errors = reader.read(order, deadline) if order else ({}, {})
+            values, errors = reader.read(order, deadline, fast, once) if order else ({}, {})
         except (OSError, serial.SerialException) as e:
             raise BackendError(f"port {self._bus.port!r}: {e}") from None
         self._reorder(order, values)

@@ -5,18 +5,23 @@ reads one register of every servo: Protocol 2.0 by one Sync Read (or Fast Sync R
 per servo. It uses the SDK's packet handler for every byte on the wire (packets, CRC, stuffing, parsing) and
 keeps per servo what came back, so one servo that stays silent costs only its own reading:
 
-- the replies of a Sync Read are collected by ID until all are in or the reply timeout runs out;
+- the replies of a Sync Read are collected by ID until all are in or the reply timeout runs out; as they
+  follow each other on the wire, once one is in the next is waited for only its own bytes, return delay,
+  latency and :data:`GAP_SLACK_S`, so a silent servo costs that much, not the whole timeout;
 - a Fast Sync Read reply whose final CRC fails is salvaged servo by servo (each servo's part carries a CRC
   over everything before it);
-- the servos still missing are asked again while the caller's deadline allows (:data:`MAX_ATTEMPTS` at most),
-  the first missing one moved to the end: on a bus where servos answer one after the other, a silent one
-  would otherwise keep those after it silent too.
+- the servos still missing are asked again (:data:`MAX_ATTEMPTS` at most) by plain Sync Read, whose replies
+  are each servo's own, when the time a retry takes if they answer fits before the caller's deadline; the
+  retry's reply timeout ends at that deadline. A servo that did not answer the tick before either is not
+  asked again in the tick. The first missing one is moved to the end: on a bus where
+  servos answer one after the other, a silent one would otherwise keep those after it silent too. So a
+  servo that falls silent costs only its own reading, in the tick it happens as in the ticks after.
 """
 
 from __future__ import annotations
 
 import time
-from typing import Sequence
+from typing import Collection, Sequence
 
 import numpy as np
 from dynamixel_sdk import COMM_RX_TIMEOUT, COMM_SUCCESS
@@ -27,6 +32,12 @@ from .port import UrlPortHandler
 
 MAX_ATTEMPTS = 3
 """Sync Reads per tick at most: the first and two retries of the servos that did not answer."""
+GAP_SLACK_S = 3e-3
+"""Plain Sync Read: once a status packet is in, the next is waited for its bytes, its return delay, the
+latency and this long (s) at most (the port's own slack where that is shorter: a serial device's)."""
+ANSWER_MARGIN_S = 1e-3
+"""A retry is made when its request and replies, the return delays, the latency and this margin (s) fit before
+the deadline: what it takes when the servos answer (the timeout is what it takes when they do not)."""
 STATUS = 0x55
 _P2_STATUS_OVERHEAD = 11           # FF FF FD 00 ID LEN_L LEN_H 55 ERR ... CRC_L CRC_H
 _P2_FAST_HEADER = 8                # FF FF FD 00 FE LEN_L LEN_H 55
@@ -100,16 +111,25 @@ class PositionReader:
         self.return_delay_s = return_delay_s
         self.failure = ""
 
-    def attempt_s(self, n: int) -> float:
-        """Upper bound (s) of one attempt on ``n`` servos that do not answer: request, then the full timeout."""
-        byte = self._port.byte_s
+    def answer_s(self, n: int, fast: bool = False) -> float:
+        """Seconds one attempt on ``n`` servos takes when they answer: request, replies, return delays, the
+        latency both ways and :data:`ANSWER_MARGIN_S`."""
+        byte, latency = self._port.byte_s, 2.0 * self._port.latency_s + ANSWER_MARGIN_S
         if self.protocol == 1:
-            return n * (8 * byte + self._port.reply_time(_P1_STATUS_OVERHEAD + self.size, self.return_delay_s))
-        return (14 + n) * byte + self._port.reply_time(self._reply_bytes(n), self._reply_delay(n))
+            return n * ((8 + _P1_STATUS_OVERHEAD + self.size) * byte + self.return_delay_s + latency)
+        fast = fast and self.fast
+        return (14 + n + self._reply_bytes(n, fast)) * byte + self._reply_delay(n, fast) + latency
 
-    def read(self, ids: Sequence[int], deadline: float) -> tuple[dict[int, int], dict[int, int]]:
-        """Read every servo in ``ids`` (in that order), retrying the missing ones until ``deadline``
-        (``time.perf_counter()`` seconds; the first attempt is always made).
+    def read(self, ids: Sequence[int], deadline: float, fast: bool | None = None, once: Collection[int] = ()
+             ) -> tuple[dict[int, int], dict[int, int]]:
+        """Read every servo in ``ids`` (in that order), retrying the missing ones by plain Sync Read while
+        :meth:`answer_s` fits before ``deadline`` (``time.perf_counter()`` seconds; the first attempt is always
+        made, with the full reply timeout; a retry's ends at ``deadline``).
+
+        Args:
+            fast: the first attempt by Fast Sync Read (where the reader has it); None: :attr:`fast`.
+            once: IDs not retried (they did not answer the tick before either: a retry would most likely wait
+                until ``deadline`` for nothing).
 
         Returns:
             (ID → unsigned register value, ID → the status packet's error byte), for the servos that answered.
@@ -117,43 +137,57 @@ class PositionReader:
         values: dict[int, int] = {}
         errors: dict[int, int] = {}
         pending = list(ids)
+        fast = self.fast if fast is None else fast and self.fast
         for attempt in range(MAX_ATTEMPTS):
             if not pending:
                 break
-            if attempt and time.perf_counter() + self.attempt_s(len(pending)) > deadline:
-                break
-            once = self._read_p1 if self.protocol == 1 else self._read_p2
-            got = once(pending)
+            until = None
+            if attempt:
+                fast = False
+                if time.perf_counter() + self.answer_s(len(pending)) > deadline:
+                    break
+                until = deadline
+            got = self._read_p1(pending, until) if self.protocol == 1 else self._read_p2(pending, fast, until)
             for sid, (value, error) in got.items():
                 values[sid] = value
                 errors[sid] = error
             missing = [sid for sid in pending if sid not in got]
-            pending = missing[1:] + missing[:1]
+            pending = [sid for sid in missing[1:] + missing[:1] if sid not in once]
         return values, errors
 
     # -- Protocol 2.0 ------------------------------------------------------------------------------------
 
-    def _reply_bytes(self, n: int) -> int:
-        return _P2_FAST_HEADER + (4 + self.size) * n if self.fast else (_P2_STATUS_OVERHEAD + self.size) * n
+    def _reply_bytes(self, n: int, fast: bool | None = None) -> int:
+        fast = self.fast if fast is None else fast
+        return _P2_FAST_HEADER + (4 + self.size) * n if fast else (_P2_STATUS_OVERHEAD + self.size) * n
 
-    def _reply_delay(self, n: int) -> float:
-        return self.return_delay_s * (1 if self.fast else n)
+    def _reply_delay(self, n: int, fast: bool | None = None) -> float:
+        return self.return_delay_s * (1 if (self.fast if fast is None else fast) else n)
 
-    def _read_p2(self, ids: list[int]) -> dict[int, tuple[int, int]]:
+    def _read_p2(self, ids: list[int], fast: bool | None = None, until: float | None = None
+                 ) -> dict[int, tuple[int, int]]:
+        """One (Fast) Sync Read of ``ids``; its reply timeout ends at ``until`` (perf_counter s) at the latest."""
         port, ph, n = self._port, self._ph, len(ids)
+        fast = self.fast if fast is None else fast
         port.is_using = False
-        result = ph.syncReadTx(port, self.address, self.size, ids, n, self.fast)
+        result = ph.syncReadTx(port, self.address, self.size, ids, n, fast)
         if result != COMM_SUCCESS:
             self.failure = result_text(ph, result)
             return {}
-        port.expect(self._reply_bytes(n), self._reply_delay(n))
-        if self.fast:
+        port.expect(self._reply_bytes(n, fast), self._reply_delay(n, fast))
+        end = port.packet_start_time + port.packet_timeout           # ms, the SDK's clock
+        if until is not None:
+            end = min(end, 1000.0 * until)
+            port.packet_timeout = max(0.0, end - port.packet_start_time)
+        if fast:
             packet, result = ph.rxPacket(port, True)
             got = self._parse_fast(packet, result, set(ids))
         else:
             got = {}
             wanted = set(ids)
             length = self.size + 4
+            gap = 1000.0 * ((_P2_STATUS_OVERHEAD + self.size) * port.byte_s + self.return_delay_s
+                            + port.latency_s + min(port.slack_s, GAP_SLACK_S))
             for _ in range(n + 2):                      # every reply, plus corrupt ones skipped
                 packet, result = ph.rxPacket(port, False)
                 if result == COMM_SUCCESS:
@@ -162,6 +196,9 @@ class PositionReader:
                         got[sid] = (le_unsigned(packet, 9, self.size), packet[8])
                         if len(got) == n:
                             break
+                    now = port.getCurrentTime()         # the next reply follows this one on the wire
+                    port.packet_start_time = now
+                    port.packet_timeout = max(0.0, min(end, now + gap) - now)
                     continue
                 self.failure = result_text(ph, result)
                 if result == COMM_RX_TIMEOUT or port.packet_timeout == 0:
@@ -197,7 +234,8 @@ class PositionReader:
 
     # -- Protocol 1.0 ------------------------------------------------------------------------------------
 
-    def _read_p1(self, ids: list[int]) -> dict[int, tuple[int, int]]:
+    def _read_p1(self, ids: list[int], until: float | None = None) -> dict[int, tuple[int, int]]:
+        """One READ per servo; each reply timeout ends at ``until`` (perf_counter s) at the latest."""
         port, ph = self._port, self._ph
         got: dict[int, tuple[int, int]] = {}
         for sid in ids:
@@ -205,6 +243,9 @@ class PositionReader:
             result = ph.readTx(port, sid, self.address, self.size)
             if result == COMM_SUCCESS:
                 port.expect(_P1_STATUS_OVERHEAD + self.size, self.return_delay_s)
+                if until is not None:
+                    port.packet_timeout = max(0.0, min(port.packet_timeout,
+                                                       1000.0 * until - port.packet_start_time))
                 data, result, error = ph.readRx(port, sid, self.size)
                 if result == COMM_SUCCESS and len(data) == self.size:
                     got[sid] = (le_unsigned(data, 0, self.size), error)

@@ -169,6 +169,8 @@ class UrlPortHandler(PortHandler):
 
     is_open: bool
     is_using: bool
+    packet_start_time: float
+    packet_timeout: float
 
     def __init__(self, url: str, latency_s: float = 0.0, slack_s: float = SLACK_S):
         super().__init__(url)
@@ -177,6 +179,7 @@ class UrlPortHandler(PortHandler):
         self.byte_s = 10.0 / self.baudrate
         self.return_delay_s = DEFAULT_RETURN_DELAY_S
         self._network_purge = False
+        self._grace_used = False
 
     # -- the SDK's hooks -------------------------------------------------------------------------------
 
@@ -211,6 +214,23 @@ class UrlPortHandler(PortHandler):
     def getCurrentTime(self) -> float:  # noqa: N802
         return time.perf_counter() * 1000.0
 
+    def isPacketTimeout(self) -> bool:  # noqa: N802
+        """Whether the awaited reply's time is up; not while bytes are waiting to be read, once per reply. The SDK
+        asks after a read that found nothing: had this thread been descheduled in between (a busy machine,
+        another thread holding the interpreter), the reply may have arrived meanwhile, and it counts."""
+        if self.getCurrentTime() - self.packet_start_time <= self.packet_timeout:
+            return False
+        if not self._grace_used and self.ser.in_waiting:
+            self._grace_used = True
+            return False
+        self.packet_timeout = 0.0
+        return True
+
+    def setPacketTimeoutMillis(self, msec: float) -> None:  # noqa: N802
+        self._grace_used = False
+        self.packet_start_time = self.getCurrentTime()
+        self.packet_timeout = msec
+
     def clearPort(self) -> None:  # noqa: N802
         """Drop the bytes received and not read (the SDK does before every packet it sends). On ``rfc2217://``
         they are read out here: pyserial's purge is a request to the server that waits for its answer in 50 ms
@@ -230,6 +250,7 @@ class UrlPortHandler(PortHandler):
 
     def expect(self, nbytes: int, extra_s: float = 0.0) -> None:
         """Start the reply timeout for ``nbytes`` (see :meth:`reply_time`) from now."""
+        self._grace_used = False
         self.packet_start_time = self.getCurrentTime()
         self.packet_timeout = 1000.0 * self.reply_time(nbytes, extra_s)
 
