@@ -302,7 +302,9 @@ class DynamixelBackend:
             port.close()
 
     def read_state(self) -> RobotState:
-        """Every present position, with the joints that did not answer marked stale and each fault named."""
+        """Every present position, with the joints that did not answer marked stale and each fault named; its time
+        is when the read request went out (a servo answers with the position it has then, however late the
+        reply is taken in)."""
         port, reader = self._require_open()
         now = time.perf_counter()
         self._tick_start = now
@@ -313,6 +315,7 @@ class DynamixelBackend:
         if self._fails.any():                 # after a failure: each servo its own reply, no retry for the same
             fast = False if self._plain_fits else None
             once = [s.sid for s, f in zip(self._servos, self._fails) if f]
+        stamp = self._clock.now()               # the servos sample what they report when the request arrives
         try:
             values, errors = reader.read(order, deadline, fast, once) if order else ({}, {})
         except (OSError, serial.SerialException) as e:
@@ -349,7 +352,7 @@ class DynamixelBackend:
             self._position[:] = angles
         else:
             self._position[~stale] = angles[~stale]
-        return RobotState(self._clock.now(), self._position.copy(),
+        return RobotState(stamp, self._position.copy(),
                           current=self._current.copy() if self._current_joints else None,
                           effort=self._effort.copy() if self._effort_joints else None,
                           stale=stale, faults=tuple(faults))

@@ -8,6 +8,11 @@ key changes a few segments) and global ones (a spline, where a key moves the who
 the kept keys then drops each key whose removal still leaves every sample within the tolerance. The result is
 not proven minimal (that search is combinatorial) but every sample is within the tolerance of the curve the
 kept keys give, by construction.
+
+A sample whose time is uncertain (a reading that took a while: it was taken somewhere between its time and its
+time plus ``late``) is reproduced when the curve passes within the tolerance of it anywhere in that interval:
+the curve is not bent through a point whose time may be off, which would put a kink (a burst of acceleration)
+where the motion had none.
 """
 
 from __future__ import annotations
@@ -17,8 +22,13 @@ import numpy as np
 from .methods import build
 from .ppoly import PPoly
 
+KEY_UNCERTAINTY = 0.25
+"""A sample is a key only if its time uncertainty moves it by at most this share of the tolerance (while
+another sample can be taken instead)."""
 
-def fewest_keys(t, y, tolerance, method: str = "pchip", **options) -> np.ndarray:
+
+def fewest_keys(t, y, tolerance, method: str = "pchip", *, late=None, velocity=None, acceleration=None,
+                **options) -> np.ndarray:
     """Indices of the samples to keep as keys.
 
     Args:
@@ -26,6 +36,15 @@ def fewest_keys(t, y, tolerance, method: str = "pchip", **options) -> np.ndarray
         y: sample values, shape (m,) or (m, D).
         tolerance: the largest error allowed at any sample, a number > 0 or one per channel, shape (D,).
         method, options: the interpolation method (a name of :data:`~.methods.METHODS`) and its options.
+        late: how long after ``t`` each sample may have been taken (s, >= 0), shape (m,); None: all at ``t``.
+            Sample i then counts as reproduced when the curve comes within the tolerance of ``y[i]`` somewhere
+            in ``[t[i], t[i] + late[i]]`` (at its ends or middle). A key is placed at ``t[i]``, and only on a
+            sample whose uncertainty moves it by at most :data:`KEY_UNCERTAINTY` of the tolerance at the
+            motion's local speed (the chord of its neighbours) while there is such a sample to take instead.
+        velocity, acceleration: bounds (> 0, a number or one per channel) the curve's speed and acceleration
+            should keep within its segments (exact extrema): while the curve exceeds one, the sample nearest the
+            worst excess is kept too (the samples of a motion within the bounds bring the curve within them),
+            and no key is dropped that would make the excess worse. None: no bound.
 
     Returns:
         increasing indices into ``t``, always including the first and the last sample.
@@ -46,6 +65,20 @@ def fewest_keys(t, y, tolerance, method: str = "pchip", **options) -> np.ndarray
     if not np.all(tol > 0):
         raise ValueError(f"tolerance must be > 0, got {tolerance!r}")
     m = t.size
+    spread = None
+    if late is not None:
+        late = np.asarray(late, dtype=float)
+        if late.shape != t.shape or not np.all(late >= 0) or not np.all(np.isfinite(late)):
+            raise ValueError(f"late must be finite and >= 0 with shape {t.shape}, got shape {late.shape}")
+        if np.any(late > 0):
+            spread = np.concatenate([t + 0.5 * late, t + late])
+    rates = []
+    for nu, bound in ((1, velocity), (2, acceleration)):
+        if bound is not None:
+            b = np.broadcast_to(np.asarray(bound, dtype=float), (y.shape[1],))
+            if not np.all(b > 0):
+                raise ValueError(f"{'velocity' if nu == 1 else 'acceleration'} bound must be > 0, got {bound!r}")
+            rates.append((nu, b))
     if m <= 2:
         return np.arange(m)
     keep = np.zeros(m, dtype=bool)
@@ -54,21 +87,87 @@ def fewest_keys(t, y, tolerance, method: str = "pchip", **options) -> np.ndarray
     def worst(mask: np.ndarray) -> tuple[int, float]:
         idx = np.flatnonzero(mask)
         curve = _curve(method, t[idx], y[idx], options)
-        err = (np.abs(curve(t) - y) / tol).max(axis=1)
+        at = curve(t)
+        if spread is None:
+            miss = np.abs(at - y)
+        else:                                    # the nearest the curve comes while the sample was taken
+            more = curve(spread)
+            low = np.minimum(at, np.minimum(more[:m], more[m:]))
+            high = np.maximum(at, np.maximum(more[:m], more[m:]))
+            miss = np.maximum(np.maximum(low - y, y - high), 0.0)
+        err = (miss / tol).max(axis=1)
         k = int(np.argmax(err))
         return k, float(err[k])
 
+    def excess(mask: np.ndarray) -> tuple[float, float]:
+        """The curve's largest |derivative| / bound (<= 1: within the bounds) and a time it is reached."""
+        idx = np.flatnonzero(mask)
+        curve = _curve(method, t[idx], y[idx], options)
+        most, where = 0.0, float(t[0])
+        for nu, bound in rates:
+            e = curve.derivative(nu).extrema()
+            for value, at in ((e.min, e.t_min), (e.max, e.t_max)):
+                r = np.abs(value) / bound
+                c = int(np.argmax(r))
+                if r[c] > most:
+                    most, where = float(r[c]), float(at[c])
+        return most, where
+
+    keyable = _keyable(t, y, tol, late)
     while True:
         k, e = worst(keep)
-        if e <= 1.0 or keep[k]:
+        if e <= 1.0:
+            break
+        if not keyable[k]:      # its time is too uncertain to key on: the nearest that is not, if any
+            near = _nearest_free(keep, keyable, t, t[k], wide=False)
+            k = k if near is None else near
+        if keep[k]:
             break
         keep[k] = True
+    over = 0.0
+    while rates:
+        over, at = excess(keep)
+        if over <= 1.0:
+            break
+        near = _nearest_free(keep, keyable, t, at)
+        near = _nearest_free(keep, ~keep, t, at) if near is None else near
+        if near is None:
+            break
+        keep[near] = True
     # Drop what the later keys made unnecessary (earliest kept first, so long holds stay single keys).
     for k in np.flatnonzero(keep)[1:-1]:
         keep[k] = False
-        if worst(keep)[1] > 1.0:
+        if worst(keep)[1] > 1.0 or (rates and excess(keep)[0] > max(1.0, over)):
             keep[k] = True
     return np.flatnonzero(keep)
+
+
+def _keyable(t: np.ndarray, y: np.ndarray, tol: np.ndarray, late: np.ndarray | None) -> np.ndarray:
+    """Which samples may be keys: those whose time uncertainty ``late`` moves them by at most
+    :data:`KEY_UNCERTAINTY` of the tolerance at the local speed (the chord through the neighbours)."""
+    if late is None or t.size < 3:
+        return np.ones(t.size, dtype=bool)
+    speed = np.empty_like(y)
+    speed[1:-1] = (y[2:] - y[:-2]) / (t[2:] - t[:-2])[:, None]
+    speed[0], speed[-1] = (y[1] - y[0]) / (t[1] - t[0]), (y[-1] - y[-2]) / (t[-1] - t[-2])
+    moved = (np.abs(speed) * late[:, None] / tol).max(axis=1)
+    ok = moved <= KEY_UNCERTAINTY
+    ok[[0, -1]] = True
+    return ok
+
+
+def _nearest_free(keep: np.ndarray, candidates: np.ndarray, t: np.ndarray, at: float,
+                  wide: bool = True) -> int | None:
+    """The ``candidates`` sample that is not a key nearest to time ``at``, within the segment between the keys
+    around ``at`` (or, ``wide``, when that segment has none, the segments next to it); else None."""
+    idx = np.flatnonzero(keep)
+    j = int(np.clip(np.searchsorted(t[idx], at, side="right") - 1, 0, idx.size - 2))
+    for segments in ((j,), (j - 1, j + 1)) if wide else ((j,),):
+        free = [k for s in segments if 0 <= s < idx.size - 1 for k in range(idx[s] + 1, idx[s + 1])
+                if candidates[k]]
+        if free:
+            return min(free, key=lambda k: abs(t[k] - at))
+    return None
 
 
 def _curve(method: str, x: np.ndarray, y: np.ndarray, options: dict) -> PPoly:

@@ -34,15 +34,15 @@ class Hand:
     """Pushes a relaxed joint along ``hand_path`` with a stiff, damped spring (qfrc_applied), as a hand would."""
 
     def __init__(self, joint: str = "elbow", stiffness: float = 30.0, damping: float = 1.5,
-                 strength: float = float("inf")):
-        self.joint, self.k, self.d, self.strength = joint, stiffness, damping, strength
+                 strength: float = float("inf"), lead: float = 0.01):
+        self.joint, self.k, self.d, self.strength, self.lead = joint, stiffness, damping, strength, lead
         self.log: list[tuple[float, float]] = []
 
     def __call__(self, backend, t: float) -> None:
         m, d = backend.model, backend.data
         j = m.joint(self.joint)
         q, v = d.qpos[j.qposadr[0]], d.qvel[j.dofadr[0]]
-        goal = hand_path(t + 0.01) * DEG              # the force acts during the next tick
+        goal = hand_path(t + self.lead) * DEG         # the force acts until the next push (a tick)
         force = self.k * (goal - q) - self.d * v
         d.qfrc_applied[j.dofadr[0]] = min(max(force, -self.strength), self.strength)
         self.log.append((t, q / DEG))
@@ -191,6 +191,137 @@ def test_fewest_keys_reproduce_every_sample_within_the_tolerance_by_scipys_own_c
         assert np.abs(scipy_curve(t[fewer], y[fewer])(t) - y).max() > 0.2
 
 
+def _stroke(t):
+    """The hand's two-stroke move (deg) at the times ``t``."""
+    return np.array([hand_path(x) for x in np.atleast_1d(t)])
+
+
+def test_fewest_keys_within_acceleration_and_velocity_bounds_keep_more_samples_where_the_curve_needs_them():
+    """PCHIP through the fewest keys of a smooth move reaches about three times the move's own acceleration
+    (its slopes are chords, its acceleration jumps at the keys); with a bound, keys are added where the curve
+    exceeds it, until scipy's PCHIP through them stays within it, still within the tolerance."""
+    t = np.arange(0.0, 3.6, 0.04)
+    y = _stroke(t)
+    fine = np.linspace(0.0, t[-1], 20001)
+    true_acc = np.abs(np.gradient(np.gradient(_stroke(fine), fine), fine)).max()    # about 133 deg/s²
+    plain = fewest_keys(t, y, 1.0)
+    assert np.abs(PchipInterpolator(t[plain], y[plain]).derivative(2)(fine)).max() > 2 * true_acc
+    bound = 1.5 * true_acc
+    keep = fewest_keys(t, y, 1.0, acceleration=bound, velocity=200.0)
+    curve = PchipInterpolator(t[keep], y[keep])
+    assert np.abs(curve.derivative(2)(fine)).max() <= bound * (1 + 1e-9)
+    assert np.abs(curve(t) - y).max() <= 1.0 + 1e-9
+    assert plain.size < keep.size < t.size // 2
+    # A bound no curve through the samples can keep is met as far as the samples allow: no failure.
+    assert fewest_keys(t, y, 1.0, acceleration=1.0).size <= t.size
+    with pytest.raises(ValueError):
+        fewest_keys(t, y, 1.0, velocity=0.0)
+
+
+def test_fewest_keys_do_not_bend_the_curve_through_samples_whose_time_is_uncertain():
+    """Readings that were taken some time after their stamps (a bus whose reply came late: the reading lies in
+    [t, t + late]): bent through them, scipy's PCHIP swings at several times the move's acceleration; with
+    ``late`` it passes within the tolerance of every sample inside its window, and stays smooth."""
+    rng = np.random.default_rng(3)
+    stamps = np.arange(0.0, 3.6, 0.04)
+    late = np.where(rng.random(stamps.size) < 0.25, 0.02, 0.004)          # a quarter of the reads 20 ms late
+    taken = stamps + late * rng.random(stamps.size)                        # when each position was read
+    y = _stroke(taken)
+    fine = np.linspace(0.0, stamps[-1], 20001)
+    true_acc = np.abs(np.gradient(np.gradient(_stroke(fine), fine), fine)).max()
+    bent = fewest_keys(stamps, y, 0.5)
+    keep = fewest_keys(stamps, y, 0.5, late=late)
+    assert np.abs(PchipInterpolator(stamps[bent], y[bent]).derivative(2)(fine)).max() > 5 * true_acc
+    curve = PchipInterpolator(stamps[keep], y[keep])
+    assert np.abs(curve.derivative(2)(fine)).max() < 4 * true_acc
+    window = stamps[:, None] + late[:, None] * np.linspace(0, 1, 41)[None, :]
+    nearest = np.abs(curve(window) - y[:, None]).min(axis=1)
+    assert nearest.max() <= 0.5 + 1e-9
+    with pytest.raises(ValueError):
+        fewest_keys(stamps, y, 0.5, late=-late)
+
+
+class _LateBus:
+    """A backend whose reads sample a known move when their request goes out, or later, and whose reply may
+    come late (a stalled machine, an emulator that got the processor late): each read advances the clock."""
+
+    def __init__(self, clock, lateness):
+        from servotween.controller.engine.backend import JointSpec
+
+        self._clock, self.lateness = clock, lateness
+        self.origin = clock.now()                          # the move's time 0
+        self.joints = (JointSpec("elbow"),)
+        self.reads = 0
+        self.stamps: list[float] = []
+
+    @property
+    def clock(self):
+        return self._clock
+
+    def read_state(self):
+        from servotween.controller.engine.backend import RobotState
+
+        stamp = self._clock.now()
+        taken, reply = self.lateness(self.reads)           # seconds after the request: read, and replied
+        self.reads += 1
+        self.stamps.append(stamp)
+        self._clock.t += reply
+        return RobotState(stamp, np.array([hand_path(stamp - self.origin + taken) * DEG]))
+
+    def write_goals(self, goals):
+        pass
+
+    def set_torque(self, enabled, joints=None):
+        pass
+
+
+def test_a_stream_keeps_its_readings_times_and_keys_no_reading_whose_time_is_uncertain():
+    """Samples take the backend's time of the reading (not when the reply came back, which a stall delays) and
+    how long it took; the file's curve passes every sample while its reading was under way, keys none whose
+    uncertain time would bend it, and keeps the robot's limits, where the old stamping (the time after the
+    reply) put a burst of acceleration into it."""
+    from _fakes import FakeClock
+
+    draw = np.random.default_rng(7).random(1000)
+
+    def lateness(k):                               # seconds after the request: position taken, reply read
+        if k and draw[k] < 0.15:
+            return 0.001, 0.045                    # the machine stalled before the reply was read
+        if k and draw[k] < 0.3:
+            return 0.02, 0.024                     # a reading taken late (an emulator that got the CPU late)
+        return 0.0005, 0.004
+    clock = FakeClock(start=10.0)
+    bus = _LateBus(clock, lateness)
+    rec = record.teach(bus, [0], 50.0, Script([(3.6, "quit")]), continuous_hz=25.0)
+    t0 = bus.stamps[0] + lateness(0)[1] - bus.origin   # teach's start (move time): after the first reply
+    stamps = np.array(bus.stamps[1:]) - bus.origin     # every tick's request, move time
+    took = np.array([lateness(k) for k in range(1, bus.reads)])
+    at = np.searchsorted(np.round(stamps, 9), np.round(rec.times + t0, 9))
+    assert np.allclose(stamps[at], rec.times + t0, atol=1e-9)   # each sample at its reading's request time
+    assert np.allclose(rec.spans, took[at, 1], atol=1e-9)       # with how long the reading took
+    assert rec.times.size >= 60 and (took[at, 1] > 0.02).sum() >= 5
+    times, poses = record.keyframes(rec, np.array([1 / DEG]), tolerance=1.0,
+                                    limits=(np.array([150.0]), np.array([750.0])))
+    curve = PchipInterpolator(times, poses[:, 0])
+    fine = np.linspace(times[0], times[-1], 20001)
+    assert np.abs(curve.derivative(2)(fine)).max() <= 0.95 * 750
+    assert np.abs(curve(fine) - _stroke(fine + rec.times[0] + t0)).max() <= 1.5     # the move, within 1.5°
+    window = (rec.times - rec.times[0])[:, None] + rec.spans[:, None] * np.linspace(0, 1, 41)[None, :]
+    assert np.abs(curve(window) - rec.poses[:, :1] / DEG).min(axis=1).max() <= 1.0
+    keyed = np.isin(np.round(times, 4), np.round(rec.times - rec.times[0], 4))
+    assert keyed.all()
+    speed = np.abs(curve.derivative(1)(times))
+    slow = np.isin(np.round(times, 4), np.round((rec.times - rec.times[0])[rec.spans > 0.02], 4))
+    assert not (slow & (speed > 5.0)).any()             # no key on a stalled reading while the joint moves
+    # Stamped when the reply came back (what a stall shifts), the same 25 Hz readings put a jerk past the limit.
+    every = np.arange(1, stamps.size, 2)
+    y = _stroke(stamps[every] + took[every, 0])
+    replied = stamps[every] + took[every, 1]
+    old = fewest_keys(replied, y, 1.0)
+    fine = np.linspace(replied[0], replied[-1], 20001)
+    assert np.abs(PchipInterpolator(replied[old], y[old]).derivative(2)(fine)).max() > 750
+
+
 def test_fewest_keys_of_a_line_are_its_ends():
     t = np.linspace(0, 2, 50)
     assert list(fewest_keys(t, 3 * t - 1, 1e-6, "linear")) == [0, 49]
@@ -220,11 +351,25 @@ def test_the_mujoco_hand_moves_only_a_relaxed_joint():
     assert powered < 1.5 * DEG < 5 * DEG < relaxed
 
 
+def _settle(emu, joint: int, goal: float, within: float = 3 * DEG, timeout: float = 10.0) -> float:
+    """Where the emulator's joint ``joint`` is (deg) once it has come within ``within`` of ``goal`` (rad), or
+    after ``timeout`` s: an emulator sharing a loaded machine may still be working through the last goals."""
+    import time
+
+    end = time.monotonic() + timeout
+    while True:
+        with emu.bus.lock:
+            q = float(emu.physics.position()[joint])
+        if abs(q - goal) <= within or time.monotonic() > end:
+            return q / DEG
+        time.sleep(0.05)
+
+
 def test_record_on_dynamixel_servos_over_the_emulator(tmp_path):
     """The same teach mode through the Dynamixel backend: Torque Enable 0 on the recorded servo (the emulator's
     joint goes limp), positions read over the bus (readings that failed are not samples), the others holding,
-    torque on again at the end; the file plays back on the servos (through the filter: recorded in real time
-    on a shared machine, a stream may carry a late tick's jerk that `check` would refuse)."""
+    torque on again at the end; the file passes `check` on the robot and plays back on the servos as written
+    (recorded in real time on a shared machine, where ticks and the emulator's replies run late)."""
     from servotween.sim.emulator import Emulator
 
     from _dxl import arm_servos, dxl_config
@@ -233,20 +378,43 @@ def test_record_on_dynamixel_servos_over_the_emulator(tmp_path):
     with Emulator(arm_servos()) as emu:
         robot = dxl_config(tmp_path, emu.port, latency_ms=10, no_reply_ms=2000)   # a busy machine: patient
         physics = emu.physics
-        hand = Hand(stiffness=10.0, damping=1.0, strength=2.0)   # pushed at the control rate while the
-        log = []                                                  # emulator steps in its own thread: soft
+        hand = Hand(stiffness=10.0, damping=1.0, strength=2.0, lead=0.002)
+        start: list[float] = []                 # the hand starts with the recording, and pushes on the
+        log = []                                # emulator's physics time, every firmware pass (as a hand
+                                                # would, however late the recording's ticks run)
 
-        def push(backend, t):
-            hand(physics, t)
-            log.append(hand.log[-1][1])
+        def push(physics):
+            if start:
+                hand(physics, physics.time - start[0])
 
+        def started(backend, t):
+            if not start:
+                start.append(physics.time - t)
+            log.append(float(physics.position()[2]) / DEG)
+
+        physics.push = push
+        captures = []
+        original = record.teach
+
+        def teach(*a, **k):                                     # keep the samples the file was reduced from
+            captures.append(original(*a, **k))
+            return captures[-1]
+
+        record.teach = teach
         script = Script([(3.4, "quit")])
-        assert record.run(record_args("-o", str(out), "--robot", str(robot), "--joints", "elbow",
-                                      "--continuous", "25", "--tolerance", "1.0"), script, push) == 0
+        try:
+            assert record.run(record_args("-o", str(out), "--robot", str(robot), "--joints", "elbow",
+                                          "--continuous", "25", "--tolerance", "1.0"), script, started) == 0
+        finally:
+            record.teach = original
+        with emu.bus.lock:                                        # the hand lets go
+            physics.push = None
+            physics.data.qfrc_applied[:] = 0.0
         emu.sync()
         torque = emu.servo(3).read(64, 1)                       # Torque Enable (X-series address 64)
-        assert main(["play", str(out), "--robot", str(robot), "--no-lead", "--clamp",
-                     "--telemetry", str(telemetry)]) == 0
+        assert main(["check", str(out), "--robot", str(robot)]) == 0
+        assert main(["play", str(out), "--robot", str(robot), "--no-lead", "--telemetry", str(telemetry)]) == 0
+        settled = _settle(emu, 2, load_animation(out).keyframes[-1].pose["elbow"] * DEG)
     anim = load_animation(out)
     recorded = np.array(log)
     assert np.ptp(recorded) > 20                                 # the hand moved the limp elbow
@@ -257,6 +425,15 @@ def test_record_on_dynamixel_servos_over_the_emulator(tmp_path):
     assert keys.max() - keys.min() > 0.7 * np.ptp(recorded)
     assert 2 <= len(anim.keyframes) <= 30
     assert torque == b"\x01"                                    # powered again at the end
+    assert settled == pytest.approx(keys[-1], abs=3.0)           # and it plays back on the servos
     header, rows, _ = read_telemetry(telemetry)
-    played = rows[:, header.index("elbow.meas")]
-    assert played[-1] == pytest.approx(keys[-1], abs=3.0)        # and it plays back on the servos
+    # Every sample is within the tolerance of the file's curve while its reading was under way, and it was
+    # played.
+    rec = captures[0]
+    t = rec.times - rec.times[0]
+    samples = rec.poses[:, 0] / DEG
+    window = t[:, None] + rec.spans[:, None] * np.linspace(0.0, 1.0, 21)[None, :]
+    curve = compile_animation(anim).pose(window.ravel())[:, 0].reshape(window.shape)
+    assert np.abs(curve - samples[:, None]).min(axis=1).max() <= 1.0 + 1e-9
+    target = rows[:, header.index("elbow.target")]          # (rows only where ticks ran: a loaded machine
+    assert np.ptp(target) > 0.7 * np.ptp(samples)           # skips some, and the top may fall between them)

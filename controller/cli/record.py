@@ -39,11 +39,14 @@ from servotween.controller.terms import unit_factors
 
 from .backends import Options, config_errors, make_backend
 from .bundled import DEFAULT_ROBOT, bundled_path
+from .robot import joint_limits
 from .terminal import Keys
 
 CAPTURE, QUIT = "capture", "quit"
 DECIMALS = 4
 """Positions and times are written with this many decimals (config units, seconds)."""
+LIMIT_SHARE = 0.95
+"""A stream's keys keep its curve within this share of the joints' velocity and acceleration limits."""
 
 
 class InputSource(Protocol):
@@ -97,16 +100,20 @@ class Capture:
     """What a teach session captured, in SI.
 
     Attributes:
-        times: seconds since the recording started, shape (m,).
+        times: seconds since the recording started, shape (m,): when each reading began (the backend's time of
+            the reading; in a stream, after a reading that failed, that one's).
         poses: the chosen joints' positions, shape (m, k), SI.
         captured: the recording times (s) of the Enter presses (keyframe mode).
         finished: ended by the user (q, the end of input, the viewer closed), not by a signal.
+        spans: how long each reading took (s), shape (m,): the positions were taken between ``times`` and
+            ``times + spans`` (a bus read samples when its request arrives, and its reply may come late).
     """
 
     times: np.ndarray
     poses: np.ndarray
     captured: list[float]
     finished: bool = True
+    spans: np.ndarray | None = None
 
 
 def teach(backend: Backend, chosen: Sequence[int], rate_hz: float, source: InputSource, *,
@@ -116,8 +123,12 @@ def teach(backend: Backend, chosen: Sequence[int], rate_hz: float, source: Input
 
     Every control tick (``rate_hz``, on the backend's clock) reads the state and writes goals: the hold pose
     for held joints, the measured position for relaxed ones. Keyframe mode records the pose at each
-    :data:`CAPTURE`; continuous mode records it every 1/``continuous_hz`` s. ``on_tick(t)`` runs after each
-    tick's writes (a script's hook). At the end the relaxed joints are powered again where they are.
+    :data:`CAPTURE`; continuous mode records it every 1/``continuous_hz`` s. A sample's time is the backend's
+    time of its reading (``RobotState.time``: when a bus read's request went out, the physics time of a
+    simulation), not when the tick ran, and how long the reading took is kept with it (``spans``; after a
+    reading that failed, from that one's request: a late reply to it may have answered this one).
+    ``on_tick(t)`` runs after each tick's writes (a script's hook). At the end the relaxed joints are powered
+    again where they are.
     """
     flag = flag or StopFlag()
     clock = backend.clock
@@ -131,23 +142,32 @@ def teach(backend: Backend, chosen: Sequence[int], rate_hz: float, source: Input
     period = 1.0 / rate_hz
     sample_every = None if continuous_hz is None else 1.0 / continuous_hz
     times: list[float] = []
+    spans: list[float] = []
     poses: list[np.ndarray] = []
     captured: list[float] = []
     t0 = clock.now()
     k = 0
     next_sample = 0.0
+    missed: float | None = None       # the request time of the last tick's reading, when it failed
     finished = False
     try:
         while not flag.requested:
             k += 1
             clock.sleep_until(t0 + k * period)
+            before = clock.now()
             state = backend.read_state()
-            t = clock.now() - t0
+            t = state.time - t0
+            # The reading was taken between its request and its reply, or, after a reading that failed, perhaps
+            # at that one's request (a late reply to it may have answered this one).
+            start = t if missed is None else missed
+            span = t + (clock.now() - before) - start
             goals[idx] = state.position[idx]
             backend.write_goals(goals)
             fresh = state.stale is None or not state.stale[idx].any()     # a failed reading is no sample
+            missed = t if state.stale is not None and state.stale.any() else None
             if sample_every is not None and fresh and t >= next_sample - 1e-9:
-                times.append(t)
+                times.append(start)
+                spans.append(span)
                 poses.append(state.position[idx].copy())
                 # The next on the HZ grid, but never closer than 3/4 of a period after a late one: samples
                 # bunched by a late tick would read the same motion twice, a key's worth of jitter apart.
@@ -160,6 +180,7 @@ def teach(backend: Backend, chosen: Sequence[int], rate_hz: float, source: Input
                     say("no keyframe: this tick's reading failed; press Enter again")
                 elif event == CAPTURE and sample_every is None:
                     times.append(t)
+                    spans.append(span)
                     poses.append(state.position[idx].copy())
                     captured.append(t)
                     say(f"keyframe {len(captured) - 1} at {t - captured[0]:.2f} s")
@@ -175,17 +196,21 @@ def teach(backend: Backend, chosen: Sequence[int], rate_hz: float, source: Input
             backend.write_goals(goals)
             backend.set_torque(True, relaxed)
     k_joints = len(relaxed)
-    return Capture(np.array(times), np.array(poses).reshape(-1, k_joints), captured, finished)
+    return Capture(np.array(times), np.array(poses).reshape(-1, k_joints), captured, finished, np.array(spans))
 
 
 # --------------------------------------------------------------------------------------------- the file
 def keyframes(rec: Capture, scale: np.ndarray, *, spacing: float | None = None,
-              tolerance: float | None = None, method: str = "pchip") -> tuple[np.ndarray, np.ndarray]:
+              tolerance: float | None = None, method: str = "pchip",
+              limits: tuple[np.ndarray, np.ndarray] | None = None) -> tuple[np.ndarray, np.ndarray]:
     """Key times (s, from 0) and poses (config units, shape (n, k)) of a recording.
 
     Keyframe mode: one key per capture, at its time since the first (or ``index × spacing``). Continuous mode
-    (``tolerance`` given): the fewest samples whose ``method`` curve stays within ``tolerance`` of every
-    sample, the rounding of the file's values included.
+    (``tolerance`` given): the fewest samples whose ``method`` curve comes within ``tolerance`` of every
+    sample somewhere while its reading was under way (``rec.spans``), the rounding of the file's values
+    included; with ``limits`` (velocity and acceleration per joint, config units) the curve is also kept within
+    :data:`LIMIT_SHARE` of them where the samples allow (a motion recorded within them gives a file ``check``
+    passes).
     """
     from servotween.interp import InterpolationError
     from servotween.interp.reduce import fewest_keys
@@ -197,8 +222,11 @@ def keyframes(rec: Capture, scale: np.ndarray, *, spacing: float | None = None,
     if tolerance is None or t.size <= 2:
         return t, values
     margin = 0.5 * 10.0 ** -DECIMALS
+    late = rec.spans if rec.spans is not None and rec.spans.size == t.size else None
     try:
-        keep = fewest_keys(t, values, max(tolerance - margin, 0.5 * tolerance), method)
+        bounds = {} if limits is None else {"velocity": LIMIT_SHARE * limits[0],
+                                            "acceleration": LIMIT_SHARE * limits[1]}
+        keep = fewest_keys(t, values, max(tolerance - margin, 0.5 * tolerance), method, late=late, **bounds)
     except InterpolationError as e:
         raise UserError(f"--method {method}: {e}; choose another method or a larger --tolerance") from None
     return t[keep], values[keep]
@@ -286,8 +314,10 @@ def run(args: argparse.Namespace, source: InputSource | None = None,
     if rec.times.size == 0:
         raise UserError("nothing was captured: press Enter to capture a keyframe before q "
                         "(or record with --continuous HZ)")
-    times, poses = keyframes(rec, np.asarray(to_units), spacing=args.spacing, tolerance=tolerance,
-                             method=args.method)
+    limits = joint_limits(config, [specs[i] for i in chosen])
+    to = np.asarray(to_units)
+    times, poses = keyframes(rec, to, spacing=args.spacing, tolerance=tolerance, method=args.method,
+                             limits=(limits.velocity * to, limits.acceleration * to))
     text = animation_text(Path(args.output).stem, config.units, args.method, chosen_names, times, poses,
                           config.name)
     with open_output(args.output, args.force, "animation") as f:

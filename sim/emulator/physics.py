@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 import os
-from typing import Mapping, Sequence
+from typing import Callable, Mapping, Sequence
 
 import mujoco
 import numpy as np
@@ -56,6 +56,9 @@ class Physics:
         self.effort_limit = np.array([abs(self._gear[i]) * np.max(np.abs(m.actuator_forcerange[a]))
                                       if m.actuator_forcelimited[a] else np.inf for i, a in enumerate(self._act)])
         self.range = np.array([m.jnt_range[j] if m.jnt_limited[j] else (-np.inf, np.inf) for j in self._joint])
+        self.push: Callable[["Physics"], None] | None = None
+        """Outside forces (a scripted hand): called before each advance, to set ``data.qfrc_applied`` for the
+        physics time ahead; None: none."""
         self._reset(initial or {})
 
     def _reset(self, initial: Mapping[str, float]) -> None:
@@ -89,6 +92,8 @@ class Physics:
         """Step to the physics step nearest ``t`` (s); returns the number of steps taken (0 if not ahead)."""
         n = int(round((t - self.data.time) / self.model.opt.timestep))
         if n > 0:
+            if self.push is not None:
+                self.push(self)
             mujoco.mj_step(self.model, self.data, nstep=n)
         return max(n, 0)
 
