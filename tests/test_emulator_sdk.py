@@ -6,6 +6,7 @@ and fast; one runs it in real time.
 
 from __future__ import annotations
 
+import functools
 import math
 import time
 
@@ -418,3 +419,95 @@ def test_wire_time_counts_packets_sent_back_to_back():
             elapsed = time.perf_counter() - start
     assert len(write_goal) == 19 and len(reply) == 15
     assert elapsed >= (19 + 14 + 15) * 10 / 9600 + 0.0005
+
+
+# ------------------------------------------------------------------------------------------------- gains
+def _hold_shoulder_against_gravity(emu, sdk, gains=None, seconds=3.0):
+    """Torque on everywhere, the shoulder's goal 50° from where it starts (the arm leaning out, gravity pulling
+    it down); with ``gains`` (name -> value) written to the shoulder first. Returns (goal - present in degrees
+    every 10 ms, over ``seconds``)."""
+    start = {sid: read(sdk, sid, "present_position")[0] for sid in range(1, 7)}
+    for name, value in (gains or {}).items():
+        assert write(sdk, 2, name, value) == (dxl.COMM_SUCCESS, 0)
+    for sid in range(1, 7):
+        assert write(sdk, sid, "torque_enable", 1) == (dxl.COMM_SUCCESS, 0)
+    goal = start[2] + round(math.radians(50) / X.resolution)
+    assert write(sdk, 2, "goal_position", goal) == (dxl.COMM_SUCCESS, 0)
+    error = []
+    for _ in range(round(seconds / 0.01)):
+        emu.advance(0.01)
+        error.append(math.degrees((goal - read(sdk, 2, "present_position")[0]) * X.resolution))
+    return error
+
+
+def test_factory_gains_are_the_mjcf_actuator_and_written_gains_map_as_the_e_manual_relates_them(emu, sdk):
+    """K_P = P/128, K_I = I/65536, K_D = D/16 (X-series e-Manual), the I and D terms per 1 ms: against the
+    XM430's factory P = 800, I = D = 0, which the MJCF actuator (kp 21 N·m/rad, kv 0.3 N·m·s/rad) stands for."""
+    kp0, kv0 = 21.0, 0.3
+    assert emu.physics.stiffness(1) == pytest.approx((kp0, kv0, 0.0))
+    assert read(sdk, 2, "position_p_gain")[0] == 800
+    for name, value in (("position_p_gain", 1600), ("position_i_gain", 400), ("position_d_gain", 2000)):
+        assert write(sdk, 2, name, value) == (dxl.COMM_SUCCESS, 0)
+    emu.advance(0.004)
+    per_kp = kp0 / (800 / 128)                                 # N·m/rad per unit of K_P
+    kp, kv, ki = emu.physics.stiffness(1)
+    assert kp == pytest.approx(per_kp * 1600 / 128)
+    assert kv == pytest.approx(kv0 + per_kp * (2000 / 16) * 1e-3)
+    assert ki == pytest.approx(per_kp * (400 / 65536) / 1e-3)
+    assert emu.physics.stiffness(2) == pytest.approx((kp0, kv0, 0.0))      # the other servos keep theirs
+    port, ph = sdk
+    assert ph.reboot(port, 2)[0] == dxl.COMM_SUCCESS            # RAM back to the factory values
+    emu.advance(0.1)
+    assert read(sdk, 2, "position_p_gain")[0] == 800
+    assert emu.physics.stiffness(1) == pytest.approx((kp0, kv0, 0.0))
+
+
+@pytest.mark.parametrize("gains, check", [
+    ({"position_p_gain": 1600}, lambda e, e0: 0.4 < e / e0 < 0.6),          # twice as stiff: half the sag
+    ({"position_p_gain": 3200}, lambda e, e0: 0.2 < e / e0 < 0.3),
+    ({"position_i_gain": 1000}, lambda e, e0: e < 0.2 * e0),                # the integral takes the sag out
+])
+def test_higher_gains_give_a_smaller_tracking_error_under_the_same_load(gains, check):
+    """Gravity on the leaning arm is the same load in each run; the shoulder's error once settled (the last
+    half second) is what its gains make of it."""
+    factory = _settled_error(None)
+    assert factory > 2.0                                       # the factory gains sag by about 3°
+    assert check(_settled_error(tuple(gains.items())), factory)
+
+
+@functools.lru_cache(maxsize=None)
+def _settled_error(gains):
+    """The shoulder's mean |goal - present| (deg) over the last half second of 3 s holding against gravity."""
+    with Emulator(arm_servos(), realtime=False) as e:
+        port = dxl.PortHandler(e.port)
+        assert port.openPort() and port.setBaudRate(1_000_000)
+        error = _hold_shoulder_against_gravity(e, (port, dxl.PacketHandler(2.0)), dict(gains or ()))
+        port.closePort()
+    return abs(sum(error[-50:]) / 50)
+
+
+def test_d_gain_damps_the_move(emu, sdk):
+    error = _hold_shoulder_against_gravity(emu, sdk, {"position_d_gain": 2000}, seconds=1.0)
+    with Emulator(arm_servos(), realtime=False) as e:
+        port = dxl.PortHandler(e.port)
+        assert port.openPort() and port.setBaudRate(1_000_000)
+        factory = _hold_shoulder_against_gravity(e, (port, dxl.PacketHandler(2.0)), seconds=1.0)
+        port.closePort()
+    assert -min(error) < 0.8 * -min(factory)                   # less overshoot past the goal
+
+
+def test_protocol1_compliance_slope_sets_the_stiffness():
+    """AX-12A: the Compliance Slope steps (2, 4, …, 128); twice the slope is half the stiffness, the factory
+    32 being the MJCF's."""
+    ax = tables.model("AX-12A")
+    with Emulator([ServoSpec(1, "AX-12A", "shoulder")], realtime=False) as e:
+        port = dxl.PortHandler(e.port)
+        assert port.openPort()
+        sdk = (port, dxl.PacketHandler(1.0))
+        kp0 = e.physics.stiffness(0)[0]
+        for cw, ccw, factor in ((64, 64, 0.5), (16, 16, 2.0), (16, 64, 32 / 40), (32, 32, 1.0)):
+            assert write(sdk, 1, "cw_compliance_slope", cw, ax) == (dxl.COMM_SUCCESS, 0)
+            assert write(sdk, 1, "ccw_compliance_slope", ccw, ax) == (dxl.COMM_SUCCESS, 0)
+            e.advance(0.004)
+            assert e.physics.stiffness(0)[0] == pytest.approx(kp0 * factor)
+        port.closePort()

@@ -12,6 +12,7 @@ import time
 from pathlib import Path
 
 import numpy as np
+import pytest
 
 from servotween.controller.cli.bundled import bundled_path
 
@@ -157,3 +158,41 @@ def test_live_edits_are_applied_smoothly_rejected_with_their_line_or_reported_as
     assert np.all(np.abs(v[after]) <= 8 * 1.001 + slack[after])
     before = t[1:] < (t_vel - t_start) - 0.3
     assert np.abs(v[before]).max() > 8                       # it was moving faster than that before
+
+
+def test_live_gains_reach_the_emulated_servos_physics(tmp_path):
+    """`play` on Dynamixel servos (the emulator, in this process): an edited `joints.<j>.gains` is written to
+    the servo's Position P/I/D Gain while playing, and the emulator's physics takes it (stiffness kp₀·P/P₀)."""
+    import yaml
+
+    from servotween.sim.emulator import Emulator
+
+    from _dxl import arm_servos, dxl_config
+
+    anim = tmp_path / "wave.yaml"
+    anim.write_text(ANIMATION)
+    with Emulator(arm_servos()) as emu:
+        robot = dxl_config(tmp_path, emu.port, latency_ms=10, no_reply_ms=2000)
+        kp0 = emu.physics.stiffness(2)[0]
+        proc = subprocess.Popen([sys.executable, "-m", "servotween.controller.cli", "play", str(anim), "--robot",
+                                 str(robot), "--loop", "0", "--no-lead"],
+                                stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+        stdout, stderr = Lines(proc.stdout), Lines(proc.stderr)
+        try:
+            stdout.wait_for("playing wave", timeout=30)
+            doc = yaml.safe_load(robot.read_text())
+            doc["joints"]["elbow"]["gains"] = {"p": 1600, "d": 1000}
+            robot.write_text(yaml.safe_dump(doc, sort_keys=False))
+            stdout.wait_for("joints.elbow.gains (none) -> {p: 1600, d: 1000}")
+            end = time.monotonic() + 10
+            while emu.physics.stiffness(2)[0] != 2 * kp0 and time.monotonic() < end:
+                time.sleep(0.05)
+            proc.send_signal(signal.SIGINT)
+            proc.wait(timeout=30)
+        finally:
+            proc.kill()
+        assert proc.returncode == 130, stderr.drain()
+        kp, kv, _ = emu.physics.stiffness(2)
+        assert kp == 2 * kp0                                      # P 800 -> 1600
+        assert kv == pytest.approx(0.3 + kp0 * 8 * 1000 / 800 * 1e-3)
+        assert emu.physics.stiffness(1)[0] == kp0                 # the shoulder keeps its factory gains

@@ -99,13 +99,15 @@ class Bus:
         return servo.answers(self.now) and not self.faults.is_silent(servo.spec.id, self.now)
 
     def apply(self, servo: Servo) -> None:
-        """Push a servo's torque and target to its physics joint."""
+        """Push a servo's torque, gains and target to its physics joint."""
         target = servo.actuator_target()
         i = servo.index
         on = target is not None
         physics = self.physics
         if physics.torque[i] != on:
             physics.set_torque(i, on)
+        if servo.gains is not physics.gains[i]:
+            physics.set_gains(i, servo.gains)
         if target is not None:
             physics.set_goal(i, target)
 

@@ -14,6 +14,10 @@ Behaviour (Protocol 2.0 X/MX unless noted):
 - Bus Watchdog: with torque on and a value n > 0, no instruction packet for n × 20 ms stops the servo where
   it is and sets the item to -1; Goal PWM/Current/Velocity/Position then refuse writes (Data Range Error)
   until 0 is written.
+- Gains: Position P/I/D Gain set the physics' stiffness, damping and integral gain relative to the model's
+  factory values (:attr:`Servo.gains`, mapped as :mod:`.physics` says); Protocol 1.0 (AX): the
+  Compliance Slope sets the stiffness (twice the slope, half the stiffness; the factory 32 is the MJCF's), the
+  Compliance Margin is not modelled.
 """
 
 from __future__ import annotations
@@ -23,6 +27,7 @@ import math
 from servotween.hardware.tables import ModelTable, OVERLOAD_BIT, angle_from_ticks, ticks_from_angle
 
 from . import registers as rf
+from .physics import FACTORY
 from .registers import RegisterFile
 from .spec import ServoSpec
 
@@ -32,6 +37,12 @@ AMBIENT_C = 32
 """Present Temperature reported (°C)."""
 GOAL_ITEMS = ("goal_pwm", "goal_current", "goal_velocity", "goal_position")
 """Items the Bus Watchdog error makes read-only."""
+GAIN_ITEMS = ("position_p_gain", "position_i_gain", "position_d_gain")
+"""The position controller's gains (Protocol 2.0)."""
+SLOPE_ITEMS = ("cw_compliance_slope", "ccw_compliance_slope")
+"""The compliance slopes (Protocol 1.0 AX), the stiffness's counterpart."""
+MS = 1e-3
+"""The firmware's I and D terms count per millisecond (s)."""
 
 
 class Servo:
@@ -100,6 +111,11 @@ class Servo:
         else:
             self._effort_k = self.spec.direction * 1000.0 / t.stall_torque
         self._velocity_k = self.spec.direction / t.velocity_unit
+        items = next((i for i in (GAIN_ITEMS, SLOPE_ITEMS) if all(t.has(n) for n in i)), ())
+        self._gain_items = items
+        self._factory = tuple(t.register(n).default or 0 for n in items)
+        self.gains = FACTORY
+        """The position controller relative to the factory gains, as :meth:`.Physics.set_gains` takes it."""
 
     # -- identity ------------------------------------------------------------------------------------------
 
@@ -168,6 +184,7 @@ class Servo:
         else:
             self.regs.set("present_voltage", int(round(self.table.voltage * 10)))
         self.regs.set("present_temperature", AMBIENT_C)
+        self._read_gains()
         self._cmd = position
         self._saturated_since = None
         self.registered = None
@@ -229,7 +246,29 @@ class Servo:
                 self._cmd = self._position if math.isnan(self._cmd) else self._cmd
         if "bus_watchdog" in names:
             self.last_heard = self._last_update
+        if any(n in names for n in self._gain_items):
+            self._read_gains()
         return rf.OK
+
+    def _read_gains(self) -> None:
+        """:attr:`gains` from the gain items: ``(P/P₀, 8·(D − D₀)/P₀·1 ms, (128/65536)·(I − I₀)/P₀ per ms)``,
+        with K_P = P/128, K_I = I/65536, K_D = D/16 of the e-Manual; on an AX ``(32/slope, 0, 0)``, the slope
+        being the Compliance Slope step (2, 4, …, 128) of the CW and CCW items' mean."""
+        items = self._gain_items
+        if not items:
+            return
+        values = [self.regs.get(n) for n in items]
+        if items == GAIN_ITEMS:
+            (p, i, d), (p0, i0, d0) = values, self._factory
+            if p0 <= 0:
+                return
+            gains = (p / p0, 8.0 * (d - d0) / p0 * MS, (128.0 / 65536.0) * (i - i0) / p0 / MS)
+        else:
+            slope = sum(_slope_step(v) for v in values) / 2.0
+            reference = sum(_slope_step(v) for v in self._factory) / 2.0
+            gains = (reference / slope, 0.0, 0.0)
+        if gains != self.gains:
+            self.gains = gains
 
     def _locked(self) -> bool:
         """Protocol 1.0: the Lock item forbids EEPROM writes."""
@@ -319,3 +358,11 @@ class Servo:
     def actuator_target(self) -> float | None:
         """Where the position actuator should pull (joint units), or None when torque is off."""
         return self._cmd if self.torque_on else None
+
+
+def _slope_step(value: int) -> int:
+    """The AX-12A's Compliance Slope step of an item value: 0–3 → 2, 4–7 → 4, …, 128–254 → 128 (e-Manual)."""
+    step = 2
+    while step < 128 and value >= 2 * step:
+        step *= 2
+    return step
