@@ -1,6 +1,7 @@
 """``python -m servotween.sim.emulator``: run an emulator in this process until Ctrl-C or SIGTERM.
 
-Prints ``pty PATH`` and, with ``--tcp``, ``tcp PORT`` (one line each, flushed) and then ``ready``.
+Prints ``pty PATH`` and, with ``--tcp``, ``tcp PORT`` (one line each, flushed) and then ``ready``. On SIGUSR1 it
+prints one line ``timing KEY=VALUE ...`` (:meth:`Emulator.timing`, seconds) and starts counting afresh.
 """
 
 from __future__ import annotations
@@ -52,10 +53,14 @@ def run(emulator: Emulator, out=sys.stdout) -> None:
     def _term(signum, frame):
         raise KeyboardInterrupt
 
+    def _timing(signum, frame):
+        print(timing_line(emulator.timing()), file=out, flush=True)
+
     # SIGINT too: a program started in the background of a script inherits SIGINT ignored, and Python then
     # leaves it ignored, so Ctrl-C / kill -INT would not stop the emulator. Both before "ready" is printed, so
     # a signal sent on reading it is not lost.
     previous = {sig: signal.signal(sig, _term) for sig in (signal.SIGINT, signal.SIGTERM)}
+    previous[signal.SIGUSR1] = signal.signal(signal.SIGUSR1, _timing)
     try:
         if emulator.port:
             print(f"pty {emulator.port}", file=out, flush=True)
@@ -67,6 +72,19 @@ def run(emulator: Emulator, out=sys.stdout) -> None:
         for sig, handler in previous.items():
             signal.signal(sig, handler)
         emulator.stop()
+
+
+def timing_line(timing: dict[str, float]) -> str:
+    """``timing replies=N late_p50=S ...``: what SIGUSR1 prints (:func:`parse_timing` reads it back)."""
+    return "timing " + " ".join(f"{k}={v:.9g}" for k, v in timing.items())
+
+
+def parse_timing(line: str) -> dict[str, float]:
+    """The dictionary of a :func:`timing_line`."""
+    words = line.split()
+    if not words or words[0] != "timing":
+        raise ValueError(f"not a timing line: {line!r}")
+    return {k: float(v) for k, _, v in (w.partition("=") for w in words[1:])}
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -63,8 +63,12 @@ class Bus:
         self.faults = faults if faults is not None else Faults()
         self.lock = threading.RLock()
         self.now = 0.0
+        """The bus's time (s): what the servos' rules (silence, watchdog, reboot) see; never goes back."""
+        self.sampled = 0.0
+        """Up to when (s) physics and the firmware passes have run: the time of the servos' present values."""
         self.host_baud: int | None = None
         """The speed of the packet being handled (None: unknown, every servo hears it)."""
+        self._hearing: tuple[list[Servo], dict[int, Servo]] | None = None     # while a packet is handled
         self._next_pass = 0.0
         self.servos: list[Servo] = []
         positions = self.physics.position()
@@ -83,15 +87,35 @@ class Bus:
     # -- what the handlers use -------------------------------------------------------------------------
 
     def servo(self, dxl_id: int) -> Servo | None:
-        """The servo with ID ``dxl_id`` that hears the bus now (not silent, not rebooting), or None."""
+        """The servo with ID ``dxl_id`` that hears the bus now (not silent, not rebooting), or None. While a
+        packet is handled: as things stood when it arrived (each servo takes its part of a packet by the ID it
+        had then)."""
+        if self._hearing is not None:
+            return self._hearing[1].get(dxl_id)
         for servo in self.servos:
             if servo.id == dxl_id:
                 return servo if self._hears(servo) else None
         return None
 
     def listening(self) -> list[Servo]:
-        """Every servo that hears the bus now."""
+        """Every servo that hears the bus now (while a packet is handled: when it arrived)."""
+        if self._hearing is not None:
+            return list(self._hearing[0])
         return [s for s in self.servos if self._hears(s)]
+
+    def _snapshot(self) -> tuple[list[Servo], dict[int, Servo]]:
+        """(the servos that hear the bus, ID → the first servo with that ID if it hears), as :meth:`servo` and
+        :meth:`listening` would find them one by one."""
+        hearing, by_id, first = [], {}, set()
+        for servo in self.servos:
+            hears, sid = self._hears(servo), servo.id
+            if hears:
+                hearing.append(servo)
+            if sid not in first:
+                first.add(sid)
+                if hears:
+                    by_id[sid] = servo
+        return hearing, by_id
 
     def _hears(self, servo: Servo) -> bool:
         if self.host_baud is not None and servo.baud != self.host_baud:
@@ -123,23 +147,29 @@ class Bus:
 
     # -- what the transport uses -----------------------------------------------------------------------
 
+    @property
+    def next_pass(self) -> float:
+        """Emulator time (s) of the next firmware pass (a multiple of :data:`FIRMWARE_S`)."""
+        return self._next_pass
+
     def advance(self, now: float) -> None:
         """Move physics to emulator time ``now`` (s), running every servo's firmware pass (profile, watchdog,
         overload, present values, due faults) at each multiple of :data:`FIRMWARE_S` on the way."""
         with self.lock:
-            target = max(self.now, now)
+            target = max(self.sampled, now)
             ph = self.physics
             while self._next_pass <= target:
                 ph.advance_to(self._next_pass)
-                self.now = self._next_pass
-                self._update()
+                self.sampled = self._next_pass
+                self._update(self._next_pass)
                 self._next_pass += FIRMWARE_S
             ph.advance_to(target)
-            self.now = target
+            self.sampled = target
+            self.now = max(self.now, target)
 
-    def _update(self) -> None:
-        """One firmware pass of every servo at ``self.now``: faults due, present values, targets to physics."""
-        for dxl_id, bit in self.faults.due_errors(self.now):
+    def _update(self, t: float) -> None:
+        """One firmware pass of every servo at time ``t``: faults due, present values, targets to physics."""
+        for dxl_id, bit in self.faults.due_errors(t):
             for servo in self.servos:
                 if servo.spec.id == dxl_id:
                     servo.raise_error(bit)
@@ -147,18 +177,25 @@ class Bus:
         pos, vel, eff = ph.position(), ph.velocity(), ph.effort()
         for servo in self.servos:
             i = servo.index
-            servo.update(self.now, float(pos[i]), float(vel[i]), float(eff[i]), float(ph.effort_limit[i]))
+            servo.update(t, float(pos[i]), float(vel[i]), float(eff[i]), float(ph.effort_limit[i]))
             self.apply(servo)
 
-    def handle(self, packet: p.Packet, host_baud: int | None = None) -> list[Reply]:
+    def handle(self, packet: p.Packet, host_baud: int | None = None, now: float | None = None) -> list[Reply]:
         """Execute one instruction packet sent at ``host_baud`` bit/s (None: unknown, heard by every servo;
-        else only by servos whose Baud Rate item is that speed); the status packets to send, in order."""
+        else only by servos whose Baud Rate item is that speed); the status packets to send, in order.
+
+        ``now`` (s): the packet's time, when the bus's time is ahead of the servos' last sample (a real-time
+        emulator answers from that sample, physics trailing the wall clock a little)."""
         with self.lock:
             self.host_baud = host_baud
+            if now is not None and now > self.now:
+                self.now = now
+            self._hearing = self._snapshot()
             try:
                 return self._handle(self, packet)
             finally:
                 self.host_baud = None
+                self._hearing = None
 
     def decoder(self) -> p.Decoder1 | p.Decoder2:
         """A fresh decoder for this bus's protocol."""

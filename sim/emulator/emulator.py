@@ -2,8 +2,18 @@
 
 Each status packet is due after its servo's Return Delay Time (and an injected delay); with ``wire_time``
 every byte also takes 10 bits at the bus's baud rate in both directions, so a host sees the timing of a real
-half-duplex bus. Physics runs in real time in the emulator's thread, or in lock-step (``realtime=False``):
-then simulated time moves only by :meth:`Emulator.advance`.
+half-duplex bus; on TCP a packet's bytes count from the kernel's receive time, not from when the emulator got
+round to reading them. Physics runs in real time in the emulator's thread, or in lock-step
+(``realtime=False``): then simulated time moves only by :meth:`Emulator.advance`.
+
+In real time a packet is answered at once from the servos' latest state, as a real servo answers from the
+present values it last sampled: physics is not stepped between a packet's arrival and its reply. It is stepped
+while no packet is waiting, one piece at a time (up to the next firmware pass), so it trails the wall clock by
+about one physics step (1 ms) when the host leaves the bus idle that long between packets, and a packet that
+comes in meanwhile waits for one piece at most. When physics trails by more than :data:`MAX_LAG_S` (a host that
+leaves the bus no idle time), it also steps while a computed reply waits for its due time, as long as more than
+:data:`WAIT_MARGIN_S` of that wait is left; a reply is never held back for it. :meth:`Emulator.timing` reports
+how late the replies went out and how far the servos' state trailed the wall clock.
 """
 
 from __future__ import annotations
@@ -23,21 +33,33 @@ from .spec import ServoSpec
 from .transport import PtyEndpoint, TcpEndpoint
 
 IDLE_S = 0.0005
-"""Longest wait for input before the real-time physics is brought up to date (s)."""
+"""Longest wait for input in one pass of the serving loop (s)."""
+MAX_LAG_S = 0.002
+"""Physics trailing the wall clock by more than this (s) also steps while a reply waits for its due time."""
+WAIT_MARGIN_S = 0.0003
+"""... but only while more than this (s) of the wait is left (a piece of physics takes tens of µs)."""
+CATCH_UP_S = 0.02
+"""Physics trailing by more than this (s) when a packet arrives is brought up to date before that packet is
+handled (a host flooding the bus with writes, or an emulator that was not scheduled for a while)."""
+TIMING_SAMPLES = 1 << 20
+"""At most this many replies (and packets) are kept for :meth:`Emulator.timing` between two reports."""
 SWITCH_INTERVAL_S = 0.0002
 """Python's thread switch interval while an emulator thread runs in the host's process: a host thread that
 busy-polls its port (the SDK does) would otherwise hold the interpreter for up to 5 ms at a time."""
 STALE_S = 0.02
 """A partial packet left unfinished this long is dropped (a servo's inter-byte timeout, generously)."""
+SPIN_S = 0.0003
+"""A reply's wait sleeps until this long (s) before it is due, then spins: sleeping gives the core to the host
+(which may share it), and a sleep overshoots by tens of µs, more on a busy machine."""
 
 
 def _wait_until(t: float) -> None:
-    """Sleep, then yield-spin (the last millisecond), until ``time.perf_counter()`` reaches ``t``."""
+    """Sleep, then yield-spin (the last :data:`SPIN_S`), until ``time.perf_counter()`` reaches ``t``."""
     while True:
         remaining = t - time.perf_counter()
         if remaining <= 0:
             return
-        time.sleep(remaining - 1e-3 if remaining > 1.5e-3 else 0)
+        time.sleep(remaining - SPIN_S if remaining > SPIN_S + 1e-4 else 0)
 
 
 class Emulator:
@@ -85,6 +107,10 @@ class Emulator:
         self._loop_cv = threading.Condition()
         self.packets = 0
         """Instruction packets handled so far."""
+        self._late: list[float] = []           # per reply: when it was written minus when it was due (s)
+        self._lag: list[float] = []            # per packet (real time): wall clock minus the servos' state (s)
+        self._pieces: list[float] = []         # per piece of physics stepped while serving (s of host time)
+        self._catch_ups = 0
 
     # -- public ------------------------------------------------------------------------------------------
 
@@ -138,6 +164,29 @@ class Emulator:
         self._sim_time += seconds
         self.bus.advance(self._sim_time)
 
+    def timing(self, reset: bool = True) -> dict[str, float]:
+        """How the replies kept their time since the last reset (seconds; NaN where there was nothing).
+
+        Keys: ``replies`` (how many), ``late_p50``, ``late_p99``, ``late_max`` (when a reply was written minus
+        when it was due: the request's and the reply's bytes on the wire, the Return Delay Time and any injected
+        delay after the request's first byte); in real time ``lag_p50``, ``lag_p99``, ``lag_max`` (how far the
+        servos' state trailed the wall clock when a packet was handled), ``piece_p99``, ``piece_max`` (host time
+        of one piece of physics: how long a packet arriving during one may wait unseen), ``catch_ups``
+        (packets handled only after physics caught up, see :data:`CATCH_UP_S`).
+        """
+        late, lag, pieces, catch_ups = self._late, self._lag, self._pieces, self._catch_ups
+        if reset:
+            self._late, self._lag, self._pieces, self._catch_ups = [], [], [], 0
+        out: dict[str, float] = {"replies": float(len(late))}
+        for name, values, qs in (("late", late, (50, 99, 100)), ("lag", lag, (50, 99, 100)),
+                                 ("piece", pieces, (99, 100))):
+            ordered = sorted(values)
+            for q in qs:
+                key = f"{name}_{'max' if q == 100 else f'p{q}'}"
+                out[key] = ordered[min(len(ordered) - 1, (q * len(ordered)) // 100)] if ordered else math.nan
+        out["catch_ups"] = float(catch_ups)
+        return out
+
     def start(self) -> "Emulator":
         """Serve in a background thread; returns self."""
         if self._thread is None:
@@ -177,19 +226,53 @@ class Emulator:
             if not endpoints:
                 return
             try:
-                ready, _, _ = select.select(endpoints, [], [], IDLE_S)
+                ready, _, _ = select.select(endpoints, [], [], self._idle_wait())
             except (OSError, ValueError):
                 if self._stop.is_set():
                     return
                 raise
-            if self.realtime:
-                self.bus.advance(self.now())
-            for endpoint in ready:
-                self._serve(endpoint)
+            if ready:
+                if self.realtime and self._trails() > CATCH_UP_S:
+                    self._catch_ups += 1
+                    self.bus.advance(self.now())
+                for endpoint in ready:
+                    self._serve(endpoint)
+            elif self.realtime:
+                self._piece()
             self._drop_stale(endpoints)
             with self._loop_cv:
                 self._loops += 1
                 self._loop_cv.notify_all()
+
+    def _trails(self) -> float:
+        """How far (s) the servos' state trails the wall clock (real time)."""
+        return self.now() - self.bus.sampled
+
+    def _idle_wait(self) -> float:
+        """How long to wait for input: in real time until the next physics step is due, at most :data:`IDLE_S`."""
+        if not self.realtime:
+            return IDLE_S
+        return min(max(self.bus.physics.timestep - self._trails(), 0.0), IDLE_S)
+
+    def _piece(self) -> None:
+        """Step physics towards the wall clock, up to the next firmware pass at most (and run that pass)."""
+        bus = self.bus
+        now = self.now()
+        if now - bus.sampled < 0.5 * bus.physics.timestep:
+            return
+        start = time.perf_counter()
+        bus.advance(min(now, bus.next_pass))
+        if len(self._pieces) < TIMING_SAMPLES:
+            self._pieces.append(time.perf_counter() - start)
+
+    def _wait(self, t: float) -> None:
+        """Wait until ``time.perf_counter()`` reaches ``t``; physics that trails by more than :data:`MAX_LAG_S`
+        takes pieces of the wait while more than :data:`WAIT_MARGIN_S` of it is left."""
+        if self.realtime and self._trails() > MAX_LAG_S:
+            timestep = self.bus.physics.timestep
+            while self._trails() >= timestep and t - time.perf_counter() > WAIT_MARGIN_S:
+                self._piece()
+        _wait_until(t)
 
     def _drop_stale(self, endpoints) -> None:
         now = time.perf_counter()
@@ -204,18 +287,21 @@ class Emulator:
         if not data:
             return
         arrived = time.perf_counter()
+        if endpoint.arrived is not None:            # when the bytes came, not when the loop got to them
+            arrived = min(arrived, endpoint.arrived)
         decoder = self._decoders[key]
         if not decoder.pending:
             self._first_byte[key] = arrived
         self._last_byte[key] = arrived
+        baud = endpoint.baud()                      # the line's speed, read once for what arrived together
         for packet in decoder.feed(data):
             end = arrived
             if self.wire_time:                      # its bytes follow its first byte, or the packet before it
                 start = max(self._first_byte[key], self._wire_free[key])
                 end = max(arrived, start + len(packet.raw) * self.byte_time)
-            if self.realtime:
-                self.bus.advance(self.now())
-            replies = self.bus.handle(packet, endpoint.baud())
+            if self.realtime and len(self._lag) < TIMING_SAMPLES:   # answered from the latest state as it
+                self._lag.append(self._trails())                     # is, physics not stepped first
+            replies = self.bus.handle(packet, baud, self.now() if self.realtime else None)
             self.packets += 1
             t = end
             delay = self.faults.delay
@@ -228,7 +314,9 @@ class Emulator:
                 if mangled is not None:
                     out.append(mangled)
             if out:                                 # the host gets them when the last would be complete:
-                _wait_until(t)                      # the same moment for a host reading them in turn
+                self._wait(t)                       # the same moment for a host reading them in turn
                 endpoint.write(b"".join(out))
+                if len(self._late) < TIMING_SAMPLES:
+                    self._late.append(time.perf_counter() - t)
             self._wire_free[key] = t                # the bus is busy until the last status packet is out
             self._first_byte[key] = arrived         # the rest of the chunk came with this one

@@ -6,6 +6,7 @@ import os
 import signal
 import subprocess
 import sys
+import time
 from typing import Sequence
 
 from .spec import ServoSpec
@@ -34,6 +35,31 @@ class EmulatorProcess:
     def url(self) -> str | None:
         """``socket://127.0.0.1:PORT`` when serving TCP."""
         return f"socket://127.0.0.1:{self.tcp_port}" if self.tcp_port is not None else None
+
+    def timing(self, timeout: float = 5.0) -> dict[str, float]:
+        """The emulator's reply timing since the last call (or its start): :meth:`Emulator.timing` of the
+        process, asked for by SIGUSR1.
+
+        Raises:
+            RuntimeError: the process did not answer within ``timeout`` seconds.
+        """
+        import select
+
+        from .__main__ import parse_timing
+
+        assert self.proc.stdout is not None
+        self.proc.send_signal(signal.SIGUSR1)
+        end = time.monotonic() + timeout
+        while time.monotonic() < end:
+            ready, _, _ = select.select([self.proc.stdout], [], [], max(0.0, end - time.monotonic()))
+            if not ready:
+                break
+            line = self.proc.stdout.readline()
+            if not line:
+                break
+            if line.startswith("timing "):
+                return parse_timing(line)
+        raise RuntimeError("the emulator process did not report its timing")
 
     def stop(self, timeout: float = 5.0) -> int:
         """SIGTERM and wait; returns the exit code."""

@@ -5,12 +5,18 @@ from __future__ import annotations
 import errno
 import os
 import socket
+import struct
+import sys
 import termios
+import time
 import tty
 
 _SPEEDS = {getattr(termios, name): int(name[1:]) for name in dir(termios)
            if name.startswith("B") and name[1:].isdigit()}
 """termios speed constants → bits per second."""
+_SO_TIMESTAMPNS = getattr(socket, "SO_TIMESTAMPNS", 35 if sys.platform.startswith("linux") else None)
+"""The socket option for the kernel's receive time of each read (Linux: 35, not named by every Python)."""
+_TIMESPEC = struct.Struct("@qq")
 
 
 class PtyEndpoint:
@@ -18,6 +24,9 @@ class PtyEndpoint:
 
     The slave side is put in raw mode and kept open here, so the host may open and close it at will.
     """
+
+    arrived: float | None = None
+    """A pseudo-terminal does not say when its bytes came: None (the reader's clock is all there is)."""
 
     def __init__(self) -> None:
         self._master, self._slave = os.openpty()
@@ -81,6 +90,11 @@ class TcpEndpoint:
         self.host = host
         self.port = int(self._server.getsockname()[1])
         self.client: socket.socket | None = None
+        self.arrived: float | None = None
+        """When the bytes of the last :meth:`read` reached the socket (``time.perf_counter`` s, from the
+        kernel's receive time), or None if unknown: the emulator's wire model counts from there, not from when
+        it got round to reading them."""
+        self._stamped = False
 
     @property
     def url(self) -> str:
@@ -103,10 +117,22 @@ class TcpEndpoint:
                 return b""
             client.setblocking(False)
             client.setsockopt(socket.IPPROTO_TCP, socket.TCP_NODELAY, 1)
+            self._stamped = False
+            if _SO_TIMESTAMPNS is not None:
+                try:
+                    client.setsockopt(socket.SOL_SOCKET, _SO_TIMESTAMPNS, 1)
+                    self._stamped = True
+                except OSError:
+                    pass
             self.client = client
             return b""
+        self.arrived = None
         try:
-            data = self.client.recv(65536)
+            if self._stamped:
+                data, ancillary, _, _ = self.client.recvmsg(65536, socket.CMSG_SPACE(_TIMESPEC.size))
+                self.arrived = _arrival(ancillary)
+            else:
+                data = self.client.recv(65536)
         except BlockingIOError:
             return b""
         except OSError:
@@ -132,3 +158,13 @@ class TcpEndpoint:
             self.client.close()
             self.client = None
         self._server.close()
+
+
+def _arrival(ancillary) -> float | None:
+    """The kernel's receive time in ``ancillary`` (SCM_TIMESTAMPNS, wall clock) on ``time.perf_counter``."""
+    for level, kind, data in ancillary:
+        if level == socket.SOL_SOCKET and kind == _SO_TIMESTAMPNS and len(data) >= _TIMESPEC.size:
+            seconds, nanoseconds = _TIMESPEC.unpack_from(data)
+            now_ns, perf = time.time_ns(), time.perf_counter()
+            return perf - (now_ns - (seconds * 1_000_000_000 + nanoseconds)) * 1e-9
+    return None
