@@ -198,6 +198,9 @@ class DynamixelBackend:
         self._health_next = 0
         self._current_joints: tuple[int, ...] = ()
         self._effort_joints: tuple[int, ...] = ()
+        self._steady: tuple[list[int], np.ndarray | None] | None = None
+        """(IDs in read order, where they go in the joint order, None: the same) while every servo answered
+        cleanly the last tick (none failing, rebooting or in error): :meth:`read_state` then takes its fast way."""
 
     # -- Backend -----------------------------------------------------------------------------------------
 
@@ -309,15 +312,24 @@ class DynamixelBackend:
         now = time.perf_counter()
         self._tick_start = now
         deadline = now + max(0.0, (0.9 / self._rate) - self._write_s)
-        order = self._read_order(now)
-        fast: bool | None = None
-        once: list[int] = []
-        if self._fails.any():                 # after a failure: each servo its own reply, no retry for the same
-            fast = False if self._plain_fits else None
-            once = [s.sid for s, f in zip(self._servos, self._fails) if f]
-        stamp = self._clock.now()               # the servos sample what they report when the request arrives
+        steady = self._steady
         try:
-            values, errors = reader.read(order, deadline, fast, once) if order else ({}, {})
+            if steady is not None:              # the usual tick: every servo answered cleanly the last time
+                order, where = steady
+                stamp = self._clock.now()       # the servos sample what they report when the request arrives
+                if reader.read_every(order, deadline, self._ticks if where is None else self._scratch,
+                                     self._all_signed is True):
+                    return self._steady_state(stamp, where)
+                values, errors = reader.last
+            else:
+                order = self._read_order(now)
+                fast: bool | None = None
+                once: list[int] = []
+                if self._fails.any():         # after a failure: each servo its own reply, no retry for the same
+                    fast = False if self._plain_fits else None
+                    once = [s.sid for s, f in zip(self._servos, self._fails) if f]
+                stamp = self._clock.now()
+                values, errors = reader.read(order, deadline, fast, once) if order else ({}, {})
         except (OSError, serial.SerialException) as e:
             raise BackendError(f"port {self._bus.port!r}: {e}") from None
         self._reorder(order, values)
@@ -346,16 +358,50 @@ class DynamixelBackend:
                                                        f"{_sdk_words(reader.failure)}"))
             if error or s.error_bits:
                 faults.extend(self._hardware_faults(i, s, error, value is not None, now))
-        ticks = raw - np.where(self._signed & (raw >= self._sign_bit), 2.0 * self._sign_bit, 0.0)
-        angles = self._direction * (ticks - self._centre) * self._resolution - self._offset
+        angles = self._angles()
         if stale is None:
             self._position[:] = angles
         else:
             self._position[~stale] = angles[~stale]
+        self._steady = None
+        if stale is None and not faults and not any(errors.values()) and \
+                all(s.reboot_at is None and not s.error_bits for s in self._servos):
+            self._steady = (order, None if self._order == self._identity else np.array(self._order))
+        return self._state(stamp, stale, tuple(faults))
+
+    def _state(self, stamp: float, stale: np.ndarray | None = None, faults: tuple[Fault, ...] = ()) -> RobotState:
+        """The :class:`RobotState` of the reading requested at ``stamp``: ``_position`` and the slow-read items."""
         return RobotState(stamp, self._position.copy(),
                           current=self._current.copy() if self._current_joints else None,
                           effort=self._effort.copy() if self._effort_joints else None,
-                          stale=stale, faults=tuple(faults))
+                          stale=stale, faults=faults)
+
+    def _steady_state(self, stamp: float, where: np.ndarray | None) -> RobotState:
+        """:meth:`read_state`'s result when every servo answered with status error 0 (their Present Position
+        in ``_ticks``, or in ``_scratch`` in the order ``where`` gives, decoded as ``_all_signed`` says): what
+        the general way gives then, without its loop."""
+        ticks = self._ticks
+        if where is not None:
+            ticks[where] = self._scratch
+        if self._all_signed is None:                # a mix of signed and unsigned registers
+            ticks -= np.where(self._signed & (ticks >= self._sign_bit), 2.0 * self._sign_bit, 0.0)
+        self._last_good.fill(time.perf_counter())
+        self._to_angles(ticks, self._position)
+        return self._state(stamp)
+
+    def _angles(self) -> np.ndarray:
+        """The joints' angles (rad, shape (n,)) of the unsigned Present Position values in ``_raw``."""
+        raw = self._raw
+        ticks = raw - np.where(self._signed & (raw >= self._sign_bit), 2.0 * self._sign_bit, 0.0)
+        return self._to_angles(ticks, np.empty_like(ticks))
+
+    def _to_angles(self, ticks: np.ndarray, out: np.ndarray) -> np.ndarray:
+        """``direction × (ticks − centre) × resolution − offset`` into ``out`` (rad, shape (n,)); ``ticks`` is
+        overwritten."""
+        np.subtract(ticks, self._centre, out=ticks)
+        np.multiply(self._direction, ticks, out=ticks)
+        np.multiply(ticks, self._resolution, out=ticks)
+        return np.subtract(ticks, self._offset, out=out)
 
     def write_goals(self, positions: np.ndarray) -> None:
         """Send every goal in one Sync Write (SI, shape (n,)); then one health READ if the tick has time."""
@@ -363,19 +409,26 @@ class DynamixelBackend:
         goals = np.asarray(positions, dtype=float)
         if goals.shape != self._position.shape or not math.isfinite(goals.sum()):
             raise ValueError(f"goals must be {len(self._servos)} finite values, got {positions!r}")
-        ticks = np.rint(self._centre + self._direction * (goals + self._offset) / self._resolution)
-        ticks = np.clip(ticks, self._tick_low, self._tick_high).astype(np.int64)
-        for i, s in enumerate(self._servos):
+        t = self._goal_buf          # rint(centre + direction × (goals + offset) / resolution), clipped to the limits
+        np.add(goals, self._offset, out=t)
+        np.multiply(self._direction, t, out=t)
+        np.divide(t, self._resolution, out=t)
+        np.add(self._centre, t, out=t)
+        np.rint(t, out=t)
+        np.maximum(t, self._tick_low, out=t)
+        np.minimum(t, self._tick_high, out=t)
+        ticks = t.astype(np.int64)
+        for i, (s, tick) in enumerate(zip(self._servos, ticks.tolist())):
             if s.held:
                 ticks[i] = s.goal
             else:
-                s.goal = int(ticks[i])
+                s.goal = tick
         assert self._writer is not None
         try:
             rearm = self._watchdog_gap()
             if rearm is not None:               # away long enough for a watchdog to expire: clear it first,
                 rearm.send(np.zeros(len(rearm.ids), dtype=np.int64))     # or the goals would be refused
-            self._writer.send(ticks)
+            self._writer.send_in_range(ticks)   # within the EEPROM limits, which are within the register's range
             if rearm is not None:
                 rearm.send(np.array([s.watchdog for s in self._servos if s.watchdog], dtype=np.int64))
             self._last_write = time.perf_counter()
@@ -600,7 +653,13 @@ class DynamixelBackend:
         self._signed = np.array([r.signed for r in regs])
         self._sign_bit = np.array([float(1 << (8 * r.size - 1)) for r in regs])
         self._raw = np.zeros(len(ss))                  # this tick's unsigned Present Position values
+        self._ticks = np.zeros(len(ss))                # this tick's Present Position values on the fast way
+        self._scratch = np.zeros(len(ss))              # the same in the read order, when that is not the joints'
+        self._all_signed = True if self._signed.all() else False if not self._signed.any() else None
+        self._goal_buf = np.zeros(len(ss))
         self._order = list(range(len(ss)))            # the read order, kept across ticks
+        self._identity = list(range(len(ss)))
+        self._steady = None
         self._index = {s.sid: i for i, s in enumerate(ss)}
         self._tick_high = np.array([s.tick_high for s in ss], dtype=float)
         assert self.budget is not None and self._port is not None
@@ -759,8 +818,11 @@ class DynamixelBackend:
     def _watchdog_gap(self) -> SyncWriter | None:
         """A Sync Write of the armed servos' Bus Watchdog when the last goals went out more than half its time
         ago (a host that stalled: the watchdog may have expired), else None."""
+        since = time.perf_counter() - self._last_write
+        if since < 0.5 * WATCHDOG_UNIT_S:           # below half the shortest watchdog there is: no gap
+            return None
         armed = [s for s in self._servos if s.watchdog]
-        if not armed or time.perf_counter() - self._last_write < 0.5 * WATCHDOG_UNIT_S * min(
+        if not armed or since < 0.5 * WATCHDOG_UNIT_S * min(
                 s.watchdog for s in armed):
             return None
         assert self._port is not None

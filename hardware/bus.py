@@ -42,6 +42,7 @@ STATUS = 0x55
 _P2_STATUS_OVERHEAD = 11           # FF FF FD 00 ID LEN_L LEN_H 55 ERR ... CRC_L CRC_H
 _P2_FAST_HEADER = 8                # FF FF FD 00 FE LEN_L LEN_H 55
 _P1_STATUS_OVERHEAD = 6            # FF FF ID LEN ERR ... CHK
+_NOT_SENT = -1                     # a request that did not go out (not an SDK result)
 
 
 def result_text(ph, result: int) -> str:
@@ -81,7 +82,11 @@ class SyncWriter:
         v = np.asarray(values, dtype=np.int64)
         if v.shape != (len(self.ids),) or v.min() < self._low or v.max() > self._high:
             raise ValueError(f"Sync Write: {len(self.ids)} values of {self.size} bytes expected, got {values!r}")
-        self._block["value"] = v
+        self.send_in_range(v)
+
+    def send_in_range(self, values: np.ndarray) -> None:
+        """:meth:`send` for ``values`` the caller keeps within the register's range (integers, one per ID)."""
+        self._block["value"] = values
         param = self._block.tobytes()
         self._port.is_using = False
         result = self._ph.syncWriteTxOnly(self._port, self.address, self.size, param, len(param))
@@ -100,6 +105,7 @@ class PositionReader:
 
     Attributes:
         failure: the SDK's words for the last reading that failed (for messages).
+        last: what :meth:`read_every` read when it returned False (as :meth:`read` returns it).
     """
 
     def __init__(self, port: UrlPortHandler, ph, address: int, size: int, *, fast: bool = False,
@@ -110,6 +116,10 @@ class PositionReader:
         self.fast = bool(fast) and self.protocol == 2
         self.return_delay_s = return_delay_s
         self.failure = ""
+        self.last: tuple[dict[int, int], dict[int, int]] = ({}, {})
+        self._part_dtype = [np.dtype([("error", "u1"), ("id", "u1"), ("value", f"<{kind}{size}"), ("crc", "<u2")])
+                            for kind in "ui"]  # a Fast Sync Read's part per servo: unsigned, signed value
+        self._sign_bit = 1 << (8 * size - 1)
 
     def answer_s(self, n: int, fast: bool = False) -> float:
         """Seconds one attempt on ``n`` servos takes when they answer: request, replies, return delays, the
@@ -136,9 +146,49 @@ class PositionReader:
         """
         values: dict[int, int] = {}
         errors: dict[int, int] = {}
-        pending = list(ids)
         fast = self.fast if fast is None else fast and self.fast
-        for attempt in range(MAX_ATTEMPTS):
+        self._attempts(list(ids), deadline, fast, once, values, errors, 0)
+        return values, errors
+
+    def read_every(self, ids: Sequence[int], deadline: float, out: np.ndarray, signed: bool = False) -> bool:
+        """The usual tick of Protocol 2.0: every servo of ``ids`` answers the first attempt with status error 0.
+        Then their values (unsigned, or two's complement when ``signed``) are in ``out`` (shape (len(ids),), in
+        the order of ``ids``) and the result is True. Otherwise False, and :attr:`last` holds what
+        ``read(ids, deadline)`` would have returned (retries made). Protocol 1.0 always takes :meth:`read`'s way."""
+        if self.protocol == 1:
+            self.last = self.read(ids, deadline)
+            return False
+        ids = ids if isinstance(ids, list) else list(ids)
+        n = len(ids)
+        if self.fast:
+            packet, result = self._request_p2(ids, True)
+            if result == COMM_SUCCESS and len(packet) == _P2_FAST_HEADER + (4 + self.size) * n and \
+                    packet[4] == 0xFE:
+                part = 4 + self.size                    # ERR ID data CRC per servo, after the 8-byte header
+                if not any(packet[_P2_FAST_HEADER::part]) and packet[_P2_FAST_HEADER + 1::part] == ids:
+                    out[:] = np.frombuffer(bytes(packet), self._part_dtype[signed], n, _P2_FAST_HEADER)["value"]
+                    return True
+            got = self._parse_fast(packet, result, set(ids)) if result != _NOT_SENT else {}
+            if len(got) < n and not self.failure:
+                self.failure = result_text(self._ph, COMM_RX_TIMEOUT)
+        else:
+            got = self._read_p2(ids, False)
+            if len(got) == n and not any(got[sid][1] for sid in ids):
+                out[:] = [got[sid][0] for sid in ids]
+                if signed:
+                    out[out >= self._sign_bit] -= 2 * self._sign_bit
+                return True
+        values = {sid: v for sid, (v, _) in got.items()}
+        errors = {sid: e for sid, (_, e) in got.items()}
+        missing = [sid for sid in ids if sid not in got]
+        self._attempts(missing[1:] + missing[:1], deadline, False, (), values, errors, 1)
+        self.last = values, errors
+        return False
+
+    def _attempts(self, pending: list[int], deadline: float, fast: bool, once: Collection[int],
+                  values: dict[int, int], errors: dict[int, int], first: int) -> None:
+        """Attempts ``first`` … :data:`MAX_ATTEMPTS` - 1 of :meth:`read` on the ``pending`` servos."""
+        for attempt in range(first, MAX_ATTEMPTS):
             if not pending:
                 break
             until = None
@@ -153,7 +203,6 @@ class PositionReader:
                 errors[sid] = error
             missing = [sid for sid in pending if sid not in got]
             pending = [sid for sid in missing[1:] + missing[:1] if sid not in once]
-        return values, errors
 
     # -- Protocol 2.0 ------------------------------------------------------------------------------------
 
@@ -164,23 +213,33 @@ class PositionReader:
     def _reply_delay(self, n: int, fast: bool | None = None) -> float:
         return self.return_delay_s * (1 if (self.fast if fast is None else fast) else n)
 
+    def _request_p2(self, ids: list[int], fast: bool, until: float | None = None) -> tuple[list[int], int]:
+        """Send the (Fast) Sync Read of ``ids``, its reply timeout ending at ``until`` (perf_counter s) at the
+        latest; with Fast Sync Read also receive its one status packet. Returns (the packet, the SDK's result);
+        (``[]``, ``_NOT_SENT``) when the request could not be sent."""
+        port, ph, n = self._port, self._ph, len(ids)
+        port.is_using = False
+        result = ph.syncReadTx(port, self.address, self.size, ids, n, fast)
+        if result != COMM_SUCCESS:
+            self.failure = result_text(ph, result)
+            return [], _NOT_SENT
+        port.expect(self._reply_bytes(n, fast), self._reply_delay(n, fast))
+        if until is not None:
+            port.packet_timeout = max(0.0, min(port.packet_timeout, 1000.0 * until - port.packet_start_time))
+        if fast:
+            return ph.rxPacket(port, True)
+        return [], COMM_SUCCESS
+
     def _read_p2(self, ids: list[int], fast: bool | None = None, until: float | None = None
                  ) -> dict[int, tuple[int, int]]:
         """One (Fast) Sync Read of ``ids``; its reply timeout ends at ``until`` (perf_counter s) at the latest."""
         port, ph, n = self._port, self._ph, len(ids)
         fast = self.fast if fast is None else fast
-        port.is_using = False
-        result = ph.syncReadTx(port, self.address, self.size, ids, n, fast)
-        if result != COMM_SUCCESS:
-            self.failure = result_text(ph, result)
+        packet, result = self._request_p2(ids, fast, until)
+        if result == _NOT_SENT:
             return {}
-        port.expect(self._reply_bytes(n, fast), self._reply_delay(n, fast))
         end = port.packet_start_time + port.packet_timeout           # ms, the SDK's clock
-        if until is not None:
-            end = min(end, 1000.0 * until)
-            port.packet_timeout = max(0.0, end - port.packet_start_time)
         if fast:
-            packet, result = ph.rxPacket(port, True)
             got = self._parse_fast(packet, result, set(ids))
         else:
             got = {}
