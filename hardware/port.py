@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import math
 import os
+import select
 import socket
 import sys
 import time
@@ -21,6 +22,12 @@ from typing import Callable
 
 import serial
 from dynamixel_sdk import PortHandler
+from serial.urlhandler.protocol_socket import Serial as SocketSerial
+
+try:
+    from serial.serialposix import Serial as PosixSerial
+except ImportError:                         # not a POSIX system: every port is read as dynamixel-sdk reads it
+    PosixSerial = type(None)
 
 from servotween.controller.errors import BackendError
 
@@ -30,6 +37,11 @@ before it counts as missing, on a serial device. (A host that is late itself fin
 PROGRAM_SLACK_S = 0.01
 """The same on a pseudo-terminal or a network URL: a program answers there (an emulator, a serial server),
 and a busy machine may not run it for a few milliseconds. Only missing replies cost this wait."""
+READ_SPIN_S = 2e-4
+"""Waiting for a reply, the port polls (returns at once to the SDK's loop) from this long (s) before the reply
+can first be complete; before that it sleeps in ``select`` until bytes come (a wake-up takes tens of µs)."""
+_SHORTEST_STATUS = 6
+"""Bytes of the shortest status packet (Protocol 1.0, no parameters; Protocol 2.0's is 11)."""
 PATIENT_SLACK_S = 0.1
 """The slack of transactions that are not timed (start-up, torque, scan): a slow reply is waited for rather
 than retried."""
@@ -180,6 +192,9 @@ class UrlPortHandler(PortHandler):
         self.return_delay_s = DEFAULT_RETURN_DELAY_S
         self._network_purge = False
         self._grace_used = False
+        self._fd: int | None = None
+        self._wire_free = 0.0               # when the bytes written so far are all on the wire (perf_counter s)
+        self._reply_at = 0.0                # the earliest the awaited reply can be in
 
     # -- the SDK's hooks -------------------------------------------------------------------------------
 
@@ -202,14 +217,18 @@ class UrlPortHandler(PortHandler):
             sock.setsockopt(socket.IPPROTO_TCP, socket.TCP_NODELAY, 1)
         self.is_open = True
         self.ser.reset_input_buffer()
+        # A file descriptor that select() can wait on for the bytes pyserial reads: a device or pseudo-terminal
+        # (serialposix) and socket://; not rfc2217://, whose bytes a reader thread takes off its socket.
+        self._fd = self.ser.fileno() if isinstance(self.ser, (PosixSerial, SocketSerial)) else None
         self.byte_s = 10.0 / self.baudrate
         self.tx_time_per_byte = 1000.0 * self.byte_s           # ms, as the SDK keeps it
         return True
 
     def setPacketTimeout(self, packet_length: int) -> None:  # noqa: N802
         """Wait for a reply of ``packet_length`` bytes: its wire time, the return delay, twice the latency and
-        the slack."""
-        self.expect(packet_length, self.return_delay_s)
+        the slack. (The SDK passes an upper bound for some replies: the reply may be in once a status packet's
+        shortest form has crossed the wire.)"""
+        self.expect(packet_length, self.return_delay_s, earliest_bytes=_SHORTEST_STATUS)
 
     def getCurrentTime(self) -> float:  # noqa: N802
         return time.perf_counter() * 1000.0
@@ -242,17 +261,43 @@ class UrlPortHandler(PortHandler):
         else:
             self.ser.reset_input_buffer()
 
+    def readPort(self, length: int) -> bytes:  # noqa: N802
+        """Up to ``length`` bytes of what has arrived. The SDK calls this in a loop until the reply is in or
+        its timeout runs out; a reply cannot be complete before its bytes (and ours before them) have crossed
+        the wire, so until :data:`READ_SPIN_S` before that moment this waits in ``select`` for bytes instead of
+        returning at once, leaving the core to other work (the servos' emulator, say); from then on it returns
+        at once, so the reply is taken as soon as it is in."""
+        data = self.ser.read(length)
+        if data or self._fd is None:
+            return data
+        now = time.perf_counter()
+        wait = min(self._reply_at - READ_SPIN_S, self.packet_start_time / 1000.0 + self.packet_timeout / 1000.0) - now
+        if wait > 0:
+            select.select((self._fd,), (), (), wait)
+            return self.ser.read(length)
+        return data
+
+    def writePort(self, packet) -> int:  # noqa: N802
+        """Send ``packet``; its bytes are on the wire after those sent before it (for :meth:`readPort`)."""
+        now = time.perf_counter()
+        self._wire_free = max(now, self._wire_free) + len(packet) * self.byte_s
+        return self.ser.write(packet)
+
     # -- ours --------------------------------------------------------------------------------------------
 
     def reply_time(self, nbytes: int, extra_s: float = 0.0) -> float:
         """Seconds to wait for ``nbytes`` of replies (plus ``extra_s``: return delays) before giving up."""
         return nbytes * self.byte_s + extra_s + 2.0 * self.latency_s + self.slack_s
 
-    def expect(self, nbytes: int, extra_s: float = 0.0) -> None:
-        """Start the reply timeout for ``nbytes`` (see :meth:`reply_time`) from now."""
+    def expect(self, nbytes: int, extra_s: float = 0.0, earliest_bytes: int | None = None) -> None:
+        """Start the reply timeout for ``nbytes`` (see :meth:`reply_time`) from now; the reply can be in once
+        ``earliest_bytes`` (default ``nbytes``) have crossed the wire after ours."""
         self._grace_used = False
-        self.packet_start_time = self.getCurrentTime()
+        now = time.perf_counter()
+        self.packet_start_time = now * 1000.0
         self.packet_timeout = 1000.0 * self.reply_time(nbytes, extra_s)
+        at_least = nbytes if earliest_bytes is None else min(nbytes, earliest_bytes)
+        self._reply_at = max(now, self._wire_free) + at_least * self.byte_s + extra_s + self.latency_s
 
     def close(self) -> None:
         """Close the port if open; safe to call twice."""
@@ -261,6 +306,7 @@ class UrlPortHandler(PortHandler):
                 self.ser.close()
             finally:
                 self.is_open = False
+                self._fd = None
         self.is_using = False
 
 
