@@ -5,20 +5,28 @@ per byte, Return Delay 0):
 
 (a) the control loop (engine + backend, ``controller.engine.runner.run``) at 80 % of the wire limit with
     6 X-series servos at 1 Mbps, Fast Sync Read and Sync Read, for ``--seconds`` (30): lateness p50/p99/max,
-    late ticks, stale readings. Target: p99 lateness <= 1 ms. Where the emulator cannot answer that fast (a
-    bare dynamixel-sdk loop, measured first, stays below the wire limit), at 80 % of what it sustains.
+    late ticks, stale readings. Target: p99 lateness <= 1 ms. Beside it, what a bare dynamixel-sdk loop
+    sustains unpaced against the same emulator (the ceiling of this host, transport and emulator).
 (b) host time per cycle of the whole tick (read_state, Player.step, SafetyFilter.apply, write_goals, the
     statistics) against a bare dynamixel-sdk loop doing the same Sync Write + Fast Sync Read (GroupSyncWrite,
-    GroupSyncRead, getData) on the same port, unpaced, in alternating batches. Target: <= 1.3x.
+    GroupSyncRead, getData) on the same port, unpaced, in alternating batches; the backend is set up for the
+    rate of (a) (its low-rate health reads go where that rate's period leaves time). Target: <= 1.3x.
 (c) the highest rate for 6, 12 and 20 servos at 1 and 4 Mbps: cycles per second of the unpaced tick and of
     the bare dynamixel-sdk loop (best of 5 alternating batches of 200), against the wire limit, then a paced run
     at 80 % of ours (``--short`` s, 10).
 
 The emulator runs in its own process (``servotween.sim.emulator.spawn``) so its cost is not counted as ours;
-The servos drive a generated MJCF of independent XM430-like joints (the bundled arm's physics makes the
-emulator slower to answer). A ``no_reply`` fault is counted rather than stopping the run.
+the servos drive a generated MJCF of independent XM430-like joints. A ``no_reply`` fault is counted rather
+than stopping the run. Each case also prints how late the emulator's replies went out (written minus due,
+p50 / p99, from the emulator process itself): when that stays far below the period, the emulator is not
+what limits the rate.
 
-Usage: python bench/bench_dynamixel.py [--seconds 30] [--short 10] [--only a|b|c]
+The host talks to the emulator over TCP (``socket://``) by default: the emulator then takes each packet's
+arrival from the kernel's receive time. ``--pty`` uses its pseudo-terminal instead, whose bytes each way
+wait for a kernel worker thread (tens of µs, milliseconds on a busy machine). ``--priority`` runs this
+process and the emulator's at nice -10, ``--realtime`` under SCHED_FIFO (as a real-time control loop runs).
+
+Usage: python bench/bench_dynamixel.py [--seconds 30] [--short 10] [--only a|b|c] [--pty] [--priority|--realtime]
 """
 
 from __future__ import annotations
@@ -52,23 +60,41 @@ from _common import machine, print_rows
 ARM = ["base", "shoulder", "elbow", "wrist_pitch", "wrist_roll", "gripper"]
 MODEL = "XM430-W350"
 SLACK = None
-"""The backend's reply slack: None, a pseudo-terminal's (10 ms). With a serial line's 1.5 ms the emulator's
-slower replies time out, and the next request queues behind the late reply on its modelled bus."""
+"""The backend's reply slack: None, a program's at the other end (10 ms, a URL or a pseudo-terminal): a reply
+the machine's load delays past a serial line's 1.5 ms would time out, and the next request would queue behind
+the late reply on the emulator's modelled bus."""
 
 
-PRIORITY = False
-"""--priority: run this process and the emulator's at nice -10 (a control loop's usual standing)."""
+TCP = True
+"""Talk to the emulator over TCP (socket://); False (--pty): over its pseudo-terminal."""
+PRIORITY: str | None = None
+"""How this process and the emulator's run: None (as started), ``nice`` (--priority: nice -10) or ``fifo``
+(--realtime: SCHED_FIFO priority 10, a real-time control loop's usual standing on Linux)."""
 
 
-def raise_priority(pid: int = 0) -> bool:
-    """nice -10 for process ``pid`` (0: this one), where permitted."""
+def raise_priority(pid: int = 0, how: str | None = None) -> bool:
+    """Give process ``pid`` (0: this one) the standing ``how`` (default :data:`PRIORITY`), where permitted."""
     import os
 
+    how = how or PRIORITY
     try:
-        os.setpriority(os.PRIO_PROCESS, pid, -10)
-        return True
-    except (PermissionError, OSError):
+        if how == "fifo":
+            os.sched_setscheduler(pid, os.SCHED_FIFO, os.sched_param(10))
+        elif how == "nice":
+            os.setpriority(os.PRIO_PROCESS, pid, -10)
+        return how is not None
+    except (PermissionError, OSError, AttributeError):
         return False
+
+
+def standing(pid: int) -> str:
+    """How process ``pid`` is scheduled, for the report: ``SCHED_FIFO 10``, ``nice -10``, …"""
+    import os
+
+    policy = os.sched_getscheduler(pid)
+    if policy == os.SCHED_FIFO:
+        return f"SCHED_FIFO {os.sched_getparam(pid).sched_priority}"
+    return f"nice {os.getpriority(os.PRIO_PROCESS, pid)}"
 
 
 def warm_up(port: str, baud: int, timeout: float = 10.0) -> None:
@@ -138,12 +164,14 @@ class Loop:
     def __init__(self, n: int, baud: int, rate: float, fast: bool, directory: Path, no_reply_s: float = 0.1):
         joints, model = bus(n, directory)
         self.emulator = spawn([ServoSpec(i + 1, MODEL, j) for i, j in enumerate(joints)], "--wire-time",
-                              "--baud", str(baud), model=model)
+                              "--baud", str(baud), *(("--tcp", "0") if TCP else ()), model=model)
         if PRIORITY:
             raise_priority(self.emulator.proc.pid)
-        warm_up(self.emulator.port, baud)
+        self.standing = standing(self.emulator.proc.pid)
+        self.port = self.emulator.url if TCP else self.emulator.port
+        warm_up(self.port, baud)
         self.backend = DynamixelBackend([ServoJoint(j, i + 1, MODEL) for i, j in enumerate(joints)],
-                                        BusSettings(self.emulator.port, baud, fast_sync_read=fast,
+                                        BusSettings(self.port, baud, fast_sync_read=fast,
                                                     no_reply_s=no_reply_s), rate,
                                         slack_s=SLACK)
         self.baud = baud
@@ -201,8 +229,14 @@ class Bare:
     one Fast Sync Read or Sync Read (GroupSyncRead), getData for each servo."""
 
     def __init__(self, loop: Loop, fast: bool):
-        port = self.port = UrlPortHandler(loop.emulator.port)      # its own handle on the emulator's pty
-        port.setBaudRate(loop.baud)
+        if TCP:                                                     # one client at a time: the backend's
+            port = loop.backend._port
+            self.own = False
+        else:                                                       # its own handle on the emulator's pty
+            port = UrlPortHandler(loop.port)
+            port.setBaudRate(loop.baud)
+            self.own = True
+        self.port = port
         ph = PacketHandler(2.0)
         self.ids = [j.servo_id for j in loop.backend.joints]
         self.fast = fast
@@ -230,7 +264,8 @@ class Bare:
 
 
     def close(self) -> None:
-        self.port.close()
+        if self.own:
+            self.port.close()
 
 
 def unpaced_rate(cycle, seconds: float) -> float:
@@ -242,6 +277,14 @@ def unpaced_rate(cycle, seconds: float) -> float:
         cycle()
         count += 1
     return count / (time.perf_counter() - t0)
+
+
+def emulator_row(timing: dict[str, float], what: str = "") -> tuple[str, str, str]:
+    """The emulator's reply lateness (and how far its physics trailed) of one stretch of a run."""
+    ms = {k: v * 1e3 for k, v in timing.items() if k != "replies" and k != "catch_ups"}
+    return (f"    emulator{what}: replies late p50 / p99 (physics trailing p50 / p99)",
+            f"{ms['late_p50']:.3f} / {ms['late_p99']:.3f} ms ({ms['lag_p50']:.2f} / {ms['lag_p99']:.2f} ms)",
+            f"{timing['replies']:.0f} replies")
 
 
 def lateness_rows(stats: RunStats) -> list[tuple[str, str, str]]:
@@ -263,21 +306,28 @@ def case_a(seconds: float, directory: Path) -> list[tuple[str, str, str]]:
         loop = Loop(6, 1_000_000, 0.8 / wire, fast, directory)
         try:
             bare = Bare(loop, fast)
+            loop.emulator.timing()
             ceiling = unpaced_rate(bare.cycle, 3.0)
+            bare_timing = loop.emulator.timing()
             bare.close()
         finally:
             loop.close()
-        rate = 0.8 * min(1.0 / wire, ceiling)
+        rate = 0.8 / wire
         loop = Loop(6, 1_000_000, rate, fast, directory)
         try:
+            loop.emulator.timing()
             stats = paced(loop, rate, seconds)
+            timing = loop.emulator.timing()
+            emulator_at = loop.standing
         finally:
             loop.close()
         name = "Fast Sync Read" if fast else "Sync Read"
         rows += [(f"(a) 6 servos, 1 Mbps, {name}: wire {wire * 1e3:.2f} ms = {1 / wire:.0f} Hz; bare SDK against "
-                  f"the emulator {ceiling:.0f} Hz", f"played at {rate:.0f} Hz for {stats.duration:.0f} s",
+                  f"the emulator, unpaced: {ceiling:.0f} Hz ({100 * ceiling * wire:.0f} %)",
+                  f"played at {rate:.0f} Hz for {stats.duration:.0f} s",
                   f"{100 * rate * wire:.0f} % of the wire limit")]
         rows += lateness_rows(stats)
+        rows += [emulator_row(timing, f" (at {emulator_at})"), emulator_row(bare_timing, " (bare SDK, unpaced)")]
     return rows
 
 
@@ -289,6 +339,7 @@ def compare(loop: Loop, dt: float, batches: int, per_batch: int) -> tuple[list[f
     ours_b, bare_b = [], []
     try:
         loop.tick(dt)
+        loop.emulator.timing()
         for _ in range(batches):
             cmds = []
             t = time.perf_counter()
@@ -306,9 +357,11 @@ def compare(loop: Loop, dt: float, batches: int, per_batch: int) -> tuple[list[f
 
 
 def case_b(directory: Path, batches: int = 15, per_batch: int = 200) -> list[tuple[str, str, str]]:
-    loop = Loop(6, 1_000_000, 500.0, True, directory, no_reply_s=1e9)    # always ask every servo, as the SDK does
+    rate = 0.8 / BusBudget(6, 1_000_000, 2, True).cycle_s                  # the rate of (a)
+    loop = Loop(6, 1_000_000, rate, True, directory, no_reply_s=1e9)      # always ask every servo, as the SDK does
     try:
-        ours_b, bare_b = compare(loop, 1.0 / 500, batches, per_batch)
+        ours_b, bare_b = compare(loop, 1.0 / rate, batches, per_batch)
+        timing = loop.emulator.timing()
         wire = loop.budget.cycle_s
     finally:
         loop.close()
@@ -321,6 +374,7 @@ def case_b(directory: Path, batches: int = 15, per_batch: int = 200) -> list[tup
         ("    servotween tick (read_state, Player, SafetyFilter, write_goals, stats)", f"{ours * 1e3:.3f} ms", ""),
         ("    bare dynamixel-sdk Sync Write + Fast Sync Read", f"{ref * 1e3:.3f} ms", ""),
         ("    ratio (of the medians)", f"{ratio:.3f}× ({median:.3f}×)", "≤ 1.3×" + (" ✓" if ratio <= 1.3 else " ✗")),
+        emulator_row(timing, " (both loops)"),
     ]
 
 
@@ -333,19 +387,24 @@ def case_c(short: float, directory: Path) -> list[tuple[str, str, str]]:
             loop = Loop(n, baud, 1.0 / fast_wire, True, directory, no_reply_s=1e9)
             try:
                 ours_b, bare_b = compare(loop, fast_wire, 5, 200)
+                unpaced = loop.emulator.timing()
             finally:
                 loop.close()
             ours, bare = 1.0 / min(ours_b), 1.0 / min(bare_b)
             rate = 0.8 * ours
             loop = Loop(n, baud, rate, True, directory)
             try:
+                loop.emulator.timing()
                 stats = paced(loop, rate, short)
+                timing = loop.emulator.timing()
             finally:
                 loop.close()
             rows.append((f"    {n} servos, {baud / 1e6:g} Mbps: {1 / fast_wire:.0f} / {1 / sync_wire:.0f} Hz",
-                         f"{ours:.0f} / {bare:.0f} Hz ({100 * ours * fast_wire:.0f} % of the wire limit)",
+                         f"{ours:.0f} / {bare:.0f} Hz ({100 * ours * fast_wire:.0f} % of the wire limit); emulator "
+                         f"late p99 {unpaced['late_p99'] * 1e3:.3f} ms",
                          f"at {rate:.0f} Hz for {stats.duration:.0f} s: p99 {stats.lateness_percentile(99):.3f} ms, "
-                         f"{stats.late_fraction * 100:.2f} % late"))
+                         f"{stats.late_fraction * 100:.2f} % late; emulator late p99 "
+                         f"{timing['late_p99'] * 1e3:.3f} ms"))
     return rows
 
 
@@ -356,15 +415,22 @@ def main(argv=None) -> int:
     p.add_argument("--only", choices=("a", "b", "c"), help="run one measurement")
     p.add_argument("--priority", action="store_true",
                    help="run this process and the emulator's at nice -10 (needs the permission)")
+    p.add_argument("--realtime", action="store_true",
+                   help="run this process and the emulator's under SCHED_FIFO, priority 10 (needs the permission)")
+    p.add_argument("--pty", action="store_true",
+                   help="talk to the emulator over its pseudo-terminal instead of TCP (socket://)")
     args = p.parse_args(argv)
-    global PRIORITY
-    PRIORITY = args.priority and raise_priority()
+    global PRIORITY, TCP
+    PRIORITY = "fifo" if args.realtime else "nice" if args.priority else None
+    if PRIORITY is not None and not raise_priority():
+        print(f"cannot raise the priority ({PRIORITY}): running as started", file=sys.stderr)
+        PRIORITY = None
+    TCP = not args.pty
     print(machine())
     with open("/proc/loadavg") as f:
-        print(f"load average at start: {' '.join(f.read().split()[:3])}"
-              f"{'; this process and the emulator at nice -10' if PRIORITY else ''}")
+        print(f"load average at start: {' '.join(f.read().split()[:3])}; this process at {standing(0)}")
     print("Dynamixel backend on dynamixel-sdk against the emulator in its own process (--wire-time), "
-          "Return Delay 0")
+          f"Return Delay 0, over {'TCP' if TCP else 'its pseudo-terminal'}")
     rows: list[tuple[str, str, str]] = []
     with tempfile.TemporaryDirectory() as tmp:
         directory = Path(tmp)
