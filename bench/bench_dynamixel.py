@@ -65,6 +65,9 @@ the machine's load delays past a serial line's 1.5 ms would time out, and the ne
 the late reply on the emulator's modelled bus."""
 
 
+LATENCY_MS = 0.0
+"""The port's latency as a config's ``dynamixel.latency_ms`` gives it: 0, as for a pseudo-terminal (over TCP the
+backend would otherwise measure it by PINGs at start-up, and the machine's load would set the bus budget)."""
 TCP = True
 """Talk to the emulator over TCP (socket://); False (--pty): over its pseudo-terminal."""
 PRIORITY: str | None = None
@@ -171,8 +174,8 @@ class Loop:
         self.port = self.emulator.url if TCP else self.emulator.port
         warm_up(self.port, baud)
         self.backend = DynamixelBackend([ServoJoint(j, i + 1, MODEL) for i, j in enumerate(joints)],
-                                        BusSettings(self.port, baud, fast_sync_read=fast,
-                                                    no_reply_s=no_reply_s), rate,
+                                        BusSettings(self.port, baud, fast_sync_read=fast, no_reply_s=no_reply_s,
+                                                    latency_ms=LATENCY_MS), rate,
                                         slack_s=SLACK)
         self.baud = baud
         self.backend.open()
@@ -384,7 +387,7 @@ def case_c(short: float, directory: Path) -> list[tuple[str, str, str]]:
         for baud in (1_000_000, 4_000_000):
             fast_wire = BusBudget(n, baud, 2, True).cycle_s
             sync_wire = BusBudget(n, baud, 2, False).cycle_s
-            loop = Loop(n, baud, 1.0 / fast_wire, True, directory, no_reply_s=1e9)
+            loop = Loop(n, baud, 0.8 / fast_wire, True, directory, no_reply_s=1e9)
             try:
                 ours_b, bare_b = compare(loop, fast_wire, 5, 200)
                 unpaced = loop.emulator.timing()

@@ -787,7 +787,8 @@ class DynamixelBackend:
         item = s.health_items[(self._health_next // len(self._servos)) % len(s.health_items)]
         reg = s.reg(item)
         cost = (14 + 11 + reg.size) * port.byte_s + port.return_delay_s + port.latency_s + 2e-4
-        if (now + cost > self._tick_start + 0.95 / self._rate) and now - self._health_at < HEALTH_FORCE_S:
+        start = max(now, port.wire_free)            # the READ goes out behind the Sync Write still on the wire
+        if (start + cost > self._tick_start + 0.95 / self._rate) and now - self._health_at < HEALTH_FORCE_S:
             return
         self._health_at = now
         self._health_next += 1

@@ -285,6 +285,11 @@ class UrlPortHandler(PortHandler):
 
     # -- ours --------------------------------------------------------------------------------------------
 
+    @property
+    def wire_free(self) -> float:
+        """When (``time.perf_counter`` s) the bytes written so far will all have crossed the wire."""
+        return self._wire_free
+
     def reply_time(self, nbytes: int, extra_s: float = 0.0) -> float:
         """Seconds to wait for ``nbytes`` of replies (plus ``extra_s``: return delays) before giving up."""
         return nbytes * self.byte_s + extra_s + 2.0 * self.latency_s + self.slack_s

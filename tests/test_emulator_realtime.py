@@ -15,6 +15,8 @@ from servotween.hardware import tables  # noqa: E402
 from servotween.sim.emulator import Emulator, ServoSpec, spawn  # noqa: E402
 from servotween.sim.emulator import emulator as emulator_module  # noqa: E402
 
+from _dxl import warm_up  # noqa: E402
+
 ARM = ["base", "shoulder", "elbow", "wrist_pitch", "wrist_roll", "gripper"]
 X = tables.model("XM430-W350")
 GOAL, PRESENT = X.register("goal_position").address, X.register("present_position").address
@@ -166,6 +168,7 @@ def test_lockstep_time_moves_only_by_advance():
 
 def test_an_emulator_process_reports_its_timing_on_request():
     with spawn(servos(2), "--wire-time") as emu:
+        warm_up(emu.port)
         port, ph = open_sdk(emu.port)
         try:
             emu.timing()                                          # what start-up took
