@@ -54,7 +54,7 @@ def run(emulator: Emulator, out=sys.stdout) -> None:
         raise KeyboardInterrupt
 
     def _timing(signum, frame):
-        print(timing_line(emulator.timing()), file=out, flush=True)
+        emulator.request_timing(lambda timing: print(timing_line(timing), file=out, flush=True))
 
     # SIGINT too: a program started in the background of a script inherits SIGINT ignored, and Python then
     # leaves it ignored, so Ctrl-C / kill -INT would not stop the emulator. Both before "ready" is printed, so

@@ -25,7 +25,7 @@ import select
 import sys
 import threading
 import time
-from typing import Mapping, Sequence
+from typing import Callable, Mapping, Sequence
 
 from .bus import Bus
 from .faults import Faults
@@ -111,6 +111,7 @@ class Emulator:
         self._lag: list[float] = []            # per packet (real time): wall clock minus the servos' state (s)
         self._pieces: list[float] = []         # per piece of physics stepped while serving (s of host time)
         self._catch_ups = 0
+        self._timing_requests: list[Callable[[dict[str, float]], None]] = []
 
     # -- public ------------------------------------------------------------------------------------------
 
@@ -187,6 +188,11 @@ class Emulator:
         out["catch_ups"] = float(catch_ups)
         return out
 
+    def request_timing(self, callback: Callable[[dict[str, float]], None]) -> None:
+        """Have the serving loop call ``callback`` with :meth:`timing` between two packets (safe from a signal
+        handler: a report never splits a packet from its reply)."""
+        self._timing_requests.append(callback)
+
     def start(self) -> "Emulator":
         """Serve in a background thread; returns self."""
         if self._thread is None:
@@ -240,6 +246,8 @@ class Emulator:
             elif self.realtime:
                 self._piece()
             self._drop_stale(endpoints)
+            while self._timing_requests:
+                self._timing_requests.pop(0)(self.timing())
             with self._loop_cv:
                 self._loops += 1
                 self._loop_cv.notify_all()
