@@ -168,6 +168,14 @@ class Loop:
         joints, model = bus(n, directory)
         self.emulator = spawn([ServoSpec(i + 1, MODEL, j) for i, j in enumerate(joints)], "--wire-time",
                               "--baud", str(baud), *(("--tcp", "0") if TCP else ()), model=model)
+        try:
+            self._start(n, baud, rate, fast, directory, no_reply_s, joints)
+        except BaseException:
+            self.emulator.stop()                    # never left running behind a failed start
+            raise
+
+    def _start(self, n: int, baud: int, rate: float, fast: bool, directory: Path, no_reply_s: float,
+               joints: list[str]) -> None:
         if PRIORITY:
             raise_priority(self.emulator.proc.pid)
         self.standing = standing(self.emulator.proc.pid)
