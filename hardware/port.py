@@ -38,8 +38,8 @@ PROGRAM_SLACK_S = 0.01
 """The same on a pseudo-terminal or a network URL: a program answers there (an emulator, a serial server),
 and a busy machine may not run it for a few milliseconds. Only missing replies cost this wait."""
 READ_SPIN_S = 2e-4
-"""Waiting for a reply, the port polls (returns at once to the SDK's loop) from this long (s) before the reply
-can first be complete; before that it sleeps in ``select`` until bytes come (a wake-up takes tens of µs)."""
+"""Waiting for a reply, the port polls (returns at once to the SDK's loop) from this long (s) before a status
+packet could first be in; before that it sleeps in ``select`` until bytes come (a wake-up takes tens of µs)."""
 _SHORTEST_STATUS = 6
 """Bytes of the shortest status packet (Protocol 1.0, no parameters; Protocol 2.0's is 11)."""
 PATIENT_SLACK_S = 0.1
@@ -226,9 +226,8 @@ class UrlPortHandler(PortHandler):
 
     def setPacketTimeout(self, packet_length: int) -> None:  # noqa: N802
         """Wait for a reply of ``packet_length`` bytes: its wire time, the return delay, twice the latency and
-        the slack. (The SDK passes an upper bound for some replies: the reply may be in once a status packet's
-        shortest form has crossed the wire.)"""
-        self.expect(packet_length, self.return_delay_s, earliest_bytes=_SHORTEST_STATUS)
+        the slack."""
+        self.expect(packet_length, self.return_delay_s)
 
     def getCurrentTime(self) -> float:  # noqa: N802
         return time.perf_counter() * 1000.0
@@ -263,10 +262,10 @@ class UrlPortHandler(PortHandler):
 
     def readPort(self, length: int) -> bytes:  # noqa: N802
         """Up to ``length`` bytes of what has arrived. The SDK calls this in a loop until the reply is in or
-        its timeout runs out; a reply cannot be complete before its bytes (and ours before them) have crossed
-        the wire, so until :data:`READ_SPIN_S` before that moment this waits in ``select`` for bytes instead of
-        returning at once, leaving the core to other work (the servos' emulator, say); from then on it returns
-        at once, so the reply is taken as soon as it is in."""
+        its timeout runs out; no status packet can be in before our bytes and the shortest status packet have
+        crossed the wire, so until :data:`READ_SPIN_S` before that moment this waits in ``select`` for bytes
+        instead of returning at once, leaving the core to other work (the servos' emulator, say); from then on
+        it returns at once, as dynamixel-sdk's port does, so the reply is taken as soon as it is in."""
         data = self.ser.read(length)
         if data or self._fd is None:
             return data
@@ -294,15 +293,16 @@ class UrlPortHandler(PortHandler):
         """Seconds to wait for ``nbytes`` of replies (plus ``extra_s``: return delays) before giving up."""
         return nbytes * self.byte_s + extra_s + 2.0 * self.latency_s + self.slack_s
 
-    def expect(self, nbytes: int, extra_s: float = 0.0, earliest_bytes: int | None = None) -> None:
-        """Start the reply timeout for ``nbytes`` (see :meth:`reply_time`) from now; the reply can be in once
-        ``earliest_bytes`` (default ``nbytes``) have crossed the wire after ours."""
+    def expect(self, nbytes: int, extra_s: float = 0.0) -> None:
+        """Start the reply timeout for ``nbytes`` (see :meth:`reply_time`) from now. The reply's first status
+        packet may be in once the shortest one has crossed the wire after our bytes (the SDK passes an upper
+        bound for some replies: polling starts from the shortest whatever the caller expects)."""
         self._grace_used = False
         now = time.perf_counter()
         self.packet_start_time = now * 1000.0
         self.packet_timeout = 1000.0 * self.reply_time(nbytes, extra_s)
-        at_least = nbytes if earliest_bytes is None else min(nbytes, earliest_bytes)
-        self._reply_at = max(now, self._wire_free) + at_least * self.byte_s + extra_s + self.latency_s
+        self._reply_at = (max(now, self._wire_free) + min(nbytes, _SHORTEST_STATUS) * self.byte_s + extra_s
+                          + self.latency_s)
 
     def close(self) -> None:
         """Close the port if open; safe to call twice."""
