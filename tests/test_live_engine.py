@@ -269,3 +269,135 @@ def test_dynamixel_gains_are_written_to_the_position_pid_registers_with_torque_o
             assert emu.servo(3).torque_on
         finally:
             b.close()
+
+
+# ---------------------------------------------------------------------------------------------- offsets
+OFFSET_CONFIG = """\
+units: deg
+joints:
+  base:
+    offset: 0
+    limits: {min: -90, max: 90, velocity: 60, acceleration: 300}
+  elbow:
+    limits: {min: -90, max: 90, velocity: 60, acceleration: 300}
+"""
+
+
+def _offset_run(tmp_path, edits, *, mapped=True, steps=600, edit_at=100):
+    """A player on base 0 -> 30°, elbow 0 -> -45° over 3 s (rest to rest), its commands through the safety
+    filter at 100 Hz; at tick ``edit_at`` each config text of ``edits`` is given to the live tuning in turn.
+    Returns (commands (ticks, 2) in degrees, the player's targets, said lines, warned lines, tuning, events)."""
+    from servotween.controller.cli.backends import offsets_of
+    from servotween.controller.cli.robot import shifted_limits
+    from servotween.controller.document.config import parse_robot_config
+    from servotween.controller.document.source import load_document
+    from servotween.controller.engine.backend import JointSpec
+    from servotween.controller.engine.tuning import LiveTuning
+    from servotween.controller.terms import DEG
+
+    specs = [JointSpec("base", "hinge", -40 * DEG, 40 * DEG), JointSpec("elbow", "hinge", -3.0, 3.0)]
+    path = tmp_path / "r.yaml"
+    path.write_text(OFFSET_CONFIG)
+    root = load_document(path)
+    config = parse_robot_config(root, path)
+    y = np.array([[0.0, 0.0], [30.0, -45.0]])
+    curve = quintic_hermite([0.0, 3.0], y, np.zeros_like(y), np.zeros_like(y))
+    bound = Motion(["base", "elbow"], "deg", curve, [0, 1], key_times=[0.0, 3.0]).bind(
+        ["base", "elbow"], [DEG, DEG], np.zeros(2))
+    limits = shifted_limits(config, specs, np.zeros(2))
+    player = Player(bound, limits)
+    player.start(np.zeros(2))
+    events = []
+    safety = SafetyFilter(limits, np.zeros(2), min_dt=DT, on_event=events.append)
+    said, warned = [], []
+
+    class Backend:
+        joints = specs
+
+    tuning = LiveTuning(player=player, safety=safety, backend=Backend(), config=config, config_tree=root.value,
+                        animation_tree=None, limits_of=lambda c, shift: shifted_limits(c, specs, shift),
+                        gains_of=lambda c: [None, None], bind=lambda v: v, say=said.append, warn=warned.append,
+                        offsets_of=(lambda c: offsets_of(c, specs)) if mapped else (lambda c: None),
+                        units=(np.array([1 / DEG, 1 / DEG]), ("deg", "deg")))
+    cmds, targets = [], []
+    for k in range(steps):
+        if k == edit_at:
+            for text in edits:
+                path.write_text(text)
+                root = load_document(path)
+                tuning.config_version(root.value, parse_robot_config(root, path))
+        targets.append(player.step(DT).copy())
+        cmds.append(safety.apply(targets[-1], DT).copy())
+    return np.array(cmds) / DEG, np.array(targets) / DEG, said, warned, tuning, events
+
+
+def test_an_offset_edit_blends_the_joint_onto_the_moved_animation_within_its_limits(tmp_path):
+    """`joints.base.offset 0 -> 5` while base moves: the command goes from the animation to the animation 5°
+    further (the backend keeps its start offsets), through a quintic within the limits: no velocity step, no
+    excursion past the limits, nothing left for the safety filter to cut; the other joint is untouched."""
+    edited = OFFSET_CONFIG.replace("offset: 0", "offset: 5")
+    cmds, targets, said, warned, tuning, events = _offset_run(tmp_path, [edited])
+    plain, *_ = _offset_run(tmp_path, [])
+    assert said == ["joints.base.offset 0 -> 5"] and warned == []
+    assert np.allclose(tuning.shift, [np.radians(5), 0.0])
+    assert events == []                                        # the blend itself keeps every limit
+    v, acc = diffs(np.zeros(2), cmds * np.pi / 180)
+    assert np.abs(v).max() <= np.radians(60) * (1 + 1e-9)
+    assert np.abs(np.diff(v, axis=0)).max() <= np.radians(300) * DT * (1 + 1e-6)
+    assert np.array_equal(cmds[:100], plain[:100])            # nothing changed before the edit
+    assert np.allclose(cmds[-1], plain[-1] + [5.0, 0.0], atol=1e-6)      # then the animation moved by 5°
+    assert np.allclose(cmds[:, 1], plain[:, 1])               # elbow as it was
+    moved = cmds[:, 0] - plain[:, 0]
+    assert np.all(np.diff(moved[100:]) >= -1e-9) and moved[120] < 5.0   # a ramp, not a step
+
+
+def test_an_offset_that_would_take_the_animation_outside_the_servos_range_is_refused_at_its_line(tmp_path):
+    """base's servo covers ±40° as it started; offset 15 moves that to [-55°, 25°] in the animation's terms,
+    and the animation reaches 30°: refused with the file and the offset's line, and nothing changes."""
+    path = tmp_path / "r.yaml"
+    edited = OFFSET_CONFIG.replace("offset: 0", "offset: 15")
+    cmds, _, said, warned, tuning, _ = _offset_run(tmp_path, [edited])
+    plain, *_ = _offset_run(tmp_path, [])
+    assert said == []
+    assert warned == [f"servotween: {path}:4:13: joints.base.offset: 15 would put the animation outside the "
+                      "joint's limits: it reaches 30 deg, beyond max 25 deg with this offset (not applied: "
+                      "playing on with the last good version)"]
+    assert np.array_equal(cmds, plain) and not np.any(tuning.shift)
+    # A smaller one fits, and applies.
+    _, _, said, warned, tuning, _ = _offset_run(tmp_path, [OFFSET_CONFIG.replace("offset: 0", "offset: 8")])
+    assert said == ["joints.base.offset 0 -> 8"] and warned == []
+
+
+def test_an_offset_on_a_simulated_robot_is_said_and_changes_nothing(tmp_path):
+    edited = OFFSET_CONFIG.replace("offset: 0", "offset: 5")
+    cmds, _, said, warned, tuning, _ = _offset_run(tmp_path, [edited], mapped=False)
+    plain, *_ = _offset_run(tmp_path, [], mapped=False)
+    assert said == ["joints.base.offset 0 -> 5"]
+    assert len(warned) == 1 and "a simulated robot has none" in warned[0]
+    assert np.array_equal(cmds, plain) and not np.any(tuning.shift)
+
+
+def test_a_shifted_motion_moves_only_the_animated_joints_and_its_extent_is_exact():
+    from scipy.interpolate import PchipInterpolator
+
+    from servotween.interp.methods import build
+
+    t = np.array([0.0, 0.7, 1.5, 3.0])
+    y = np.array([[0.0, 10.0], [25.0, -5.0], [-12.0, 40.0], [3.0, 0.0]])
+    curve = build("pchip", t, y)
+    bound = Motion(["a", "b"], "rad", curve, [0, 1], key_times=list(t)).bind(["x", "a", "b"], [1, 1, 1],
+                                                                              np.array([7.0, 0, 0]))
+    moved = bound.shifted(np.array([1.0, 2.0, -3.0]))
+    assert moved.shifted(np.zeros(3)).sample(1.0)[0].tolist() == bound.sample(1.0)[0].tolist()   # not additive
+    for tt in (0.0, 0.3, 1.2, 3.0):
+        assert np.allclose(moved.position(tt), bound.position(tt) + [0.0, 2.0, -3.0])   # x is held
+        p, v, a = moved.sample(tt)
+        p0, v0, a0 = bound.sample(tt)
+        assert np.allclose(p, p0 + [0, 2, -3]) and np.array_equal(v, v0) and np.array_equal(a, a0)
+    s, _, _ = moved.states(np.array([0.5, 2.0]))
+    assert np.allclose(s, bound.states(np.array([0.5, 2.0]))[0] + [0, 2, -3])
+    lo, hi = bound.extent()
+    dense = PchipInterpolator(t, y)(np.linspace(0, 3, 300001))
+    assert np.allclose(lo, [7.0, *dense.min(axis=0)], atol=1e-6) and np.allclose(hi, [7.0, *dense.max(axis=0)],
+                                                                                  atol=1e-6)
+    assert np.allclose(moved.extent()[0], lo + [0, 2, -3])

@@ -160,39 +160,95 @@ def test_live_edits_are_applied_smoothly_rejected_with_their_line_or_reported_as
     assert np.abs(v[before]).max() > 8                       # it was moving faster than that before
 
 
-def test_live_gains_reach_the_emulated_servos_physics(tmp_path):
-    """`play` on Dynamixel servos (the emulator, in this process): an edited `joints.<j>.gains` is written to
-    the servo's Position P/I/D Gain while playing, and the emulator's physics takes it (stiffness kp₀·P/P₀)."""
+HOLD_ELBOW = """\
+name: wave
+keyframes:
+  - t: 0.0
+    pose: {base: 0, elbow: 10}
+  - t: 1.5
+    pose: {base: 40}
+  - t: 3.0
+    pose: {base: 0, elbow: 10}
+"""
+
+
+def test_live_offsets_and_gains_on_the_emulated_servos(tmp_path):
+    """`play` on Dynamixel servos (the emulator, in this process) while the test edits the robot config: gains
+    reach the emulator's physics (stiffness kp₀·P/P₀); `joints.elbow.offset 0 -> 5` moves the elbow's servo 5°
+    further through a blend (the commands keep the velocity and acceleration limits: no step), and an offset
+    that would take the animation outside the servo's range is refused at its line, playback going on."""
     import yaml
 
+    from servotween.controller.terms import DEG
     from servotween.sim.emulator import Emulator
 
-    from _dxl import arm_servos, dxl_config
+    from _dxl import arm_servos, dxl_config, line_of
 
-    anim = tmp_path / "wave.yaml"
-    anim.write_text(ANIMATION)
+    anim, out = tmp_path / "wave.yaml", tmp_path / "t.csv"
+    anim.write_text(HOLD_ELBOW)
+
+    def edit(doc):
+        doc["joints"]["elbow"]["offset"] = 0
+
+    def rewrite(**elbow):
+        doc = yaml.safe_load(robot.read_text())
+        doc["joints"]["elbow"].update(elbow)
+        robot.write_text(yaml.safe_dump(doc, sort_keys=False))
+
+    def until(condition, timeout=10.0):
+        end = time.monotonic() + timeout
+        while not condition() and time.monotonic() < end:
+            time.sleep(0.05)
+        return condition()
+
     with Emulator(arm_servos()) as emu:
-        robot = dxl_config(tmp_path, emu.port, latency_ms=10, no_reply_ms=2000)
+        robot = dxl_config(tmp_path, emu.port, latency_ms=10, no_reply_ms=2000, edit=edit)
         kp0 = emu.physics.stiffness(2)[0]
         proc = subprocess.Popen([sys.executable, "-m", "servotween.controller.cli", "play", str(anim), "--robot",
-                                 str(robot), "--loop", "0", "--no-lead"],
+                                 str(robot), "--loop", "0", "--no-lead", "--telemetry", str(out)],
                                 stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
         stdout, stderr = Lines(proc.stdout), Lines(proc.stderr)
         try:
-            stdout.wait_for("playing wave", timeout=30)
-            doc = yaml.safe_load(robot.read_text())
-            doc["joints"]["elbow"]["gains"] = {"p": 1600, "d": 1000}
-            robot.write_text(yaml.safe_dump(doc, sort_keys=False))
+            t_start = stdout.wait_for("playing wave", timeout=30)
+            # Gains: written to the servo, taken by the physics.
+            rewrite(gains={"p": 1600, "d": 1000})
             stdout.wait_for("joints.elbow.gains (none) -> {p: 1600, d: 1000}")
-            end = time.monotonic() + 10
-            while emu.physics.stiffness(2)[0] != 2 * kp0 and time.monotonic() < end:
-                time.sleep(0.05)
+            assert until(lambda: emu.physics.stiffness(2)[0] == 2 * kp0)
+            assert until(lambda: abs(emu.physics.position()[2] / DEG - 10) < 1.0)   # holding 10° (past the
+            time.sleep(0.3)                                                         # blend-in), sagging a little
+            elbow = emu.physics.position()[2] / DEG
+            # An offset: the servo goes 5° further, the animation unchanged.
+            rewrite(offset=5)
+            t_edit = stdout.wait_for("joints.elbow.offset 0 -> 5")
+            assert until(lambda: abs(emu.physics.position()[2] / DEG - (elbow + 5)) < 1.0)
+            time.sleep(1.0)
+            # One that would take the animation (elbow at 10°) past the servo's range (±180° as it started).
+            rewrite(offset=175)
+            stderr.wait_for("joints.elbow.offset: 175 would put the animation outside the joint's limits")
+            time.sleep(0.5)
             proc.send_signal(signal.SIGINT)
             proc.wait(timeout=30)
         finally:
             proc.kill()
         assert proc.returncode == 130, stderr.drain()
         kp, kv, _ = emu.physics.stiffness(2)
-        assert kp == 2 * kp0                                      # P 800 -> 1600
-        assert kv == pytest.approx(0.3 + kp0 * 8 * 1000 / 800 * 1e-3)
-        assert emu.physics.stiffness(1)[0] == kp0                 # the shoulder keeps its factory gains
+    assert kp == 2 * kp0                                          # P 800 -> 1600
+    assert kv == pytest.approx(0.3 + kp0 * 8 * 1000 / 800 * 1e-3)
+    refused = [e for e in stderr.drain() if "offset: 175" in e]
+    assert len(refused) == 1 and refused[0].startswith(f"servotween: {robot}:{line_of(robot, 'offset:')}:")
+    assert "(not applied: playing on with the last good version)" in refused[0]
+    assert not any("offset 5 -> 175" in line for line in stdout.drain())
+    # The commands: 10° before the edit, 15° after it (the run's frame is the offsets it started with), and no
+    # velocity or acceleration step on the way (the telemetry's time: --no-lead writes the filter's output).
+    header, rows, _ = read_telemetry(out)
+    t = rows[:, 0]
+    cmd = rows[:, header.index("elbow.cmd")]
+    edit_at = t_edit - t_start
+    assert abs(cmd[t < edit_at - 0.2][-1] - 10) < 0.05
+    assert np.abs(cmd[t > edit_at + 1.0] - 15).max() < 0.05
+    dt = np.diff(t)
+    v = np.diff(cmd) / dt
+    slack = 1e-4 / dt
+    assert np.all(np.abs(v) <= 150 * 1.001 + slack)
+    dv = np.abs(np.diff(v))
+    assert np.all(dv <= 750 * np.maximum(dt[1:], 0.02) * 1.001 + slack[1:] + slack[:-1]), dv.max()

@@ -14,6 +14,8 @@ from contextlib import contextmanager
 from dataclasses import dataclass
 from typing import TYPE_CHECKING, Callable, Iterator, Sequence
 
+import numpy as np
+
 from servotween.controller.document.config import RobotConfig
 from servotween.controller.engine.backend import Backend, JointSpec
 from servotween.controller.errors import SetupError, UserError
@@ -75,8 +77,7 @@ def _dynamixel(config: RobotConfig, options: Options) -> Backend:
     from servotween.hardware.backend import DynamixelBackend
     from servotween.hardware.settings import BusSettings, ServoJoint
 
-    to_rad = DEG if config.units == "deg" else 1.0
-    joints = [ServoJoint(j.name, j.id, j.model, j.offset * to_rad, j.direction)
+    joints = [ServoJoint(j.name, j.id, j.model, _offset(config, j.offset), j.direction)
               for j in config.joints if j.id is not None]
     d = config.dynamixel
     bus = BusSettings(port, d.baudrate, d.protocol, d.return_delay_us, d.latency_ms, d.reboot_on_error,
@@ -163,6 +164,15 @@ def gains_of(config: RobotConfig, specs: Sequence[JointSpec]) -> list[tuple[int,
         p, i, d = factory_gains(joint.model)
         out.append((p if g.p is None else g.p, i if g.i is None else g.i, d if g.d is None else g.d))
     return out
+
+
+def offsets_of(config: RobotConfig, specs: Sequence[JointSpec]) -> np.ndarray:
+    """Per backend joint, the config's ``offset`` as the Dynamixel backend takes it (SI), shape (n,)."""
+    return np.array([_offset(config, config.joint(s.name).offset) for s in specs], dtype=float)
+
+
+def _offset(config: RobotConfig, offset: float) -> float:
+    return offset * (DEG if config.units == "deg" else 1.0)
 
 
 @contextmanager

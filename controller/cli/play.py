@@ -33,9 +33,9 @@ from servotween.controller.errors import EXIT_INTERRUPTED, EXIT_OK, EXIT_VIOLATI
 from servotween.controller.errors import EXIT_HARDWARE, UserError
 from servotween.controller.terms import to_si, unit_factors
 
-from .backends import Options, backend_name, config_errors, gains_of, make_backend, make_twin
+from .backends import Options, backend_name, config_errors, gains_of, make_backend, make_twin, offsets_of
 from .check import TIME_BASE, Feasibility, assess
-from .robot import check_joints, joint_limits, lead_twin, make_lead
+from .robot import check_joints, joint_limits, lead_twin, make_lead, shifted_limits
 from servotween.controller.engine.runner import StopFlag, stop_on_signals
 from servotween.controller.engine.runner import run as run_loop
 from servotween.controller.engine.stats import print_summary
@@ -125,7 +125,7 @@ def _play(args, anim_path, anim, motion, config, backend, rate, speed, torque, u
     with stop_on_signals(flag), Keys() as keys:
         display = make_display(player, anim.name, args.loop, keys=keys.active)
         live = _start_live(args, anim_path, config, backend, player, safety, lead, specs, state.position,
-                           display)
+                           display, offsets=used == "dynamixel")
         display.start()
         try:
             stats = run_loop(backend, player, safety, rate, telemetry=telemetry, on_tick=on_tick,
@@ -212,9 +212,9 @@ def _flags(found: Feasibility, tried_retime: bool, retimed) -> str:
     return f"{clamp} (retiming cannot fix {' or '.join(kinds)})"
 
 
-def _start_live(args, anim_path, config, backend, player, safety, lead, specs, hold, display):
+def _start_live(args, anim_path, config, backend, player, safety, lead, specs, hold, display, offsets=False):
     """Live tuning of this playback (see :mod:`~servotween.controller.engine.tuning`); writes the config's
-    gains first, where it sets any."""
+    gains first, where it sets any. ``offsets``: the backend maps the config's offsets (Dynamixel)."""
     from servotween.controller.engine.backend import GainControl
     from servotween.controller.engine.tuning import start_live
 
@@ -250,6 +250,9 @@ def _start_live(args, anim_path, config, backend, player, safety, lead, specs, h
                         "would play it)", str(anim.source))
 
     return start_live(anim_path, config, player=player, safety=safety, backend=backend, check=check,
-                      limits_of=lambda c: joint_limits(c, specs), gains_of=lambda c: gains_of(c, specs),
+                      limits_of=lambda c, shift: shifted_limits(c, specs, shift),
+                      gains_of=lambda c: gains_of(c, specs),
                       bind=lambda anim, motion: motion.bind(names, to_si(kinds, anim.units), hold),
-                      say=display.info, warn=display.warn, lead=lead)
+                      say=display.info, warn=display.warn, lead=lead,
+                      offsets_of=(lambda c: offsets_of(c, specs)) if offsets else (lambda c: None),
+                      units=unit_factors(kinds, config.units))

@@ -12,6 +12,7 @@ hardware none: a hardware robot's responses are measured by ``servotween identif
 
 from __future__ import annotations
 
+import dataclasses
 from typing import TYPE_CHECKING, Sequence
 
 import numpy as np
@@ -97,6 +98,16 @@ def joint_limits(config: RobotConfig, specs: Sequence[JointSpec]) -> JointLimits
                             f"({config.units if spec.kind == 'hinge' else 'm'})",
                             str(config.source), lim.line or config.joint(spec.name).line)
     return JointLimits(lower, upper, velocity, acceleration)
+
+
+def shifted_limits(config: RobotConfig, specs: Sequence[JointSpec], shift: np.ndarray) -> JointLimits:
+    """:func:`joint_limits` for a run whose backend kept offsets that lag the config's by ``shift`` (SI, per
+    backend joint): the config's position limits hold for positions ``shift`` larger, the backend's own range
+    stays where it is."""
+    if not np.any(shift):
+        return joint_limits(config, specs)
+    moved = [dataclasses.replace(s, lower=s.lower - d, upper=s.upper - d) for s, d in zip(specs, shift)]
+    return joint_limits(config, moved).shifted(shift)
 
 
 def model_responses(twin: Twin) -> list[Response]:

@@ -121,6 +121,7 @@ class JointConfig:
         limits: see :class:`Limits`.
         lead: its own response for lag compensation, ``off``, or None (``playback.lead`` decides).
         gains: see :class:`Gains`; None when the config sets none (the servos keep theirs).
+        offset_line, offset_column: where ``offset`` is written (None when it is not).
     """
 
     name: str
@@ -134,6 +135,8 @@ class JointConfig:
     column: int | None = field(default=None, compare=False)
     lead: LeadSettings | Literal["off"] | None = None
     gains: Gains | None = None
+    offset_line: int | None = field(default=None, compare=False)
+    offset_column: int | None = field(default=None, compare=False)
 
 
 @dataclass(frozen=True)
@@ -389,8 +392,10 @@ def _parse_joints(f: Field, id_required: bool, has_model: bool = True) -> tuple[
         lead = _parse_lead(settings["lead"], has_model) if "lead" in settings else "auto"
         own = None if lead == "auto" else cast("LeadSettings | Literal['off']", lead)
         gains = _parse_gains(settings["gains"]) if "gains" in settings else None
+        at = settings["offset"].mark if "offset" in settings else None
         joint = JointConfig(name, joint_id, model, mujoco, offset, cast(Literal[1, -1], direction), limits,
-                            jf.key_mark.line, jf.key_mark.column, own, gains)
+                            jf.key_mark.line, jf.key_mark.column, own, gains,
+                            at.line if at is not None else None, at.column if at is not None else None)
         if joint_id is not None:
             owner_of_id[joint_id] = joint
         joints.append(joint)

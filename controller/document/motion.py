@@ -7,6 +7,7 @@ does not key held at a given pose. The playback engine only sees a `BoundMotion`
 
 from __future__ import annotations
 
+import copy
 from dataclasses import dataclass
 from typing import TYPE_CHECKING, Sequence
 
@@ -194,6 +195,38 @@ class BoundMotion:
         # The common case: the tracks are every robot joint, in order; the tick then writes them in place.
         self._all_tracks = (self._tracks is not None and not self._rot
                             and np.array_equal(self._track_cols, np.arange(hold.size)))
+        self._shift: np.ndarray | None = None       # added to the animated joints (SI, per animated column)
+        self.base = self
+        """The motion without :meth:`shifted`'s shift."""
+
+    def shifted(self, delta: np.ndarray) -> "BoundMotion":
+        """This motion with every animated joint moved by ``delta`` (shape (r,), SI; held joints keep their hold
+        pose): what the same animation commands after a joint's zero moved by ``-delta``. Shifts do not add up:
+        it is the shift of :attr:`base`."""
+        d = np.asarray(delta, dtype=float)
+        if d.shape != self._hold.shape or not np.all(np.isfinite(d)):
+            raise ValueError(f"shift must be {self._hold.size} finite values, got {delta!r}")
+        out = copy.copy(self.base)
+        out.base = self.base
+        out._shift = d[self._cols].copy() if np.any(d[self._cols]) else None
+        return out
+
+    def extent(self) -> tuple[np.ndarray, np.ndarray]:
+        """The lowest and highest position each robot joint takes over the span, shapes (r,), SI: exact for
+        joint tracks (their extrema), every 2 ms for rotation channels; a held joint's hold pose."""
+        lo, hi = self._hold.copy(), self._hold.copy()
+        if self._tracks is not None:
+            e = self._tracks.extrema(*self.span)
+            lo[self._track_cols], hi[self._track_cols] = e.min, e.max
+        t0, t1 = self.span
+        times = np.append(np.arange(t0, t1, 0.002), t1)
+        for r, cols, scale in self._rot:
+            angles = r.angles(times) * scale
+            lo[cols], hi[cols] = angles.min(axis=0), angles.max(axis=0)
+        if self._shift is not None:
+            lo[self._cols] += self._shift
+            hi[self._cols] += self._shift
+        return lo, hi
 
     @property
     def n_joints(self) -> int:
@@ -207,7 +240,10 @@ class BoundMotion:
     def position(self, t: float, out: np.ndarray | None = None) -> np.ndarray:
         """Setpoints at time t (s), shape (r,), SI."""
         if self._all_tracks:
-            return self._tracks.at(t, out)
+            out = self._tracks.at(t, out)
+            if self._shift is not None:
+                out += self._shift
+            return out
         if out is None:
             out = self._hold.copy()
         else:
@@ -216,6 +252,8 @@ class BoundMotion:
             out[self._track_cols] = self._tracks.at(t)
         for r, cols, s in self._rot:
             out[cols] = r.angles(t) * s
+        if self._shift is not None:
+            out[self._cols] += self._shift
         return out
 
     def states(self, t: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -225,6 +263,8 @@ class BoundMotion:
                np.zeros((tt.size, self._hold.size))]
         for nu, arr in enumerate(out):
             arr[:, self._cols] = self.motion.pose(tt, nu) * self._scale
+        if self._shift is not None:
+            out[0][:, self._cols] += self._shift
         return out[0], out[1], out[2]
 
     def sample(self, t: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -235,4 +275,6 @@ class BoundMotion:
         m = self.motion
         for nu, out in ((0, pos), (1, vel), (2, acc)):
             out[self._cols] = m.pose(t, nu) * self._scale
+        if self._shift is not None:
+            pos[self._cols] += self._shift
         return pos, vel, acc

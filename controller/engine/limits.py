@@ -60,3 +60,9 @@ class JointLimits:
     @property
     def n_joints(self) -> int:
         return self.lower.size
+
+    def shifted(self, delta) -> "JointLimits":
+        """These limits with the position limits moved by ``delta`` (shape (n,), SI; velocity and acceleration
+        unchanged): the same range as seen by positions that are ``delta`` larger."""
+        d = np.asarray(delta, dtype=float)
+        return JointLimits(self.lower + d, self.upper + d, self.velocity, self.acceleration)

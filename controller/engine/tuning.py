@@ -8,9 +8,19 @@ with a new version:
   ``playback.speed`` through the player's speed ramp; ``joints.<j>.limits`` through
   :meth:`Player.set_limits <.player.Player.set_limits>` and :meth:`SafetyFilter.set_limits
   <.safety.SafetyFilter.set_limits>`; ``joints.<j>.gains`` written through the backend's
-  :class:`~.backend.GainControl`. Each applied change is said as one line, ``path old -> new`` in the config's
-  own units. Any other change (port, backend, the joint set, ids, rate, units, …) needs a restart: it is
-  reported once, ``needs a restart: backend sim -> dynamixel``, and not applied.
+  :class:`~.backend.GainControl`; ``joints.<j>.offset`` (on a backend that maps offsets to servo ticks) as a
+  blend onto the motion moved by the change (below). Each applied change is said as one line,
+  ``path old -> new`` in the config's own units. Any other change (port, backend, the joint set, ids, rate,
+  units, …) needs a restart: it is reported once, ``needs a restart: backend sim -> dynamixel``, and not
+  applied.
+- offsets: the backend keeps the offsets it was opened with, so the run goes on in that frame; a joint whose
+  offset changed by Δ (SI) then has to be commanded Δ further for the same animation value
+  (``ticks = centre + direction·(angle + offset)/resolution``). The motion played becomes the animation moved
+  by Δ (:meth:`BoundMotion.shifted <servotween.controller.document.motion.BoundMotion.shifted>`), reached
+  through :meth:`Player.replace_motion <.player.Player.replace_motion>`'s quintic (from the present position,
+  velocity and acceleration, as short as 90 % of the limits allow, never a step), and the config's position
+  limits move with it; the servo's own range does not. An offset that would take the animation outside the
+  joint's limits in the new frame is rejected at its line. Telemetry stays in the frame the run started in.
 - animation: the new motion replaces the old one from the same animation time, blended in
   (:meth:`Player.replace_motion <.player.Player.replace_motion>`); each change is said as
   ``animation: keyframes[3].pose.base 40 -> 35``.
@@ -24,6 +34,8 @@ from __future__ import annotations
 import dataclasses
 from typing import Any, Callable, Sequence
 
+import numpy as np
+
 from servotween.controller.document.config import RobotConfig
 from servotween.controller.document.diff import Change, diff
 from servotween.controller.errors import UserError
@@ -34,7 +46,7 @@ from .limits import JointLimits
 MAX_LINES = 12
 """At most this many change lines per new version; the rest are counted in one more line."""
 
-LIVE_JOINT_FIELDS = ("limits", "gains")
+LIVE_JOINT_FIELDS = ("limits", "gains", "offset")
 """A joint's fields that take effect while playing (under ``joints.<joint>``)."""
 LIVE_FIELDS = (("playback", "speed"),)
 """Other paths that take effect while playing."""
@@ -44,8 +56,8 @@ def is_live(change: Change, joints: Sequence[str]) -> bool:
     """Whether a config change can take effect while playing (else it needs a restart).
 
     Live: ``playback.speed`` and, for a joint being driven (one of ``joints``), anything under its
-    ``limits`` and ``gains``. Everything else — the backend and its sections (port, baud rate, model), the
-    joint set, ids, models, MJCF names, offsets, directions, leads, ``rate_hz``, ``units``,
+    ``limits`` and ``gains``, and its ``offset``. Everything else — the backend and its sections (port, baud
+    rate, model), the joint set, ids, models, MJCF names, directions, leads, ``rate_hz``, ``units``,
     ``playback.torque``, ``playback.faults`` and ``playback.lead`` — is read once at start.
     """
     parts = change.parts
@@ -65,18 +77,24 @@ class LiveTuning:
         backend: the open backend (a :class:`~.backend.GainControl` if it can change gains).
         config: the robot config in force; ``config_tree`` its parsed document (for diffs).
         animation_tree: the animation's parsed document.
-        limits_of: config -> the limits the engine enforces (SI, backend order); raises UserError.
+        limits_of: (config, shift) -> the limits the engine enforces (SI, backend order) when the backend's
+            offsets lag the config's by ``shift`` (SI, shape (n,): the config's position limits move by it, the
+            backend's own range does not); raises UserError.
         gains_of: config -> per backend joint, the (P, I, D) gains to write, or None where the config sets none.
         bind: a loaded animation version -> the BoundMotion to play.
         say: prints an applied change (one line).
         warn: prints a rejection or a restart notice (one line).
+        offsets_of: config -> per backend joint, its offset as the backend takes it (SI), or None when the
+            backend maps no offsets (a simulated robot: an offset changes nothing there).
+        units: (per backend joint the factor from SI to the config's units, and each unit's name), for messages.
     """
 
     def __init__(self, *, player: Any, safety: Any, backend: Any, config: RobotConfig, config_tree: Any,
-                 animation_tree: Any, limits_of: Callable[[RobotConfig], JointLimits],
+                 animation_tree: Any, limits_of: Callable[[RobotConfig, np.ndarray], JointLimits],
                  gains_of: Callable[[RobotConfig], Sequence[tuple[int, int, int] | None]],
                  bind: Callable[[Any], Any], say: Callable[[str], None], warn: Callable[[str], None],
-                 lead: Any = None):
+                 lead: Any = None, offsets_of: Callable[[RobotConfig], np.ndarray | None] = lambda c: None,
+                 units: tuple[Sequence[float], Sequence[str]] | None = None):
         self.player, self.safety, self.backend, self.lead = player, safety, backend, lead
         self.config = config
         self._started_tree = self._config_tree = config_tree
@@ -85,7 +103,15 @@ class LiveTuning:
         self._say, self._warn = say, warn
         self._restart_said: set[str] = set()
         self._gains_warned = False
+        self._offsets_warned = False
         self._gains = list(gains_of(config))
+        self._offsets_of = offsets_of
+        self._start_offsets = offsets_of(config)
+        self._bound = player.motion                 # the animation as bound, before any offset's shift
+        self.shift = np.zeros(self._bound.n_joints)
+        """How far (SI, backend order) the motion played is moved from the animation: the config's offsets
+        minus those the backend started with."""
+        self._units = units
         self.applied = 0
         """How many versions took effect."""
 
@@ -102,9 +128,11 @@ class LiveTuning:
             self._config_tree = tree
             return
         effective = self._effective(new)
+        shift = self._shift_of(effective)
         try:
-            limits = self._limits_of(effective)
+            limits = self._limits_of(effective, shift)
             gains = list(self._gains_of(effective))
+            self._check_offsets(effective, shift, limits)
         except UserError as e:
             self._warn(f"servotween: {e} (not applied: playing on with the last good version)")
             return
@@ -114,21 +142,65 @@ class LiveTuning:
         if self.lead is not None:
             self.lead.clamp.set_limits(limits)
         self._write_gains(gains)
+        if not np.array_equal(shift, self.shift):
+            self.shift = shift
+            self.player.replace_motion(self._played(self._bound))
         self.config, self._config_tree = effective, tree
         self.applied += 1
         self._lines("", live)
+        if self._start_offsets is None and not self._offsets_warned and any(c.parts[2:3] == ("offset",)
+                                                                           for c in live):
+            self._offsets_warned = True
+            self._warn("servotween: note: an offset maps a joint's angle to servo ticks; a simulated robot has "
+                       "none, so it changes nothing here")
 
     def _effective(self, new: RobotConfig) -> RobotConfig:
         """The config in force with the new version's live values: its playback speed, and each driven joint's
-        limits and gains (a joint the new version lacks keeps its own)."""
+        limits, gains and offset (a joint the new version lacks keeps its own)."""
         joints = []
         for j in self.config.joints:
             if j.name in new.joint_names:
                 n = new.joint(j.name)
-                j = dataclasses.replace(j, limits=n.limits, gains=n.gains)
+                j = dataclasses.replace(j, limits=n.limits, gains=n.gains, offset=n.offset,
+                                        offset_line=n.offset_line, offset_column=n.offset_column)
             joints.append(j)
         playback = dataclasses.replace(self.config.playback, speed=new.playback.speed)
         return dataclasses.replace(self.config, joints=tuple(joints), playback=playback)
+
+    def _shift_of(self, config: RobotConfig) -> np.ndarray:
+        """The motion's shift under ``config``'s offsets (zero where the backend maps none)."""
+        offsets = self._offsets_of(config)
+        if offsets is None or self._start_offsets is None:
+            return np.zeros_like(self.shift)
+        return np.asarray(offsets, dtype=float) - self._start_offsets
+
+    def _check_offsets(self, config: RobotConfig, shift: np.ndarray, limits: JointLimits) -> None:
+        """Refuse offsets that would take the animation outside a joint's limits: UserError at the offset.
+        ``limits`` are the engine's (the start frame); the animation is checked in its own frame, where the new
+        offset moves the servo's range."""
+        moved = np.flatnonzero(shift != self.shift)
+        if not moved.size:
+            return
+        lo, hi = self._bound.extent()
+        own = limits.shifted(-shift)
+        joints = getattr(self.backend, "joints", None)
+        names = [s.name for s in joints] if joints is not None else [j.name for j in self.config.joints]
+        for i in moved.tolist():
+            low, high = own.lower[i], own.upper[i]
+            slack = 1e-9 * max(1.0, abs(low), abs(high))
+            if low - slack <= lo[i] and hi[i] <= high + slack:
+                continue
+            j = config.joint(names[i])
+            k, unit = (self._units[0][i], f" {self._units[1][i]}") if self._units is not None else (1.0, "")
+            value, side, limit = (lo[i], "min", low) if lo[i] < low - slack else (hi[i], "max", high)
+            raise UserError(f"joints.{j.name}.offset: {j.offset:g} would put the animation outside the joint's "
+                            f"limits: it reaches {value * k:.6g}{unit}, beyond {side} {limit * k:.6g}{unit} with "
+                            "this offset", str(config.source), j.offset_line or j.line,
+                            j.offset_column if j.offset_line else j.column)
+
+    def _played(self, bound: Any) -> Any:
+        """What the player plays for an animation bound as ``bound``: moved by the offsets' shift."""
+        return bound.shifted(self.shift) if np.any(self.shift) else bound
 
     def _write_gains(self, gains: list[tuple[int, int, int] | None]) -> None:
         changed = [(i, g) for i, (g, old) in enumerate(zip(gains, self._gains)) if g is not None and g != old]
@@ -151,7 +223,8 @@ class LiveTuning:
         self._animation_tree = tree
         if not changes:
             return
-        self.player.replace_motion(self._bind(version))
+        self._bound = self._bind(version)
+        self.player.replace_motion(self._played(self._bound))
         self.applied += 1
         self._lines("animation: ", changes)
 
@@ -191,10 +264,12 @@ class LiveSession:
 
 def start_live(animation_path: str, config: RobotConfig, *, player: Any, safety: Any, backend: Any,
                check: Callable[[Any, Any, RobotConfig], tuple[Any, Any]],
-               limits_of: Callable[[RobotConfig], JointLimits],
+               limits_of: Callable[[RobotConfig, np.ndarray], JointLimits],
                gains_of: Callable[[RobotConfig], Sequence[tuple[int, int, int] | None]],
                bind: Callable[[Any, Any], Any], say: Callable[[str], None],
-               warn: Callable[[str], None], lead: Any = None) -> LiveSession:
+               warn: Callable[[str], None], lead: Any = None,
+               offsets_of: Callable[[RobotConfig], np.ndarray | None] = lambda c: None,
+               units: tuple[Sequence[float], Sequence[str]] | None = None) -> LiveSession:
     """Watch ``config``'s file and the animation file, and tune the playback with what they become.
 
     Args:
@@ -202,7 +277,7 @@ def start_live(animation_path: str, config: RobotConfig, *, player: Any, safety:
             animation does not fit the robot (a joint it lacks, a limit it would exceed); it may return a
             retimed version.
         bind: (animation, motion) -> the BoundMotion to play.
-        limits_of, gains_of, say, warn: as for :class:`LiveTuning`.
+        limits_of, gains_of, say, warn, offsets_of, units: as for :class:`LiveTuning`.
 
     A new config version is (parsed document, RobotConfig); a new animation version is (parsed document,
     Animation, Motion), compiled and checked against the robot in the watching thread.
@@ -231,7 +306,8 @@ def start_live(animation_path: str, config: RobotConfig, *, player: Any, safety:
         warn(f"servotween: warning: live tuning is off: cannot watch the files ({watch.failure})")
     tuning = LiveTuning(player=player, safety=safety, backend=backend, config=config, config_tree=config_tree,
                         animation_tree=animation_tree, limits_of=limits_of, gains_of=gains_of,
-                        bind=lambda version: bind(version[1], version[2]), say=say, warn=warn, lead=lead)
+                        bind=lambda version: bind(version[1], version[2]), say=say, warn=warn, lead=lead,
+                        offsets_of=offsets_of, units=units)
     return LiveSession(watch, tuning, warn)
 
 
