@@ -160,6 +160,30 @@ def test_nothing_is_written_over_an_existing_file_or_after_ctrl_c(tmp_path, caps
     assert not out.exists()
 
 
+def test_a_bus_failing_as_the_joints_are_powered_again_keeps_the_capture(tmp_path, capsys):
+    from servotween.controller.errors import BackendError
+
+    out = tmp_path / "kept.yaml"
+    script = Script([(0.2, "capture"), (0.9, "capture"), (1.0, "quit")])
+    hand = Hand()
+
+    def tick(backend, t):
+        hand(backend, t)
+        if t >= 1.0:                              # the bus goes away as the recording ends
+
+            def failing(enabled, joints=None):
+                raise BackendError("joint 'elbow' (ID 3): [TxRxResult] There is no status packet!")
+            backend.set_torque = failing
+
+    assert record.run(record_args("-o", str(out), "--joints", "elbow", "--fast"), script, tick) == 3
+    assert [k.t for k in load_animation(out).keyframes] == pytest.approx([0.0, 0.7], abs=0.011)
+    captured = capsys.readouterr()
+    assert f"wrote {out}: 2 keyframes" in captured.out
+    (line,) = captured.err.strip().splitlines()
+    assert line.startswith(f"servotween: {out} is written, but powering elbow again failed: joint 'elbow' (ID 3)")
+    assert line.endswith("they may still be without torque")
+
+
 @pytest.mark.parametrize("argv, message", [
     (["--joints", "elbo"], "no joint 'elbo' (did you mean 'elbow'?)"),
     (["--tolerance", "1"], "only with --continuous"),

@@ -33,7 +33,7 @@ from servotween.controller.document.config import RobotConfig, load_robot_config
 from servotween.controller.document.source import suggest
 from servotween.controller.engine.backend import Backend
 from servotween.controller.engine.runner import StopFlag, stop_on_signals
-from servotween.controller.errors import EXIT_INTERRUPTED, EXIT_OK, UserError
+from servotween.controller.errors import EXIT_HARDWARE, EXIT_INTERRUPTED, EXIT_OK, BackendError, UserError
 from servotween.controller.output import claim_output, open_output
 from servotween.controller.terms import unit_factors
 
@@ -107,6 +107,8 @@ class Capture:
         finished: ended by the user (q, the end of input, the viewer closed), not by a signal.
         spans: how long each reading took (s), shape (m,): the positions were taken between ``times`` and
             ``times + spans`` (a bus read samples when its request arrives, and its reply may come late).
+        unpowered: why powering the relaxed joints again at the end failed (the bus's error), or None: the
+            capture is kept, the joints may still be without torque.
     """
 
     times: np.ndarray
@@ -114,6 +116,7 @@ class Capture:
     captured: list[float]
     finished: bool = True
     spans: np.ndarray | None = None
+    unpowered: BackendError | None = None
 
 
 def teach(backend: Backend, chosen: Sequence[int], rate_hz: float, source: InputSource, *,
@@ -128,7 +131,8 @@ def teach(backend: Backend, chosen: Sequence[int], rate_hz: float, source: Input
     simulation), not when the tick ran, and how long the reading took is kept with it (``spans``; after a
     reading that failed, from that one's request: a late reply to it may have answered this one).
     ``on_tick(t)`` runs after each tick's writes (a script's hook). At the end the relaxed joints are powered
-    again where they are.
+    again where they are; if the bus fails then, the capture is still returned, with the error
+    (:attr:`Capture.unpowered`).
     """
     flag = flag or StopFlag()
     clock = backend.clock
@@ -150,6 +154,7 @@ def teach(backend: Backend, chosen: Sequence[int], rate_hz: float, source: Input
     next_sample = 0.0
     missed: float | None = None       # the request time of the last tick's reading, when it failed
     finished = False
+    unpowered: BackendError | None = None
     try:
         while not flag.requested:
             k += 1
@@ -191,12 +196,16 @@ def teach(backend: Backend, chosen: Sequence[int], rate_hz: float, source: Input
                 flag.request()
     finally:
         if not flag.aborted:
-            state = backend.read_state()
-            goals[idx] = state.position[idx]
-            backend.write_goals(goals)
-            backend.set_torque(True, relaxed)
+            try:
+                state = backend.read_state()
+                goals[idx] = state.position[idx]
+                backend.write_goals(goals)
+                backend.set_torque(True, relaxed)
+            except BackendError as exc:      # what was recorded is kept: the file is written, then this said
+                unpowered = exc
     k_joints = len(relaxed)
-    return Capture(np.array(times), np.array(poses).reshape(-1, k_joints), captured, finished, np.array(spans))
+    return Capture(np.array(times), np.array(poses).reshape(-1, k_joints), captured, finished, np.array(spans),
+                   unpowered)
 
 
 # --------------------------------------------------------------------------------------------- the file
@@ -327,6 +336,10 @@ def run(args: argparse.Namespace, source: InputSource | None = None,
               if args.continuous is not None else "")
     print(f"wrote {args.output}: {len(times)} keyframe{'s' * (len(times) != 1)}{detail}, "
           f"{times[-1] - times[0] if len(times) else 0.0:.2f} s")
+    if rec.unpowered is not None:
+        print(f"servotween: {args.output} is written, but powering {', '.join(chosen_names)} again failed: "
+              f"{rec.unpowered}; they may still be without torque", file=sys.stderr)
+        return EXIT_HARDWARE
     return EXIT_OK
 
 
