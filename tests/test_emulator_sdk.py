@@ -511,3 +511,22 @@ def test_protocol1_compliance_slope_sets_the_stiffness():
             e.advance(0.004)
             assert e.physics.stiffness(0)[0] == pytest.approx(kp0 * factor)
         port.closePort()
+
+
+def test_protocol1_present_load_is_in_units_of_a_tenth_of_a_percent():
+    """AX-12A's Present Load (e-Manual): bits 0-9 the load in about 0.1 % of the stall torque, bit 10 the
+    direction; the shoulder held against gravity reads its actuator's effort in those units."""
+    ax = tables.model("AX-12A")
+    with Emulator([ServoSpec(1, "AX-12A", "shoulder")], realtime=False, initial={"shoulder": 0.6}) as e:
+        port = dxl.PortHandler(e.port)
+        assert port.openPort()
+        sdk = (port, dxl.PacketHandler(1.0))
+        goal = read(sdk, 1, "present_position", ax)[0]
+        assert write(sdk, 1, "goal_position", goal, ax) == (dxl.COMM_SUCCESS, 0)
+        assert write(sdk, 1, "torque_enable", 1, ax) == (dxl.COMM_SUCCESS, 0)
+        e.advance(2.0)
+        raw = read(sdk, 1, "present_load", ax)[0]
+        effort = float(e.physics.effort()[0])
+        assert abs(effort) > 0.05                                 # it holds a real load
+        assert (raw & 0x3FF) == pytest.approx(abs(effort) / (0.001 * ax.stall_torque), abs=1.0)
+        port.closePort()

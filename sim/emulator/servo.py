@@ -300,7 +300,8 @@ class Servo:
         else:
             speed = min(int(round(abs(velocity) * abs(self._velocity_k))), 1023)
             self._set_velocity(speed | (0x400 if velocity * self._velocity_k < 0 else 0))
-            load = min(1023, int(round(abs(effort) / self.table.stall_torque * 1023)))
+            unit = self.table.load_unit or 0.001                 # the e-Manual: about 0.1 % per unit
+            load = min(1023, int(round(abs(effort) / (self.table.stall_torque * unit))))
             self._set_effort(load | (0x400 if effort * self.spec.direction < 0 else 0))
             self._set_moving(int(abs(velocity) > 0.02))
         if self._get_torque() != 1:
