@@ -31,6 +31,8 @@ except ImportError:                         # not a POSIX system: every port is 
 
 from servotween.controller.errors import BackendError
 
+from .protocol import first_reply_bytes
+
 SLACK_S = 1.5e-3
 """Time (s) a reply may take beyond its bytes on the wire and the adapter's latency (the servo's processing)
 before it counts as missing, on a serial device. (A host that is late itself finds the reply waiting.)"""
@@ -38,10 +40,9 @@ PROGRAM_SLACK_S = 0.01
 """The same on a pseudo-terminal or a network URL: a program answers there (an emulator, a serial server),
 and a busy machine may not run it for a few milliseconds. Only missing replies cost this wait."""
 READ_SPIN_S = 2e-4
-"""Waiting for a reply, the port polls (returns at once to the SDK's loop) from this long (s) before a status
-packet could first be in; before that it sleeps in ``select`` until bytes come (a wake-up takes tens of µs)."""
-_SHORTEST_STATUS = 6
-"""Bytes of the shortest status packet (Protocol 1.0, no parameters; Protocol 2.0's is 11)."""
+"""Waiting for a reply, the port polls (returns at once to the SDK's loop) from this long (s) before the reply's
+first status packet could be in; before that it sleeps in ``select`` until bytes come (a wake-up takes tens of
+µs)."""
 PATIENT_SLACK_S = 0.1
 """The slack of transactions that are not timed (start-up, torque, scan): a slow reply is waited for rather
 than retried."""
@@ -262,10 +263,11 @@ class UrlPortHandler(PortHandler):
 
     def readPort(self, length: int) -> bytes:  # noqa: N802
         """Up to ``length`` bytes of what has arrived. The SDK calls this in a loop until the reply is in or
-        its timeout runs out; no status packet can be in before our bytes and the shortest status packet have
-        crossed the wire, so until :data:`READ_SPIN_S` before that moment this waits in ``select`` for bytes
-        instead of returning at once, leaving the core to other work (the servos' emulator, say); from then on
-        it returns at once, as dynamixel-sdk's port does, so the reply is taken as soon as it is in."""
+        its timeout runs out; the reply cannot be in before our bytes and its first status packet have crossed
+        the wire (:meth:`writePort`), so until :data:`READ_SPIN_S` before that moment this waits in ``select``
+        for bytes instead of returning at once, leaving the core to other work (the servos' emulator, say);
+        from then on it returns at once, as dynamixel-sdk's port does, so the reply is taken as soon as it is
+        in."""
         data = self.ser.read(length)
         if data or self._fd is None:
             return data
@@ -277,9 +279,12 @@ class UrlPortHandler(PortHandler):
         return data
 
     def writePort(self, packet) -> int:  # noqa: N802
-        """Send ``packet``; its bytes are on the wire after those sent before it (for :meth:`readPort`)."""
+        """Send ``packet``; its bytes are on the wire after those sent before it, and its reply cannot be in
+        before its first status packet has crossed the wire after them (for :meth:`readPort`)."""
         now = time.perf_counter()
         self._wire_free = max(now, self._wire_free) + len(packet) * self.byte_s
+        self._reply_at = (self._wire_free + first_reply_bytes(packet) * self.byte_s + self.return_delay_s
+                          + self.latency_s)
         return self.ser.write(packet)
 
     # -- ours --------------------------------------------------------------------------------------------
@@ -294,15 +299,10 @@ class UrlPortHandler(PortHandler):
         return nbytes * self.byte_s + extra_s + 2.0 * self.latency_s + self.slack_s
 
     def expect(self, nbytes: int, extra_s: float = 0.0) -> None:
-        """Start the reply timeout for ``nbytes`` (see :meth:`reply_time`) from now. The reply's first status
-        packet may be in once the shortest one has crossed the wire after our bytes (the SDK passes an upper
-        bound for some replies: polling starts from the shortest whatever the caller expects)."""
+        """Start the reply timeout for ``nbytes`` (see :meth:`reply_time`) from now."""
         self._grace_used = False
-        now = time.perf_counter()
-        self.packet_start_time = now * 1000.0
+        self.packet_start_time = time.perf_counter() * 1000.0
         self.packet_timeout = 1000.0 * self.reply_time(nbytes, extra_s)
-        self._reply_at = (max(now, self._wire_free) + min(nbytes, _SHORTEST_STATUS) * self.byte_s + extra_s
-                          + self.latency_s)
 
     def close(self) -> None:
         """Close the port if open; safe to call twice."""

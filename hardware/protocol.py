@@ -291,6 +291,23 @@ def le_int(data: bytes | Iterable[int]) -> int:
     return int.from_bytes(bytes(data), "little")
 
 
+def first_reply_bytes(packet: bytes | Sequence[int]) -> int:
+    """Bytes of the first status packet an instruction ``packet`` (Protocol 2.0 or 1.0, as sent) can bring:
+    a READ's or a Sync Read's with its data, a Fast Sync Read's whole reply, a PING's; for any other
+    instruction the shortest status packet (a reply can be in no sooner)."""
+    if len(packet) >= 10 and packet[0] == 0xFF and packet[1] == 0xFF and packet[2] == 0xFD:
+        inst = packet[7]
+        if inst in (READ, SYNC_READ, FAST_SYNC_READ) and len(packet) >= 14:
+            length = packet[10] | (packet[11] << 8)
+            if inst == FAST_SYNC_READ:
+                return 8 + (4 + length) * ((packet[5] | (packet[6] << 8)) - 7)
+            return 11 + length
+        return 14 if inst == PING else 11
+    if len(packet) >= 7 and packet[0] == 0xFF and packet[1] == 0xFF and packet[4] == READ:
+        return 6 + packet[6]
+    return 6
+
+
 def wire_bytes(n_servos: int, data_length: int = 4, fast: bool = False) -> tuple[int, int]:
     """Bytes on the wire for one Sync Write + Sync Read cycle of ``n_servos`` reading/writing ``data_length``.
 

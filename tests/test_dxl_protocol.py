@@ -159,3 +159,20 @@ def test_wire_bytes_per_cycle():
     # 15N back (fast: 8 + 8N).
     assert p.wire_bytes(6) == (14 + 30 + 14 + 6, 90)
     assert p.wire_bytes(6, fast=True) == (64, 56)
+
+
+@pytest.mark.parametrize("instruction, reply", [
+    # the e-Manual's instruction packets and the status packets its examples answer them with
+    ("FF FF FD 00 01 03 00 01 19 4E", "FF FF FD 00 01 07 00 55 00 06 04 26 65 5D"),                   # PING
+    ("FF FF FD 00 01 07 00 02 84 00 04 00 1D 15", "FF FF FD 00 01 08 00 55 00 A6 00 00 00 8C C0"),     # READ
+    ("FF FF FD 00 01 09 00 03 74 00 00 02 00 00 CA 89", "FF FF FD 00 01 04 00 55 00 A1 0C"),           # WRITE
+    ("FF FF FD 00 FE 09 00 82 84 00 04 00 01 02 CE FA",                                                # SYNC READ:
+     "FF FF FD 00 01 08 00 55 00 A6 00 00 00 8C C0"),                                                  # ID 1 first
+    ("FF FF FD 00 FE 0A 00 8A 84 00 04 00 03 07 04 20 F2",                                             # FAST SYNC
+     "FF FF FD 00 FE 19 00 55 00 03 A6 00 00 00 84 08 00 07 1F 08 00 00 16 CA 00 04 FF 03 00 00 D1 9E"),
+    ("FF FF 01 04 02 2B 01 CC", "FF FF 01 03 00 20 DB"),                                               # 1.0 READ
+    ("FF FF 01 05 03 0C 64 AA DC", "FF FF 01 02 00 FC"),                                               # 1.0 WRITE
+])
+def test_first_reply_bytes_is_the_length_of_the_first_status_packet(instruction, reply):
+    assert p.first_reply_bytes(h(instruction)) == len(h(reply))
+    assert p.first_reply_bytes(list(h(instruction))) == len(h(reply))      # as dynamixel-sdk hands it over
