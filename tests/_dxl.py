@@ -3,7 +3,10 @@
 from __future__ import annotations
 
 import struct
+import subprocess
+import sys
 import threading
+import time
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -111,3 +114,19 @@ def dxl_config(tmp_path: Path, port: str, *, rate_hz: float = 50, name: str = "d
 
 def line_of(path: Path, text: str) -> int:
     return next(i for i, line in enumerate(path.read_text().splitlines(), 1) if text in line)
+
+
+def start_play(*argv) -> subprocess.Popen:
+    """``servotween play ARGV...`` in its own process (text pipes for its output, no standard input)."""
+    cmd = [sys.executable, "-m", "servotween.controller.cli", "play", *map(str, argv)]
+    return subprocess.Popen(cmd, stdin=subprocess.DEVNULL, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+                            text=True)
+
+
+def wait_until_powered(proc: subprocess.Popen, emu: Emulator, timeout: float = 60.0) -> None:
+    """Wait until every emulated servo has torque on (the play has started), failing with the process's
+    output if it ends first or ``timeout`` s pass."""
+    end = time.monotonic() + timeout
+    while not all(s.torque_on for s in emu.bus.servos):
+        assert proc.poll() is None and time.monotonic() < end, proc.communicate()
+        time.sleep(0.005)

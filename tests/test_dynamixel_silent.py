@@ -6,8 +6,6 @@ process, over a pseudo-terminal, with Fast Sync Read and with plain Sync Read (f
 
 from __future__ import annotations
 
-import subprocess
-import sys
 import time
 
 import numpy as np
@@ -16,7 +14,7 @@ import yaml
 
 from servotween.sim.emulator import Emulator
 
-from _dxl import ARM, arm_servos, dxl_config
+from _dxl import ARM, arm_servos, dxl_config, start_play, wait_until_powered
 from _telemetry import read_telemetry
 from test_dynamixel_stop import POS_ROUND, TIME_ROUND
 
@@ -56,15 +54,9 @@ def test_a_silent_servo_is_the_only_stale_joint_and_the_others_stop_smoothly(tmp
         # 25 Hz, and replies waited for as from an adapter with 5 ms of latency: room in each tick for a retry,
         # and for an emulator that a busy machine runs late (servos answer on time)
         robot = dxl_config(tmp_path, emu.port, rate_hz=25, latency_ms=5, no_reply_ms=300)
-        cmd = [sys.executable, "-m", "servotween.controller.cli", "play", str(anim), "--robot", str(robot),
-               "--telemetry", str(telemetry)]
-        proc = subprocess.Popen(cmd, stdin=subprocess.DEVNULL, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
-                                text=True)
+        proc = start_play(anim, "--robot", robot, "--telemetry", telemetry)
         try:
-            end = time.monotonic() + 60.0
-            while not all(s.torque_on for s in emu.bus.servos):
-                assert proc.poll() is None and time.monotonic() < end, proc.communicate()
-                time.sleep(0.005)
+            wait_until_powered(proc, emu)
             time.sleep(1.0)
             emu.faults.silence(3, emu.now(), 60.0)              # the elbow, in the middle of the chain
             out, err = proc.communicate(timeout=60)

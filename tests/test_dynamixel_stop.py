@@ -8,7 +8,6 @@ from __future__ import annotations
 
 import signal
 import subprocess
-import sys
 import time
 
 import numpy as np
@@ -17,7 +16,7 @@ import yaml
 
 from servotween.sim.emulator import Emulator
 
-from _dxl import arm_servos, dxl_config, listen
+from _dxl import arm_servos, dxl_config, listen, start_play, wait_until_powered
 from _telemetry import read_telemetry
 
 TICK_DEG = 360.0 / 4096
@@ -60,14 +59,9 @@ def play_and_interrupt(tmp_path, emu, *args: str, torque: str | None = None
             doc.setdefault("playback", {})["torque"] = torque
 
     robot = dxl_config(tmp_path, emu.port, latency_ms=10, no_reply_ms=2000, edit=policy)
-    cmd = [sys.executable, "-m", "servotween.controller.cli", "play", str(anim), "--robot", str(robot), *args]
-    proc = subprocess.Popen(cmd, stdin=subprocess.DEVNULL, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
-                            text=True)
+    proc = start_play(anim, "--robot", robot, *args)
     try:
-        end = time.monotonic() + 60.0
-        while not all(s.torque_on for s in emu.bus.servos):
-            assert proc.poll() is None and time.monotonic() < end, proc.communicate()
-            time.sleep(0.005)
+        wait_until_powered(proc, emu)
         time.sleep(1.0)
         sent_at = emu.now()
         proc.send_signal(signal.SIGINT)
@@ -76,7 +70,7 @@ def play_and_interrupt(tmp_path, emu, *args: str, torque: str | None = None
         if proc.poll() is None:
             proc.kill()
             proc.wait()
-    return subprocess.CompletedProcess(cmd, proc.returncode, out, err), sent_at
+    return subprocess.CompletedProcess(proc.args, proc.returncode, out, err), sent_at
 
 
 @pytest.mark.parametrize("torque", ["hold", "relax"])
