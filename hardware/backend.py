@@ -50,7 +50,7 @@ from __future__ import annotations
 
 import math
 import time
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from typing import Callable, Collection, Sequence
 
 import numpy as np
@@ -257,9 +257,7 @@ class DynamixelBackend:
                                     self._port.latency_s, first.reg("goal_position").size,
                                     first.reg("present_position").size)
             self._check_rate(self.budget)
-            plain = BusBudget(len(self._servos), bus.baudrate, bus.protocol, False, delay_s, self._port.latency_s,
-                              first.reg("goal_position").size, first.reg("present_position").size)
-            self._plain_fits = plain.cycle_s <= 0.9 / self._rate
+            self._plain_fits = replace(self.budget, fast=False).cycle_s <= 0.9 / self._rate
             now = time.perf_counter()
             for i, s in enumerate(self._servos):
                 self._configure(s)
@@ -384,16 +382,20 @@ class DynamixelBackend:
         if where is not None:
             ticks[where] = self._scratch
         if self._all_signed is None:                # a mix of signed and unsigned registers
-            ticks -= np.where(self._signed & (ticks >= self._sign_bit), 2.0 * self._sign_bit, 0.0)
+            self._decode_signed(ticks)
         self._last_good.fill(time.perf_counter())
         self._to_angles(ticks, self._position)
         return self._state(stamp)
 
     def _angles(self) -> np.ndarray:
         """The joints' angles (rad, shape (n,)) of the unsigned Present Position values in ``_raw``."""
-        raw = self._raw
-        ticks = raw - np.where(self._signed & (raw >= self._sign_bit), 2.0 * self._sign_bit, 0.0)
+        ticks = self._decode_signed(self._raw.copy())
         return self._to_angles(ticks, np.empty_like(ticks))
+
+    def _decode_signed(self, ticks: np.ndarray) -> np.ndarray:
+        """Two's complement of the signed registers' values in ``ticks`` (shape (n,)), in place."""
+        ticks -= np.where(self._signed & (ticks >= self._sign_bit), 2.0 * self._sign_bit, 0.0)
+        return ticks
 
     def _to_angles(self, ticks: np.ndarray, out: np.ndarray) -> np.ndarray:
         """``direction × (ticks − centre) × resolution − offset`` into ``out`` (rad, shape (n,)); ``ticks`` is
@@ -487,7 +489,7 @@ class DynamixelBackend:
         """
         port, _ = self._require_open()
         s = self._servos[joint]
-        names = ("position_p_gain", "position_i_gain", "position_d_gain")
+        names = tables.GAIN_ITEMS
         if not all(s.table.has(n) for n in names):
             raise BackendError(f"joint {s.joint.name!r} (ID {s.sid}): {s.table.name} has no Position P/I/D Gain")
         port.slack_s = max(self._tick_slack, PATIENT_SLACK_S)            # confirmed writes, not timed
@@ -758,7 +760,7 @@ class DynamixelBackend:
         try:
             self._configure(s)
             if s.gains is not None:
-                for name, value in zip(("position_p_gain", "position_i_gain", "position_d_gain"), s.gains):
+                for name, value in zip(tables.GAIN_ITEMS, s.gains):
                     self._write(s, name, value)
             if s.torque_at_reboot:
                 s.held = True

@@ -271,6 +271,8 @@ AX_ERRORS = MappingProxyType({0: "input_voltage", 1: "angle_limit", 2: "overheat
 """Protocol 1.0 status-packet error bits."""
 OVERLOAD_BIT = 5
 """The overload bit, the same in both protocols."""
+GAIN_ITEMS = ("position_p_gain", "position_i_gain", "position_d_gain")
+"""The position controller's P, I and D Gain items (Protocol 2.0; Protocol 1.0 servos have compliance)."""
 
 P2_ERRORS = MappingProxyType({1: "result_fail", 2: "instruction_error", 3: "crc_error", 4: "data_range_error",
                               5: "data_length_error", 6: "data_limit_error", 7: "access_error"})

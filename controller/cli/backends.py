@@ -139,7 +139,7 @@ def factory_gains(model: str | None) -> tuple[int, int, int]:
     position PID gains (AX)."""
     from servotween.hardware import tables
 
-    names = ("position_p_gain", "position_i_gain", "position_d_gain")
+    names = tables.GAIN_ITEMS
     for name in (model, FACTORY_MODEL):
         try:
             table = tables.model(name) if name else None

@@ -24,7 +24,7 @@ from __future__ import annotations
 
 import math
 
-from servotween.hardware.tables import ModelTable, OVERLOAD_BIT, angle_from_ticks, ticks_from_angle
+from servotween.hardware.tables import GAIN_ITEMS, ModelTable, OVERLOAD_BIT, angle_from_ticks, ticks_from_angle
 
 from . import registers as rf
 from .physics import FACTORY
@@ -37,8 +37,6 @@ AMBIENT_C = 32
 """Present Temperature reported (°C)."""
 GOAL_ITEMS = ("goal_pwm", "goal_current", "goal_velocity", "goal_position")
 """Items the Bus Watchdog error makes read-only."""
-GAIN_ITEMS = ("position_p_gain", "position_i_gain", "position_d_gain")
-"""The position controller's gains (Protocol 2.0)."""
 SLOPE_ITEMS = ("cw_compliance_slope", "ccw_compliance_slope")
 """The compliance slopes (Protocol 1.0 AX), the stiffness's counterpart."""
 MS = 1e-3
