@@ -368,6 +368,18 @@ def test_an_offset_that_would_take_the_animation_outside_the_servos_range_is_ref
     assert said == ["joints.base.offset 0 -> 8"] and warned == []
 
 
+def test_a_mistyped_offset_that_moves_the_servos_range_past_the_limits_is_refused_at_the_offset(tmp_path):
+    """offset 500 for 50: the servo's ±40° lands at [-540°, -460°], nowhere near the joint's ±90° limits.
+    The offset is what is wrong, so the error names its line, not the limits'."""
+    path = tmp_path / "r.yaml"
+    cmds, _, said, warned, tuning, _ = _offset_run(tmp_path, [OFFSET_CONFIG.replace("offset: 0", "offset: 500")])
+    plain, *_ = _offset_run(tmp_path, [])
+    assert said == []
+    assert warned == [f"servotween: {path}:4:13: joints.base.offset: 500 moves the servo's range to [-540, -460] "
+                      "(deg), outside the joint's limits (not applied: playing on with the last good version)"]
+    assert np.array_equal(cmds, plain) and not np.any(tuning.shift)
+
+
 def test_an_offset_on_a_simulated_robot_is_said_and_changes_nothing(tmp_path):
     edited = OFFSET_CONFIG.replace("offset: 0", "offset: 5")
     cmds, _, said, warned, tuning, _ = _offset_run(tmp_path, [edited], mapped=False)

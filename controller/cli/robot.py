@@ -107,6 +107,17 @@ def shifted_limits(config: RobotConfig, specs: Sequence[JointSpec], shift: np.nd
     if not np.any(shift):
         return joint_limits(config, specs)
     moved = [dataclasses.replace(s, lower=s.lower - d, upper=s.upper - d) for s, d in zip(specs, shift)]
+    to_units, _ = unit_factors([s.kind for s in specs], config.units)
+    for spec, d, k in zip(moved, shift, to_units):
+        j = config.joint(spec.name)
+        lo = spec.lower if j.limits.min is None else max(spec.lower, j.limits.min / k)
+        hi = spec.upper if j.limits.max is None else min(spec.upper, j.limits.max / k)
+        if d and not lo < hi:                   # the offset, not the limits, is what moved the range away
+            unit = config.units if spec.kind == "hinge" else "m"
+            raise UserError(f"joints.{j.name}.offset: {j.offset:g} moves the servo's range to "
+                            f"[{spec.lower * k:.6g}, {spec.upper * k:.6g}] ({unit}), outside the joint's limits",
+                            str(config.source), j.offset_line or j.line,
+                            j.offset_column if j.offset_line else j.column)
     return joint_limits(config, moved).shifted(shift)
 
 
