@@ -7,7 +7,7 @@ per byte, Return Delay 0):
     6 X-series servos at 1 Mbps, Fast Sync Read and Sync Read, for ``--seconds`` (30): lateness p50/p99/max,
     late ticks, stale readings. Target: p99 lateness <= 1 ms. Beside it, what a bare dynamixel-sdk loop
     sustains unpaced against the same emulator (the ceiling of this host, transport and emulator).
-(b) host time per cycle of the whole tick (read_state, Player.step, SafetyFilter.apply, write_goals, the
+(b) host time per cycle of the whole tick (Player.step, SafetyFilter.apply, read_state, write_goals, the
     statistics) against a bare dynamixel-sdk loop doing the same Sync Write + Fast Sync Read (GroupSyncWrite,
     GroupSyncRead, getData) on the same port, unpaced, in alternating batches; the backend is set up for the
     rate of (a) (its low-rate health reads go where that rate's period leaves time). Target: <= 1.3x.
@@ -205,8 +205,8 @@ class Loop:
 
     def tick(self, dt: float) -> np.ndarray:
         """One whole tick, as the runner does it (without its sleep); the command (rad)."""
-        state = self.backend.read_state()
         cmd = self.safety.apply(self.player.step(dt), dt)
+        state = self.backend.read_state()
         self.backend.write_goals(cmd)
         self.t += dt
         self.stats.record(self.t, 0.0, cmd, state.position)
@@ -382,7 +382,7 @@ def case_b(directory: Path, batches: int = 15, per_batch: int = 200) -> list[tup
     return [
         (f"(b) host time per cycle, 6 servos, 1 Mbps, Fast Sync Read (wire {wire * 1e3:.2f} ms), best of "
          f"{batches} alternating batches of {per_batch}", "", ""),
-        ("    servotween tick (read_state, Player, SafetyFilter, write_goals, stats)", f"{ours * 1e3:.3f} ms", ""),
+        ("    servotween tick (Player, SafetyFilter, read_state, write_goals, stats)", f"{ours * 1e3:.3f} ms", ""),
         ("    bare dynamixel-sdk Sync Write + Fast Sync Read", f"{ref * 1e3:.3f} ms", ""),
         ("    ratio (of the medians)", f"{ratio:.3f}× ({median:.3f}×)", "≤ 1.3×" + (" ✓" if ratio <= 1.3 else " ✗")),
         emulator_row(timing, " (both loops)"),

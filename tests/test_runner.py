@@ -24,6 +24,30 @@ def test_start_sequence_latches_the_measured_pose_before_torque():
     assert backend.calls[3:5] == [("read",), ("write",)]  # then ticks: measure, then command
 
 
+def test_each_tick_computes_its_command_before_it_reads():
+    # The command does not depend on the tick's reading, so it is computed first: on a bus that happens while
+    # the previous goals are on the wire, and nothing but the reading's decoding stands between a reply and
+    # the goals going out. The goal written in a tick is the one its player step made before the read.
+    backend = FakeBackend()
+    player = FakePlayer(fake_motion(0.1))
+    steps: list[tuple[int, np.ndarray]] = []
+    step = player.step
+
+    def recording_step(dt):
+        out = step(dt)
+        steps.append((len(backend.calls), out.copy()))
+        return out
+
+    player.step = recording_step
+    run(backend, player, PassThrough(), 100, handle_signals=False)
+    first_tick = 3                                          # after the start: read, write, torque on
+    for i, (calls_before, cmd) in enumerate(steps):
+        at = first_tick + 2 * i
+        assert calls_before == at                           # stepped before the tick's read ...
+        assert backend.calls[at:at + 2] == [("read",), ("write",)]    # ... which comes before its write
+        np.testing.assert_array_equal(backend.goals[1 + i], cmd)
+
+
 def test_deadlines_are_absolute_over_10000_ticks():
     # A clock that always wakes 0.3 ms late: relative sleeps would drift by 3 s over 10,000 ticks.
     clock = FakeClock(start=12.345, jitter=3e-4)

@@ -257,7 +257,18 @@ def _loop(backend, player, safety, period, stats, telemetry, on_tick, flag, ui_i
 
 
 def _tick(backend, player, safety, telemetry, stats, monitor, t, dt, lateness, hold, lead) -> FaultPolicy:
-    """One control tick: measure, step, filter, lead, command, record; returns the fault policy's action."""
+    """One control tick: step, filter, lead, measure, command, record; returns the fault policy's action.
+
+    The command is computed before the reading: it does not depend on it (the servos close the position loop;
+    a fault's action takes effect from the next tick on, as ``hold`` and a stop always did), and on a bus the
+    computing then happens while the last tick's goals are still on the wire, so only the reading's decoding
+    stands between a reply coming in and the goals going out."""
+    if lead is None:
+        desired = player.step(dt) if hold is None else hold
+        target = cmd = safety.apply(desired, dt)
+    else:
+        cmd = _led(player, safety, lead, hold, dt, 1.0 / stats.rate_hz)
+        target = lead.target
     state = backend.read_state()
     measured = state.position
     action: FaultPolicy = "warn"
@@ -267,12 +278,6 @@ def _tick(backend, player, safety, telemetry, stats, monitor, t, dt, lateness, h
         faults = _fault_text(state, stats.joints)
         if action == "abort":                       # nothing more is sent
             return action
-    if lead is None:
-        desired = player.step(dt) if hold is None else hold
-        target = cmd = safety.apply(desired, dt)
-    else:
-        cmd = _led(player, safety, lead, hold, dt, 1.0 / stats.rate_hz)
-        target = lead.target
     backend.write_goals(cmd)
     stats.record(t, lateness, target, measured)
     if telemetry is not None:
