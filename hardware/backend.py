@@ -9,10 +9,10 @@ Start-up (:meth:`DynamixelBackend.open`), in this order on the wire:
    :class:`SetupError` naming the joint and the ID; read each servo's firmware (Fast Sync Read needs 45+ on
    X430/X540, 46+ on X330);
 3. refuse a control rate above what the bus carries (:mod:`.budget`);
-4. per servo: Status Return Level 2; where the EEPROM needs a change (Return Delay Time, position mode =
-   Operating Mode 3 on Protocol 2.0, the AX's angle limits out of wheel mode) and torque is on, Goal = Present
-   then torque off (the EEPROM is locked while torque is on); read the EEPROM position limits (they become the
-   joints' ``lower``/``upper``); read the present position and write Goal = Present.
+4. per servo (:func:`~.servo.configure`): Status Return Level 2; where the EEPROM needs a change (Return Delay
+   Time, position mode = Operating Mode 3 on Protocol 2.0, the AX's angle limits out of wheel mode) and torque is
+   on, Goal = Present then torque off (the EEPROM is locked while torque is on); read the EEPROM position limits
+   (they become the joints' ``lower``/``upper``); read the present position and write Goal = Present.
 
 Torque on (:meth:`~DynamixelBackend.set_torque`) writes each servo's last goal (confirmed) before Torque Enable,
 then arms the Bus Watchdogs together where the firmware has one, at :data:`WATCHDOG_PERIODS` control periods (at least
@@ -27,16 +27,17 @@ tick in which a servo failed, by plain Sync Read (each servo's own status packet
 that servo asked once per tick, until every servo answers again;
 :meth:`~DynamixelBackend.write_goals` sends every goal in one Sync Write and then, when the tick has time left,
 one small health READ (temperature, Present Current, the watchdog), round-robin, at most every
-:data:`HEALTH_INTERVAL_S`.
+:data:`~.health.HEALTH_INTERVAL_S` (:class:`~.health.HealthReads`).
 
 Health: a joint whose reading failed this tick is ``stale`` (its last good position is reported); stale for
 :data:`NO_REPLY_TICKS` ticks and ``no_reply_s`` seconds (0.1 s) in a row it is a ``no_reply`` fault (then it is only
 asked every :data:`POLL_SILENT_S`). A status packet's Alert bit (Protocol 2.0) makes the backend read the servo's
 Hardware Error Status and report each bit by name (``overload``, ``overheating``, ``input_voltage``,
-``electrical_shock``, ``motor_encoder``); Protocol 1.0 servos report their alarms in every status packet. With
-``reboot_on_error`` such a servo is rebooted, its settings restored (:meth:`DynamixelBackend._rebooted`: the RAM
-settings, the gains last written, Goal = Present before torque on, the watchdog), and it holds where it is for the
-rest of the run: the engine's goals for it are no longer sent, so it cannot jump.
+``electrical_shock``, ``motor_encoder``); Protocol 1.0 servos report their alarms in every status packet
+(:func:`~.health.hardware_faults`). With ``reboot_on_error`` such a servo is rebooted, its settings restored
+(:class:`~.reboot.Reboots`: the RAM settings, the gains last written, Goal = Present before torque on, the
+watchdog), and it holds where it is for the rest of the run: the engine's goals for it are no longer sent, so it
+cannot jump.
 
 Units: ``ticks = centre + direction × (angle + offset) / resolution`` (rad); signed registers decoded.
 ``current`` is in A where the model has Present Current (XL330, XM430, XM540, XH430, MX-64); ``effort`` is in
@@ -50,7 +51,7 @@ from __future__ import annotations
 
 import math
 import time
-from dataclasses import dataclass, field, replace
+from dataclasses import replace
 from typing import Callable, Collection, Sequence
 
 import numpy as np
@@ -60,12 +61,14 @@ from dynamixel_sdk import COMM_SUCCESS, PacketHandler
 from servotween.controller.engine.backend import BackendError, Capabilities, Fault, JointSpec, RobotState
 from servotween.controller.engine.scheduler import WallClock
 from servotween.controller.errors import SetupError, UserError
-from servotween.controller.terms import FAULTS
 
 from . import tables
 from .budget import BusBudget
-from .bus import PositionReader, SyncWriter, read_register, result_text, write_register
+from .bus import PositionReader, SyncWriter, result_text, write_register
+from .health import HealthReads, hardware_faults
 from .port import PATIENT_SLACK_S, Latency, UrlPortHandler, adapter_latency, measure_network_latency, open_port
+from .reboot import Reboots
+from .servo import STARTUP_ATTEMPTS, Servo, ServoLink, configure, sdk_words
 from .settings import BusSettings, ServoJoint
 
 NO_REPLY_TICKS = 3
@@ -74,57 +77,10 @@ NO_REPLY_TICKS = 3
 POLL_SILENT_S = 0.05
 """A joint with a ``no_reply`` fault is asked again at most this often (s), so it does not cost every tick its
 timeout."""
-HEALTH_INTERVAL_S = 0.02
-"""At most one health READ per this many seconds."""
-HEALTH_FORCE_S = 1.0
-"""A health READ is made even in a tick with no time left when none has fitted for this long (s)."""
-HARDWARE_ERROR_REFRESH_S = 0.5
-"""While a servo's Alert bit stays set, its Hardware Error Status is read again this often (s)."""
 WATCHDOG_PERIODS = 5
 WATCHDOG_MIN_S = 0.06
 """The Bus Watchdog is armed at this many control periods, and at least this long (s), in its 20 ms units."""
 WATCHDOG_UNIT_S = 0.02
-REBOOT_WAIT_S = 0.1
-REBOOT_GIVE_UP_S = 3.0
-"""After a REBOOT the servo is pinged from this long on (s), and given up on (``no_reply``) after this long."""
-STARTUP_ATTEMPTS = 3
-"""Tries of each start-up transaction before it counts as failed."""
-POSITION_MODE = 3
-_ALERT = 0x80
-_P1_ALARMS = 0x25          # Protocol 1.0 status error bits for input voltage, overheating and overload
-
-
-def _sdk_words(text: str) -> str:
-    return text.rstrip("!") if text else "no status packet"
-
-
-@dataclass
-class _Servo:
-    """What the backend knows about one servo once open."""
-
-    joint: ServoJoint
-    table: tables.ModelTable
-    index: int = 0                     # the joint's index
-    firmware: int = 0
-    tick_low: int = 0
-    tick_high: int = 0
-    goal: int = 0                      # last goal written (ticks)
-    torque: bool = False
-    watchdog: int = 0                  # armed value (20 ms units), 0 when off
-    error_bits: int = 0                # latched hardware error bits, as last read
-    error_read_at: float = -math.inf
-    reboot_at: float | None = None     # when a REBOOT was sent, until the servo is back
-    torque_at_reboot: bool = False     # whether torque was on when the REBOOT went out (to restore it)
-    held: bool = False                 # rebooted: holds its goal, the engine's goals are not sent
-    gains: tuple[int, int, int] | None = None     # Position P, I, D Gain last written (RAM: lost on reboot)
-    health_items: list[str] = field(default_factory=list)
-
-    @property
-    def sid(self) -> int:
-        return self.joint.servo_id
-
-    def reg(self, name: str) -> tables.Register:
-        return self.table.register(name)
 
 
 class DynamixelBackend:
@@ -175,7 +131,10 @@ class DynamixelBackend:
         self._clock = WallClock()
         self._port: UrlPortHandler | None = None
         self._ph = PacketHandler(float(bus.protocol))
-        self._servos: list[_Servo] = []
+        self._servos: list[Servo] = []
+        self._link: ServoLink | None = None
+        self._health: HealthReads | None = None
+        self._reboots: Reboots | None = None
         self._writer: SyncWriter | None = None
         self._reader: PositionReader | None = None
         self.budget: BusBudget | None = None
@@ -194,8 +153,6 @@ class DynamixelBackend:
         self._tick_start = 0.0
         self._plain_fits = False           # a cycle with plain Sync Read fits the period (after a failure)
         self._last_write = 0.0
-        self._health_at = 0.0
-        self._health_next = 0
         self._current_joints: tuple[int, ...] = ()
         self._effort_joints: tuple[int, ...] = ()
         self._steady: tuple[list[int], np.ndarray | None] | None = None
@@ -240,6 +197,8 @@ class DynamixelBackend:
         if warning is not None:
             self._warn(warning)
         self._port.slack_s = max(self._tick_slack, PATIENT_SLACK_S)     # start-up is not timed: be patient
+        link = self._link = ServoLink(self._port, self._ph, bus.protocol, self._last_good)
+        self._reboots = Reboots(link, bus, self._tick_slack, arm_watchdog=self._arm_watchdog, warn=self._warn)
         try:
             self._servos = []
             for j, expected in zip(self._joints, self._expected):
@@ -260,18 +219,17 @@ class DynamixelBackend:
             self._plain_fits = replace(self.budget, fast=False).cycle_s <= 0.9 / self._rate
             now = time.perf_counter()
             for i, s in enumerate(self._servos):
-                self._configure(s)
-                self._position[i] = self._angle(i, s, self._present_ticks(s))
+                configure(link, s, bus)
+                self._position[i] = self._angle(i, s, link.present_ticks(s))
                 self._last_good[i] = now
             if bus.return_delay_us is not None:
                 self._port.return_delay_s = delay_s
             self._specs = tuple(self._spec(s) for s in self._servos)
             self._current_joints = tuple(i for i, s in enumerate(self._servos) if s.table.has("present_current"))
             self._effort_joints = tuple(i for i, s in enumerate(self._servos) if s.table.has("present_load"))
-            for k, s in enumerate(self._servos):        # the first readings of what the ticks refresh slowly
-                for item in s.health_items:
-                    if item != "bus_watchdog":
-                        self._read_health(k, s, item)
+            self._health = HealthReads(link, self._servos, self._rate, temperature=self.temperature,
+                                       current=self._current, effort=self._effort, rearm=self._rearm_watchdog)
+            self._health.first()                         # the first readings of what the ticks refresh slowly
             self._build_arrays()
             ids = [s.sid for s in self._servos]
             self._writer = SyncWriter(self._port, self._ph, first.reg("goal_position").address,
@@ -289,6 +247,7 @@ class DynamixelBackend:
     def close(self) -> None:
         """Disarm the watchdogs (the torque stays as the run left it) and close the port. Safe to call twice."""
         port, self._port = self._port, None
+        self._link = None
         if port is None:
             return
         try:
@@ -353,9 +312,13 @@ class DynamixelBackend:
                         and s.reboot_at is None):
                     faults.append(Fault(i, "no_reply", f"no status packet from ID {s.sid} for "
                                                        f"{now - self._last_good[i]:.2f} s: "
-                                                       f"{_sdk_words(reader.failure)}"))
+                                                       f"{sdk_words(reader.failure)}"))
             if error or s.error_bits:
-                faults.extend(self._hardware_faults(i, s, error, value is not None, now))
+                assert self._link is not None and self._reboots is not None
+                found = hardware_faults(self._link, i, s, error, value is not None, now)
+                if found and self._bus.reboot_on_error:
+                    self._reboots.start(s, now)
+                faults.extend(found)
         angles = self._angles()
         if stale is None:
             self._position[:] = angles
@@ -407,7 +370,7 @@ class DynamixelBackend:
 
     def write_goals(self, positions: np.ndarray) -> None:
         """Send every goal in one Sync Write (SI, shape (n,)); then one health READ if the tick has time."""
-        port, _ = self._require_open()
+        self._require_open()
         goals = np.asarray(positions, dtype=float)
         if goals.shape != self._position.shape or not math.isfinite(goals.sum()):
             raise ValueError(f"goals must be {len(self._servos)} finite values, got {positions!r}")
@@ -425,7 +388,7 @@ class DynamixelBackend:
                 ticks[i] = s.goal
             else:
                 s.goal = tick
-        assert self._writer is not None
+        assert self._writer is not None and self._health is not None
         try:
             rearm = self._watchdog_gap()
             if rearm is not None:               # away long enough for a watchdog to expire: clear it first,
@@ -434,7 +397,7 @@ class DynamixelBackend:
             if rearm is not None:
                 rearm.send(np.array([s.watchdog for s in self._servos if s.watchdog], dtype=np.int64))
             self._last_write = time.perf_counter()
-            self._health(port)
+            self._health.poll(self._tick_start)
         except (OSError, serial.SerialException) as e:
             raise BackendError(f"port {self._bus.port!r}: {e}") from None
 
@@ -449,27 +412,28 @@ class DynamixelBackend:
             BackendError: a servo did not confirm, naming the joint and ID.
         """
         port, _ = self._require_open()
+        link = self._io()
         servos = [self._servos[i] for i in (range(len(self._servos)) if joints is None else joints)]
         dogs = [s for s in servos if s.table.has("bus_watchdog")]
         port.slack_s = max(self._tick_slack, PATIENT_SLACK_S)            # confirmed writes, not timed
         try:
             if not enabled:
                 for s in servos:
-                    self._write(s, "torque_enable", 0)
+                    link.write(s, "torque_enable", 0)
                     s.torque = False
                 return
             if dogs:
                 self._sync_watchdogs(dogs, 0)
             for s in servos:
-                self._write(s, "goal_position", s.goal)
-                self._write(s, "torque_enable", 1)
+                link.write(s, "goal_position", s.goal)
+                link.write(s, "torque_enable", 1)
                 s.torque = True
             if dogs:
                 units = self._watchdog_units()
                 self._sync_watchdogs(dogs, units)
                 for s in dogs:
-                    if tables.decode_signed(self._read(s, "bus_watchdog"), 1) != units:
-                        self._write(s, "bus_watchdog", units)
+                    if tables.decode_signed(link.read(s, "bus_watchdog"), 1) != units:
+                        link.write(s, "bus_watchdog", units)
                     s.watchdog = units
             self._last_write = time.perf_counter()
         except (OSError, serial.SerialException) as e:
@@ -488,6 +452,7 @@ class DynamixelBackend:
                 gains (Protocol 1.0 servos have compliance instead).
         """
         port, _ = self._require_open()
+        link = self._io()
         s = self._servos[joint]
         names = tables.GAIN_ITEMS
         if not all(s.table.has(n) for n in names):
@@ -495,7 +460,7 @@ class DynamixelBackend:
         port.slack_s = max(self._tick_slack, PATIENT_SLACK_S)            # confirmed writes, not timed
         try:
             for name, value in zip(names, (p, i, d)):
-                self._write(s, name, int(value))
+                link.write(s, name, int(value))
             s.gains = (int(p), int(i), int(d))
         except (OSError, serial.SerialException) as e:
             raise BackendError(f"port {self._bus.port!r}: {e}") from None
@@ -514,7 +479,7 @@ class DynamixelBackend:
 
     # -- start-up ------------------------------------------------------------------------------------------
 
-    def _identify(self, joint: ServoJoint, expected: tables.ModelTable | None) -> _Servo:
+    def _identify(self, joint: ServoJoint, expected: tables.ModelTable | None) -> Servo:
         """PING the joint's ID and check its model; read its firmware version."""
         port, ph, bus = self._port, self._ph, self._bus
         assert port is not None
@@ -526,7 +491,7 @@ class DynamixelBackend:
                 break
         if result != COMM_SUCCESS:
             raise SetupError(f"no servo answers at ID {joint.servo_id} on {bus.port} ({bus.baudrate} bps, "
-                             f"protocol {bus.protocol}): {_sdk_words(result_text(ph, result))}; "
+                             f"protocol {bus.protocol}): {sdk_words(result_text(ph, result))}; "
                              f"check the power, the wiring, the ID and the baud rate (`servotween scan --port "
                              f"{bus.port}` lists the servos that answer)", joint=joint.name)
         found = tables.model_by_number(number, bus.protocol)
@@ -537,8 +502,8 @@ class DynamixelBackend:
         if found is None:
             raise SetupError(f"ID {joint.servo_id} is model number {number}, which servotween has no control table "
                              f"for; supported: {', '.join(tables.MODELS)}", joint=joint.name)
-        servo = _Servo(joint, found, len(self._servos))
-        servo.firmware = self._read(servo, "firmware_version")
+        servo = Servo(joint, found, len(self._servos))
+        servo.firmware = self._io().read(servo, "firmware_version")
         return servo
 
     def _measure_latency(self, latency: Latency) -> Latency:
@@ -546,7 +511,7 @@ class DynamixelBackend:
         :func:`~.port.measure_network_latency`); the port's reply timeouts use it from now on."""
         port, first = self._port, self._servos[0]
         assert port is not None
-        return_delay = 2e-6 * self._read(first, "return_delay_time")
+        return_delay = 2e-6 * self._io().read(first, "return_delay_time")
         request, reply = (10, 14) if self._bus.protocol == 2 else (6, 6)
 
         def ping() -> bool:
@@ -577,7 +542,7 @@ class DynamixelBackend:
         """The Return Delay Time the servos will have (s): the configured one, else the first servo's."""
         if self._bus.return_delay_us is not None:
             return self._bus.return_delay_us * 1e-6
-        return 2e-6 * self._read(self._servos[0], "return_delay_time")
+        return 2e-6 * self._io().read(self._servos[0], "return_delay_time")
 
     def _check_rate(self, budget: BusBudget) -> None:
         if self._rate <= budget.max_rate_hz:
@@ -589,57 +554,7 @@ class DynamixelBackend:
             raise UserError(f"--rate {message}")
         raise SetupError(f"rate_hz: {message}", section="rate_hz")
 
-    def _configure(self, s: _Servo) -> None:
-        """Status Return Level 2, the EEPROM settings (torque off first where one must change), the position
-        limits, Goal = Present."""
-        bus = self._bus
-        assert self._port is not None
-        srl = s.reg("status_return_level")
-        if read_register(self._port, self._ph, s.sid, srl.address, 1)[0] != 2:
-            self._port.is_using = False                 # below level 2 a WRITE gets no status packet
-            self._ph.write1ByteTxOnly(self._port, s.sid, srl.address, 2)
-            level = self._read(s, "status_return_level")
-            if level != 2:
-                raise BackendError(f"joint {s.joint.name!r} (ID {s.sid}): Status Return Level stays {level}, not 2",
-                                   joint=s.joint.name, servo_id=s.sid)
-        s.torque = self._read(s, "torque_enable") == 1
-        if s.table.has("bus_watchdog"):
-            self._write(s, "bus_watchdog", 0)          # one a run left armed (or expired) refuses goals
-            s.watchdog = 0
-        if bus.protocol == 2 and s.table.has("hardware_error_status"):
-            s.error_bits = self._read(s, "hardware_error_status")
-            s.error_read_at = time.perf_counter()
-        changes: list[tuple[str, int]] = []
-        if bus.return_delay_us is not None and self._read(s, "return_delay_time") != bus.return_delay_us // 2:
-            changes.append(("return_delay_time", bus.return_delay_us // 2))
-        if s.table.has("operating_mode"):
-            if self._read(s, "operating_mode") != POSITION_MODE:
-                changes.append(("operating_mode", POSITION_MODE))
-        elif s.table.has("ccw_angle_limit"):
-            if self._read(s, "cw_angle_limit") == 0 and self._read(s, "ccw_angle_limit") == 0:
-                changes.append(("ccw_angle_limit", s.table.max_tick))       # out of wheel mode
-        present = self._present_ticks(s)
-        if changes and s.torque:
-            self._write(s, "goal_position", present)
-            self._write(s, "torque_enable", 0)
-            s.torque = False
-        for name, value in changes:
-            self._write(s, name, value)
-        if s.table.has("min_position_limit"):
-            low, high = self._read(s, "min_position_limit"), self._read(s, "max_position_limit")
-        else:
-            low, high = self._read(s, "cw_angle_limit"), self._read(s, "ccw_angle_limit")
-        s.tick_low, s.tick_high = max(s.table.min_tick, low), min(s.table.max_tick, high)
-        if s.tick_low >= s.tick_high:
-            raise SetupError(f"ID {s.sid}: the EEPROM position limits [{low}, {high}] leave no range",
-                             joint=s.joint.name)
-        present = self._present_ticks(s)
-        self._write(s, "goal_position", present)
-        s.goal = present
-        s.health_items = [name for name in ("present_temperature", "present_current", "present_load", "bus_watchdog")
-                          if s.table.has(name)]
-
-    def _spec(self, s: _Servo) -> JointSpec:
+    def _spec(self, s: Servo) -> JointSpec:
         j, t = s.joint, s.table
         ends = [j.direction * (tick - t.centre) * t.resolution - j.offset for tick in (s.tick_low, s.tick_high)]
         return JointSpec(j.name, "hinge", min(ends), max(ends), j.servo_id)
@@ -677,14 +592,22 @@ class DynamixelBackend:
             raise BackendError("the Dynamixel bus is not open")
         return self._port, self._reader
 
+    def _io(self) -> ServoLink:
+        """The confirmed one-register transactions (once the port is open)."""
+        assert self._link is not None
+        return self._link
+
     def _read_order(self, now: float) -> list[int]:
         """IDs to read this tick, in the order kept across ticks (see :meth:`_reorder`); a servo with a
         ``no_reply`` fault only every :data:`POLL_SILENT_S`; a rebooting one not at all until it is back."""
         ids = []
         for i in self._order:
             s = self._servos[i]
-            if s.reboot_at is not None and not self._rebooted(i, s, now):
-                continue
+            if s.reboot_at is not None:
+                assert self._reboots is not None
+                if not self._reboots.back(s, now):
+                    continue
+                self._fails[i] = 0
             if self._fails[i] and now - self._last_good[i] >= self._bus.no_reply_s:
                 if now - self._polled[i] < POLL_SILENT_S:
                     continue
@@ -702,121 +625,11 @@ class DynamixelBackend:
                 self._order.append(i)
                 return
 
-    def _angle(self, i: int, s: _Servo, ticks: int) -> float:
+    def _angle(self, i: int, s: Servo, ticks: int) -> float:
         j, t = s.joint, s.table
         return j.direction * (ticks - t.centre) * t.resolution - j.offset
 
-    def _decode_position(self, s: _Servo, value: int) -> int:
-        reg = s.reg("present_position")
-        return tables.decode_signed(value, reg.size) if reg.signed else value
-
-    def _hardware_faults(self, i: int, s: _Servo, error: int, answered: bool, now: float) -> list[Fault]:
-        """The named hardware errors of servo ``s`` (Alert bit → Hardware Error Status; Protocol 1.0 alarms)."""
-        if self._bus.protocol == 1:
-            if answered:
-                s.error_bits = error & _P1_ALARMS
-        elif answered:
-            if not error & _ALERT:
-                s.error_bits = 0
-            elif not s.error_bits or now - s.error_read_at >= HARDWARE_ERROR_REFRESH_S:
-                assert self._port is not None
-                value, _, _ = read_register(self._port, self._ph, s.sid, s.reg("hardware_error_status").address, 1)
-                if value is not None:
-                    s.error_bits, s.error_read_at = value, now
-        if not s.error_bits:
-            return []
-        bits = s.error_bits
-        names = [n for n in s.table.error_names(bits) if n in FAULTS]
-        where = "status error" if self._bus.protocol == 1 else "Hardware Error Status"
-        faults = [Fault(i, name, f"{where} 0x{bits:02X} on ID {s.sid}") for name in names]
-        if names and self._bus.reboot_on_error and s.reboot_at is None and not s.held:
-            self._reboot(s, now)
-        return faults
-
-    def _reboot(self, s: _Servo, now: float) -> None:
-        """Send REBOOT; :meth:`_rebooted` restores the servo once it answers again."""
-        assert self._port is not None
-        self._port.is_using = False
-        self._ph.reboot(self._port, s.sid)
-        s.reboot_at = now
-        s.torque_at_reboot = s.torque
-        self._warn(f"joint {s.joint.name!r} (ID {s.sid}): hardware error 0x{s.error_bits:02X}; rebooting it "
-                   f"(it then holds where it is for the rest of the run)")
-
-    def _rebooted(self, i: int, s: _Servo, now: float) -> bool:
-        """Whether the rebooting servo is back (then restored: Status Return Level, Return Delay Time, position
-        mode, the position limits read again, the gains last written, Goal = Present, then torque and the
-        watchdog as before)."""
-        assert self._port is not None and s.reboot_at is not None
-        if now - s.reboot_at < REBOOT_WAIT_S:
-            return False
-        self._port.is_using = False
-        _, result, _ = self._ph.ping(self._port, s.sid)
-        if result != COMM_SUCCESS:
-            if now - s.reboot_at > REBOOT_GIVE_UP_S:
-                s.reboot_at = None               # from now on an ordinary silent servo: stale, then no_reply
-            return False
-        self._port.slack_s = max(self._tick_slack, PATIENT_SLACK_S)     # confirmed writes: a rare event, be patient
-        try:
-            self._configure(s)
-            if s.gains is not None:
-                for name, value in zip(tables.GAIN_ITEMS, s.gains):
-                    self._write(s, name, value)
-            if s.torque_at_reboot:
-                s.held = True
-                self._write(s, "torque_enable", 1)
-                s.torque = True
-                self._arm_watchdog(s)
-        except BackendError:
-            return False                         # tried again from the start next tick
-        finally:
-            self._port.slack_s = self._tick_slack
-        s.error_bits = 0
-        s.reboot_at = None
-        self._fails[i] = 0
-        return True
-
-    def _health(self, port: UrlPortHandler) -> None:
-        """One health READ, round-robin over the servos' items, when the tick has time for it."""
-        now = time.perf_counter()
-        if now - self._health_at < HEALTH_INTERVAL_S:
-            return
-        k = self._health_next % len(self._servos)
-        s = self._servos[k]
-        if not s.health_items or s.reboot_at is not None:
-            self._health_next += 1
-            return
-        item = s.health_items[(self._health_next // len(self._servos)) % len(s.health_items)]
-        reg = s.reg(item)
-        cost = (14 + 11 + reg.size) * port.byte_s + port.return_delay_s + port.latency_s + 2e-4
-        start = max(now, port.wire_free)            # the READ goes out behind the Sync Write still on the wire
-        if (start + cost > self._tick_start + 0.95 / self._rate) and now - self._health_at < HEALTH_FORCE_S:
-            return
-        self._health_at = now
-        self._health_next += 1
-        self._read_health(k, s, item)
-
-    def _read_health(self, k: int, s: _Servo, item: str) -> None:
-        """Read one health item of servo ``s`` (joint ``k``) and keep it; a failed read keeps the old value."""
-        assert self._port is not None
-        reg = s.reg(item)
-        value, _, _ = read_register(self._port, self._ph, s.sid, reg.address, reg.size)
-        if value is None:
-            return
-        if item == "present_temperature":
-            self.temperature[k] = value
-        elif item == "present_current":
-            unit = s.table.current_unit or 0.0
-            self._current[k] = s.joint.direction * tables.decode_signed(value, reg.size) * unit
-        elif item == "present_load":
-            self._effort[k] = s.joint.direction * tables.torque_from_load(value, s.table)
-        elif item == "bus_watchdog" and s.watchdog and tables.decode_signed(value, 1) == -1:
-            try:
-                self._arm_watchdog(s)
-            except BackendError:                # not answering now: the next round tries again
-                return
-            self._warn(f"joint {s.joint.name!r} (ID {s.sid}): its Bus Watchdog expired (the host sent nothing for "
-                       f"{s.watchdog * WATCHDOG_UNIT_S * 1e3:.0f} ms); re-armed")
+    # -- the Bus Watchdog ------------------------------------------------------------------------------------
 
     def _watchdog_gap(self) -> SyncWriter | None:
         """A Sync Write of the armed servos' Bus Watchdog when the last goals went out more than half its time
@@ -836,62 +649,27 @@ class DynamixelBackend:
         in 20 ms units."""
         return min(127, math.ceil(max(WATCHDOG_PERIODS / self._rate, WATCHDOG_MIN_S) / WATCHDOG_UNIT_S - 1e-9))
 
-    def _sync_watchdogs(self, servos: list[_Servo], value: int) -> None:
+    def _sync_watchdogs(self, servos: list[Servo], value: int) -> None:
         assert self._port is not None
         SyncWriter(self._port, self._ph, servos[0].reg("bus_watchdog").address, 1,
                    [s.sid for s in servos]).send(np.full(len(servos), value, dtype=np.int64))
 
-    def _arm_watchdog(self, s: _Servo) -> None:
+    def _arm_watchdog(self, s: Servo) -> None:
         """Clear (0) then arm one servo's Bus Watchdog (see :meth:`_watchdog_units`), where the model has one."""
         if not s.table.has("bus_watchdog"):
             return
         units = self._watchdog_units()
-        self._write(s, "bus_watchdog", 0)
-        self._write(s, "bus_watchdog", units)
+        link = self._io()
+        link.write(s, "bus_watchdog", 0)
+        link.write(s, "bus_watchdog", units)
         s.watchdog = units
         self._last_write = time.perf_counter()
 
-    # -- one register ----------------------------------------------------------------------------------------
-
-    def _settle(self) -> None:
-        """After a failed transaction: let a late reply arrive, then drop it (it would answer the next one)."""
-        assert self._port is not None
-        time.sleep(self._port.slack_s)
-        self._port.clearPort()
-
-    def _present_ticks(self, s: _Servo) -> int:
-        return self._decode_position(s, self._read(s, "present_position"))
-
-    def _read(self, s: _Servo, name: str) -> int:
-        """Read a register (unsigned), retrying; BackendError naming the joint if the servo does not answer."""
-        assert self._port is not None
-        reg = s.reg(name)
-        failure = ""
-        for attempt in range(STARTUP_ATTEMPTS):
-            if attempt:
-                self._settle()
-            value, error, failure = read_register(self._port, self._ph, s.sid, reg.address, reg.size)
-            if value is not None and not (self._bus.protocol == 2 and error & 0x7F):
-                self._last_good[s.index] = time.perf_counter()      # it answers
-                return value
-            if value is not None:
-                failure = f"status error 0x{error:02X}"
-        raise BackendError(f"joint {s.joint.name!r} (ID {s.sid}): reading {name.replace('_', ' ')} failed: "
-                           f"{_sdk_words(failure)}", joint=s.joint.name, servo_id=s.sid)
-
-    def _write(self, s: _Servo, name: str, value: int) -> None:
-        """Write a register and wait for its status, retrying; BackendError naming the joint on failure."""
-        assert self._port is not None
-        reg = s.reg(name)
-        failure = ""
-        for attempt in range(STARTUP_ATTEMPTS):
-            if attempt:
-                self._settle()
-            ok, error, failure = write_register(self._port, self._ph, s.sid, reg.address, reg.size, value)
-            if ok and not (self._bus.protocol == 2 and error & 0x7F):
-                self._last_good[s.index] = time.perf_counter()
-                return
-            if ok:
-                failure = f"status error 0x{error:02X}"
-        raise BackendError(f"joint {s.joint.name!r} (ID {s.sid}): writing {name.replace('_', ' ')} = {value} failed: "
-                           f"{_sdk_words(failure)}", joint=s.joint.name, servo_id=s.sid)
+    def _rearm_watchdog(self, s: Servo) -> None:
+        """Arm again the Bus Watchdog of a servo whose watchdog a health read found expired, and say so."""
+        try:
+            self._arm_watchdog(s)
+        except BackendError:                # not answering now: the next round tries again
+            return
+        self._warn(f"joint {s.joint.name!r} (ID {s.sid}): its Bus Watchdog expired (the host sent nothing for "
+                   f"{s.watchdog * WATCHDOG_UNIT_S * 1e3:.0f} ms); re-armed")

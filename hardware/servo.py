@@ -1,0 +1,177 @@
+"""One Dynamixel servo once the bus is open: what the backend knows about it (:class:`Servo`), its confirmed
+one-register transactions (:class:`ServoLink`), and bringing it to a known state (:func:`configure`, at start-up
+and after a reboot)."""
+
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass, field
+
+import numpy as np
+from dynamixel_sdk import PacketHandler
+
+from servotween.controller.engine.backend import BackendError
+from servotween.controller.errors import SetupError
+
+from . import tables
+from .bus import read_register, write_register
+from .port import UrlPortHandler
+from .settings import BusSettings, ServoJoint
+
+STARTUP_ATTEMPTS = 3
+"""Tries of each start-up transaction before it counts as failed."""
+POSITION_MODE = 3
+HEALTH_ITEMS = ("present_temperature", "present_current", "present_load", "bus_watchdog")
+"""The items the low-rate health reads go round, those a model has (:mod:`.health`)."""
+
+
+def sdk_words(text: str) -> str:
+    """dynamixel-sdk's text for a failed transaction, as part of a sentence."""
+    return text.rstrip("!") if text else "no status packet"
+
+
+@dataclass
+class Servo:
+    """What the backend knows about one servo once open (ticks in the servo's own units)."""
+
+    joint: ServoJoint
+    table: tables.ModelTable
+    index: int = 0                     # the joint's index
+    firmware: int = 0
+    tick_low: int = 0
+    tick_high: int = 0
+    goal: int = 0                      # last goal written (ticks)
+    torque: bool = False
+    watchdog: int = 0                  # armed value (20 ms units), 0 when off
+    error_bits: int = 0                # latched hardware error bits, as last read
+    error_read_at: float = -math.inf   # when they were read (time.perf_counter, s)
+    reboot_at: float | None = None     # when a REBOOT was sent, until the servo is back
+    torque_at_reboot: bool = False     # whether torque was on when the REBOOT went out (to restore it)
+    held: bool = False                 # rebooted: holds its goal, the engine's goals are not sent
+    gains: tuple[int, int, int] | None = None     # Position P, I, D Gain last written (RAM: lost on reboot)
+    health_items: list[str] = field(default_factory=list)
+
+    @property
+    def sid(self) -> int:
+        return self.joint.servo_id
+
+    def reg(self, name: str) -> tables.Register:
+        return self.table.register(name)
+
+
+class ServoLink:
+    """Confirmed reads and writes of one register at a time, retried :data:`STARTUP_ATTEMPTS` times (start-up,
+    torque, gains, a reboot's restoring: not the tick's timed transactions).
+
+    Args:
+        port: the open port.
+        ph: its packet handler.
+        protocol: 1 or 2.
+        last_good: when each joint last answered (time.perf_counter, s; shape (n,)), updated in place on every
+            answer.
+    """
+
+    def __init__(self, port: UrlPortHandler, ph: PacketHandler, protocol: int, last_good: np.ndarray):
+        self.port = port
+        self.ph = ph
+        self.protocol = protocol
+        self.last_good = last_good
+
+    def settle(self) -> None:
+        """After a failed transaction: let a late reply arrive, then drop it (it would answer the next one)."""
+        time.sleep(self.port.slack_s)
+        self.port.clearPort()
+
+    def read(self, s: Servo, name: str) -> int:
+        """Read a register (unsigned), retrying; BackendError naming the joint if the servo does not answer."""
+        reg = s.reg(name)
+        failure = ""
+        for attempt in range(STARTUP_ATTEMPTS):
+            if attempt:
+                self.settle()
+            value, error, failure = read_register(self.port, self.ph, s.sid, reg.address, reg.size)
+            if value is not None and not (self.protocol == 2 and error & 0x7F):
+                self.last_good[s.index] = time.perf_counter()      # it answers
+                return value
+            if value is not None:
+                failure = f"status error 0x{error:02X}"
+        raise BackendError(f"joint {s.joint.name!r} (ID {s.sid}): reading {name.replace('_', ' ')} failed: "
+                           f"{sdk_words(failure)}", joint=s.joint.name, servo_id=s.sid)
+
+    def write(self, s: Servo, name: str, value: int) -> None:
+        """Write a register and wait for its status, retrying; BackendError naming the joint on failure."""
+        reg = s.reg(name)
+        failure = ""
+        for attempt in range(STARTUP_ATTEMPTS):
+            if attempt:
+                self.settle()
+            ok, error, failure = write_register(self.port, self.ph, s.sid, reg.address, reg.size, value)
+            if ok and not (self.protocol == 2 and error & 0x7F):
+                self.last_good[s.index] = time.perf_counter()
+                return
+            if ok:
+                failure = f"status error 0x{error:02X}"
+        raise BackendError(f"joint {s.joint.name!r} (ID {s.sid}): writing {name.replace('_', ' ')} = {value} failed: "
+                           f"{sdk_words(failure)}", joint=s.joint.name, servo_id=s.sid)
+
+    def present_ticks(self, s: Servo) -> int:
+        """The servo's Present Position (ticks, signed where the register is)."""
+        reg = s.reg("present_position")
+        value = self.read(s, "present_position")
+        return tables.decode_signed(value, reg.size) if reg.signed else value
+
+
+def configure(link: ServoLink, s: Servo, bus: BusSettings) -> None:
+    """Bring servo ``s`` to a known state: Status Return Level 2, the Bus Watchdog off, the Hardware Error Status
+    read, the EEPROM settings (Goal = Present then torque off first where one must change: the EEPROM is locked
+    while torque is on), the position limits read (``tick_low``/``tick_high``), Goal = Present.
+
+    Raises:
+        BackendError: the servo stops answering, or keeps a Status Return Level below 2.
+        SetupError: its EEPROM position limits leave no range.
+    """
+    port, ph = link.port, link.ph
+    srl = s.reg("status_return_level")
+    if read_register(port, ph, s.sid, srl.address, 1)[0] != 2:
+        port.is_using = False                       # below level 2 a WRITE gets no status packet
+        ph.write1ByteTxOnly(port, s.sid, srl.address, 2)
+        level = link.read(s, "status_return_level")
+        if level != 2:
+            raise BackendError(f"joint {s.joint.name!r} (ID {s.sid}): Status Return Level stays {level}, not 2",
+                               joint=s.joint.name, servo_id=s.sid)
+    s.torque = link.read(s, "torque_enable") == 1
+    if s.table.has("bus_watchdog"):
+        link.write(s, "bus_watchdog", 0)            # one a run left armed (or expired) refuses goals
+        s.watchdog = 0
+    if bus.protocol == 2 and s.table.has("hardware_error_status"):
+        s.error_bits = link.read(s, "hardware_error_status")
+        s.error_read_at = time.perf_counter()
+    changes: list[tuple[str, int]] = []
+    if bus.return_delay_us is not None and link.read(s, "return_delay_time") != bus.return_delay_us // 2:
+        changes.append(("return_delay_time", bus.return_delay_us // 2))
+    if s.table.has("operating_mode"):
+        if link.read(s, "operating_mode") != POSITION_MODE:
+            changes.append(("operating_mode", POSITION_MODE))
+    elif s.table.has("ccw_angle_limit"):
+        if link.read(s, "cw_angle_limit") == 0 and link.read(s, "ccw_angle_limit") == 0:
+            changes.append(("ccw_angle_limit", s.table.max_tick))       # out of wheel mode
+    present = link.present_ticks(s)
+    if changes and s.torque:
+        link.write(s, "goal_position", present)
+        link.write(s, "torque_enable", 0)
+        s.torque = False
+    for name, value in changes:
+        link.write(s, name, value)
+    if s.table.has("min_position_limit"):
+        low, high = link.read(s, "min_position_limit"), link.read(s, "max_position_limit")
+    else:
+        low, high = link.read(s, "cw_angle_limit"), link.read(s, "ccw_angle_limit")
+    s.tick_low, s.tick_high = max(s.table.min_tick, low), min(s.table.max_tick, high)
+    if s.tick_low >= s.tick_high:
+        raise SetupError(f"ID {s.sid}: the EEPROM position limits [{low}, {high}] leave no range",
+                         joint=s.joint.name)
+    present = link.present_ticks(s)
+    link.write(s, "goal_position", present)
+    s.goal = present
+    s.health_items = [name for name in HEALTH_ITEMS if s.table.has(name)]
