@@ -1,14 +1,10 @@
 """The MuJoCo robot behind the emulated servos: one position actuator per servo, advanced on demand.
 
 Servo gains (:meth:`Physics.set_gains`): the MJCF actuator of a joint is its servo at the model's factory
-Position P/I/D Gain (P₀, I₀, D₀), stiffness kp₀ (N·m/rad) and damping kv₀ (N·m·s/rad) through its gear. The
-X-series e-Manual's position controller works on the error in pulses with K_P = P/128, K_I = I/65536 and
-K_D = D/16, its I and D terms per millisecond of its loop. Stiffness is linear in P, so kp = kp₀·P/P₀; the D term
-K_D·(error change per ms) against K_P·error is a damping of kp₀·(128/P₀)·(D/16)·1 ms, added to kv₀ for D − D₀;
-the I term K_I·(error summed per ms) is an integral gain ki = kp₀·(128/P₀)·(I/65536)/1 ms = kp₀·1.953·I/P₀ per
-second, for I − I₀. At the factory gains the joint moves exactly as the MJCF says. A position actuator has no
-integral of its own: the integral of the error is added to its target (as ki/kp of it), bounded so that its
-torque stays within the actuator's force range (no wind-up past what the servo could push).
+Position P/I/D Gain (P₀, I₀, D₀); P scales its stiffness, D adds damping and I an integral term, as
+:mod:`servotween.sim.gains` maps them (the simulated robot maps them the same way). At the factory gains the
+joint moves exactly as the MJCF says. The integral is sampled at each :meth:`Physics.set_goal` (every firmware
+pass), bounded so that its torque stays within the actuator's force range.
 """
 
 from __future__ import annotations
@@ -19,10 +15,11 @@ from typing import Callable, Mapping, Sequence
 import mujoco
 import numpy as np
 
+from servotween.sim.gains import REFERENCE, Integral, ServoGains
 from servotween.sim.mjcf import load_model
 
 
-FACTORY = (1.0, 0.0, 0.0)
+FACTORY: ServoGains = REFERENCE
 """The gains of a servo at its factory Position P/I/D Gain (:meth:`Physics.set_gains`): the MJCF actuator."""
 
 
@@ -67,17 +64,14 @@ class Physics:
         self._gains = {a: (m.actuator_gainprm[a].copy(), m.actuator_biasprm[a].copy()) for a in self._act}
         self._model_gains = dict(self._gains)      # the MJCF's own: the servos at their factory gains
         n = len(self.names)
-        self.gains: list[tuple[float, float, float]] = [FACTORY] * n
+        self.gains: list[ServoGains] = [FACTORY] * n
         """Each servo's gains as :meth:`set_gains` last took them."""
-        self._integral = np.zeros(n)               # ∫(target − position) dt of each servo (rad·s or m·s)
-        self._i_rate = np.zeros(n)                 # ki/kp (1/s) of each servo
-        self._ki = np.zeros(n)                     # ki at the joint (N·m/(rad·s) or N/(m·s))
-        self._sampled = np.zeros(n)                # physics time of each servo's last set_goal
         for a in self._act:              # a servo's goal is not bounded by the joint's mechanical stops:
             m.actuator_ctrllimited[a] = 0    # a goal past a stop pushes against it, as on hardware
         self.torque = np.ones(len(self.names), dtype=bool)
         self.effort_limit = np.array([abs(self._gear[i]) * np.max(np.abs(m.actuator_forcerange[a]))
                                       if m.actuator_forcelimited[a] else np.inf for i, a in enumerate(self._act)])
+        self._integral = Integral(self.effort_limit)
         self.range = np.array([m.jnt_range[j] if m.jnt_limited[j] else (-np.inf, np.inf) for j in self._joint])
         self.push: Callable[["Physics"], None] | None = None
         """Outside forces (a scripted hand): called before each advance, to set ``data.qfrc_applied`` for the
@@ -135,14 +129,10 @@ class Physics:
     def set_goal(self, i: int, value: float) -> None:
         """Position actuator target of servo ``i`` (joint units); past the joint's range it pushes on the stop.
         With an integral gain, the error's integral since the last call is added (see the module docstring)."""
-        if self._ki[i]:
+        integral = self._integral
+        if integral.ki[i]:
             d = self.data
-            now = d.time
-            error = value - d.qpos[self._qpos[i]]
-            bound = self.effort_limit[i] / self._ki[i]          # the integral's torque within the force range
-            self._integral[i] = min(bound, max(-bound, self._integral[i] + error * (now - self._sampled[i])))
-            self._sampled[i] = now
-            value = value + self._i_rate[i] * self._integral[i]
+            value = integral.target(i, value, d.qpos[self._qpos[i]], d.time)
         self.data.ctrl[self._acts[i]] = self._gear[i] * value
 
     def set_torque(self, i: int, on: bool) -> None:
@@ -152,33 +142,22 @@ class Physics:
         self.model.actuator_gainprm[a] = gain if on else 0.0
         self.model.actuator_biasprm[a] = bias if on else 0.0
         self.torque[i] = bool(on)
-        self._integral[i] = 0.0
-        self._sampled[i] = self.data.time
+        self._integral.reset(i, self.data.time)
 
-    def set_gains(self, i: int, gains: tuple[float, float, float]) -> None:
-        """Servo ``i``'s position controller relative to its factory gains (see the module docstring):
-        ``(P/P₀, 8·(D − D₀)/P₀·1 ms, 1.953·(I − I₀)/P₀ per second)``, so that kp = kp₀·g₀, kv = kv₀ + kp₀·g₁
-        (never below 0) and ki = kp₀·g₂ (never below 0; none without stiffness). Takes effect at once (at the
-        next torque on when off)."""
+    def set_gains(self, i: int, gains: ServoGains) -> None:
+        """Servo ``i``'s position controller gains against its factory gains, mapped onto its actuator by
+        :meth:`~servotween.sim.gains.ServoGains.actuator`. Takes effect at once (at the next torque on when off);
+        a changed integral gain restarts the integral."""
         a = int(self._acts[i])
         gain0, bias0 = self._model_gains[a]
-        kp0, kv0 = float(gain0[0]), -float(bias0[2])
-        scale, damping, integral = gains
-        kp = kp0 * max(scale, 0.0)
-        kv = max(0.0, kv0 + kp0 * damping)
+        kp, kv, ki = gains.actuator(float(gain0[0]), -float(bias0[2]))
         gain, bias = gain0.copy(), bias0.copy()
         gain[0], bias[1], bias[2] = kp, -kp, -kv
         self._gains[a] = (gain, bias)
         if self.torque[i]:
             self.model.actuator_gainprm[a] = gain
             self.model.actuator_biasprm[a] = bias
-        ki = kp0 * max(integral, 0.0) if kp > 0 else 0.0
-        ki_joint = ki * float(self._gear[i]) ** 2             # N·m/(rad·s) at the joint
-        if ki_joint != self._ki[i]:
-            self._integral[i] = 0.0
-            self._sampled[i] = self.data.time
-        self._ki[i] = ki_joint
-        self._i_rate[i] = ki / kp if kp > 0 else 0.0
+        self._integral.set_gain(i, kp, ki, float(self._gear[i]), self.data.time)
         self.gains[i] = gains
 
     def stiffness(self, i: int) -> tuple[float, float, float]:
@@ -187,4 +166,4 @@ class Physics:
         a = int(self._acts[i])
         gain, bias = self._gains[a]
         g2 = float(self._gear[i]) ** 2
-        return float(gain[0]) * g2, -float(bias[2]) * g2, float(self._ki[i])
+        return float(gain[0]) * g2, -float(bias[2]) * g2, float(self._integral.ki[i])

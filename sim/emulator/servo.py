@@ -27,6 +27,8 @@ import math
 from servotween.hardware.tables import GAIN_ITEMS, ModelTable, OVERLOAD_BIT, angle_from_ticks, ticks_from_angle
 
 from . import registers as rf
+from servotween.sim.gains import ServoGains
+
 from .physics import FACTORY
 from .registers import RegisterFile
 from .spec import ServoSpec
@@ -39,8 +41,6 @@ GOAL_ITEMS = ("goal_pwm", "goal_current", "goal_velocity", "goal_position")
 """Items the Bus Watchdog error makes read-only."""
 SLOPE_ITEMS = ("cw_compliance_slope", "ccw_compliance_slope")
 """The compliance slopes (Protocol 1.0 AX), the stiffness's counterpart."""
-MS = 1e-3
-"""The firmware's I and D terms count per millisecond (s)."""
 
 
 class Servo:
@@ -113,7 +113,7 @@ class Servo:
         self._gain_items = items
         self._factory = tuple(t.register(n).default or 0 for n in items)
         self.gains = FACTORY
-        """The position controller relative to the factory gains, as :meth:`.Physics.set_gains` takes it."""
+        """The position controller's gains and the factory values, as :meth:`.Physics.set_gains` takes them."""
 
     # -- identity ------------------------------------------------------------------------------------------
 
@@ -249,22 +249,22 @@ class Servo:
         return rf.OK
 
     def _read_gains(self) -> None:
-        """:attr:`gains` from the gain items: ``(P/P₀, 8·(D − D₀)/P₀·1 ms, (128/65536)·(I − I₀)/P₀ per ms)``,
-        with K_P = P/128, K_I = I/65536, K_D = D/16 of the e-Manual; on an AX ``(32/slope, 0, 0)``, the slope
-        being the Compliance Slope step (2, 4, …, 128) of the CW and CCW items' mean."""
+        """:attr:`gains` from the gain items, against the factory values (mapped as :mod:`servotween.sim.gains`
+        says); on an AX a P gain of the factory slope against the Compliance Slope step (2, 4, …, 128) of the CW
+        and CCW items' mean (stiffness goes as 1/slope), no I or D."""
         items = self._gain_items
         if not items:
             return
         values = [self.regs.get(n) for n in items]
         if items == GAIN_ITEMS:
-            (p, i, d), (p0, i0, d0) = values, self._factory
-            if p0 <= 0:
+            if self._factory[0] <= 0:
                 return
-            gains = (p / p0, 8.0 * (d - d0) / p0 * MS, (128.0 / 65536.0) * (i - i0) / p0 / MS)
+            p, i, d = values
+            gains = ServoGains(p, i, d, self._factory)
         else:
             slope = sum(_slope_step(v) for v in values) / 2.0
             reference = sum(_slope_step(v) for v in self._factory) / 2.0
-            gains = (reference / slope, 0.0, 0.0)
+            gains = ServoGains(reference, 0.0, 0.0, (slope, 0.0, 0.0))
         if gains != self.gains:
             self.gains = gains
 
