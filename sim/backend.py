@@ -14,6 +14,7 @@ from servotween.controller.terms import Units
 
 from .clock import LockstepClock, RealtimeClock
 from .drives import effort_limits, inverse_dynamics, joint_spec, position_driven, reset_pose, resolve_drives
+from .gains import Integral, ServoGains
 from .mjcf import load_model
 from .stepper import Stepper
 
@@ -101,6 +102,9 @@ class MujocoBackend:
         self.viewer: Viewer | None = None
         self.recorder: VideoRecorder | None = None
         self._powered = np.ones(len(self._drives), dtype=bool)
+        self._goals = self._ctrl_view[self._act_idx] / self._gear     # the last goals written (SI)
+        self._integral = Integral(effort_limits(self.model, self._drives))
+        self._integrating = np.zeros(0, dtype=int)    # joints whose integral term runs: powered, with I
 
     # -- Backend -----------------------------------------------------------------------------------------
 
@@ -164,18 +168,21 @@ class MujocoBackend:
         if goals.shape != self._qpos_idx.shape or not math.isfinite(goals.sum()):
             raise ValueError(f"goals must be {len(self._drives)} finite values, got {goals!r}")
         self._ctrl_view[self._act_at] = goals if self._unit_gear else self._gear * goals
+        self._goals[:] = goals
 
     def set_torque(self, enabled: bool, joints: Collection[int] | None = None) -> None:
         """On: the actuators' gains (the MJCF's, or those of :meth:`set_gains`), holding the last goal written.
         Off: their gains and bias zeroed, so they exert no force and the joints go limp (the joints' own damping,
-        armature and friction, the gearbox's share, remain). ``joints``: indices into :attr:`joints`, all when
-        None."""
+        armature and friction, the gearbox's share, remain). Either way a joint's integral term (an I gain, see
+        :meth:`set_gains`) restarts from 0. ``joints``: indices into :attr:`joints`, all when None."""
         for i in range(len(self._drives)) if joints is None else joints:
             a = self._drives[i].actuator
             gain, bias = self._gains[a]
             self.model.actuator_gainprm[a] = gain if enabled else 0.0
             self.model.actuator_biasprm[a] = bias if enabled else 0.0
             self._powered[i] = bool(enabled)
+            self._integral.reset(i, float(self.data.time))
+        self._integrate_which()
 
     # -- extras --------------------------------------------------------------------------------------------
 
@@ -183,28 +190,53 @@ class MujocoBackend:
         """Dynamixel Position P/I/D gains (raw control-table values) onto joint ``joint``'s actuator
         (:class:`~servotween.controller.engine.backend.GainControl`).
 
-        The MJCF actuator is the servo at its reference gains (P₀, I₀, D₀) (``reference_gains``). The firmware's
-        P term is linear in P, so the stiffness scales with it: ``kp = kp_MJCF × P / P₀``. D adds damping as the
-        firmware's D term would, K_D = D/16 acting on the error rate per millisecond against K_P = P/128:
-        ``kv = kv_MJCF + kp_MJCF × 8 (D − D₀) / P₀ × 1 ms`` (never below 0). A MuJoCo position actuator has no
-        integral term: I is accepted and has no effect. Takes effect at once (or at the next torque on)."""
+        The MJCF actuator is the servo at its reference gains (P₀, I₀, D₀) (``reference_gains``), and the gains
+        map as :mod:`.gains` says (as the Dynamixel emulator maps them): P scales the stiffness,
+        ``kp = kp_MJCF × P / P₀``; D adds damping as the firmware's D term would, K_D = D/16 acting on the error
+        rate per millisecond against K_P = P/128, ``kv = kv_MJCF + kp_MJCF × 8 (D − D₀) / P₀ × 1 ms`` (never
+        below 0); I adds an integral term, K_I = I/65536 on the error summed per millisecond,
+        ``ki = kp_MJCF × 1.953 (I − I₀) / P₀`` per second: the error's integral, summed every physics step and
+        bounded so that its torque stays within the actuator's force range, is added to the actuator's target
+        (ki/kp of it). Takes effect at once (or at the next torque on); a changed integral gain restarts the
+        integral (as torque on and off do)."""
         drive = self._drives[joint]
-        p0, _, d0 = self._reference[joint]
         gain0, bias0 = self._model_gains[drive.actuator]
-        kp0, kv0 = float(gain0[0]), -float(bias0[2])
-        kp = kp0 * p / p0 if p0 > 0 else kp0
-        kv = max(0.0, kv0 + kp0 * 8.0 * (d - d0) / p0 * 1e-3) if p0 > 0 else kv0
+        kp, kv, ki = ServoGains(p, i, d, self._reference[joint]).actuator(float(gain0[0]), -float(bias0[2]))
         gain, bias = gain0.copy(), bias0.copy()
         gain[0], bias[1], bias[2] = kp, -kp, -kv
         self._gains[drive.actuator] = (gain, bias)
         if self._powered[joint]:
             self.model.actuator_gainprm[drive.actuator] = gain
             self.model.actuator_biasprm[drive.actuator] = bias
+        self._integral.set_gain(joint, kp, ki, drive.gear, float(self.data.time))
+        self._integrate_which()
+
+    def _integrate_which(self) -> None:
+        """Which joints' integral terms run (powered, with an integral gain); the stepper's before-step hook
+        only while there are any (without, the physics steps exactly as without this term)."""
+        was = self._integrating
+        self._integrating = np.flatnonzero(self._powered & (self._integral.ki != 0))
+        for i in np.setdiff1d(was, self._integrating):     # stopped: its target is its goal again
+            self._ctrl_view[self._act_idx[i]] = self._gear[i] * self._goals[i]
+        self.stepper.before_step = self._integrate if self._integrating.size else None
+
+    def _integrate(self) -> None:
+        """Before each physics step: each integrating joint's integral sampled, its actuator target moved by it."""
+        integral, qpos, ctrl, now = self._integral, self._qpos_view, self._ctrl_view, float(self.data.time)
+        for i in self._integrating:
+            target = integral.target(i, self._goals[i], qpos[self._qpos_idx[i]], now)
+            ctrl[self._act_idx[i]] = self._gear[i] * target
 
     def actuator_gains(self, joint: int) -> tuple[float, float]:
         """(kp in N·m/rad or N/m, kv in N·m·s/rad or N·s/m) that joint ``joint``'s actuator has when powered."""
         gain, bias = self._gains[self._drives[joint].actuator]
         return float(gain[0]), -float(bias[2])
+
+    def integral_effort(self, joint: int) -> float:
+        """The torque (N·m) or force (N) joint ``joint``'s integral term (an I gain) adds at the joint now:
+        ki × the error's integral; 0 without an I gain, and within the actuator's force range."""
+        integral = self._integral
+        return float(integral.ki[joint] * integral.integral[joint])
 
     @property
     def torque_enabled(self) -> bool:

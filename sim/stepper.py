@@ -26,7 +26,9 @@ class Stepper:
     """Advances ``data`` on ``model`` in whole timesteps.
 
     Frame sinks get the state at the physics step nearest each time they ask for (the chunk up to it is
-    stepped with ``mj_step(nstep=k)``); after-advance hooks (the viewer) run once per :meth:`advance_to`.
+    stepped with ``mj_step(nstep=k)``); after-advance hooks (the viewer) run once per :meth:`advance_to`; a
+    before-step hook (a controller that acts every physics step: the servos' integral terms) runs before each
+    single step, and then steps are taken one at a time.
     A simulation that blows up (MuJoCo resets it on a NaN/Inf acceleration) raises BackendError rather than
     silently jumping back to the reference pose.
     """
@@ -36,6 +38,7 @@ class Stepper:
         self.data = data
         self.frame_sinks: list[FrameSink] = []
         self.after_advance: list[Callable[[], None]] = []
+        self.before_step: Callable[[], None] | None = None
         self._warnings = data.warning.number        # a live view: no MjWarningStat wrapper built per tick
         self._unstable = int(self._warnings[_BADQACC])
 
@@ -60,12 +63,22 @@ class Stepper:
             raise BackendError(f"the simulation became unstable (non-finite acceleration at DOF {warning.lastinfo}) "
                                f"before t = {self.data.time:.3f} s: check the model's gains, masses and timestep")
 
+    def _steps(self, n: int) -> None:
+        """``n`` > 0 physics steps, in one call unless a before-step hook wants each."""
+        hook = self.before_step
+        if hook is None:
+            mujoco.mj_step(self.model, self.data, nstep=n)
+            return
+        for _ in range(n):
+            hook()
+            mujoco.mj_step(self.model, self.data)
+
     def step(self, n: int) -> None:
         """Take ``n`` physics steps, feeding frame sinks on the way, then run the after-advance hooks."""
-        model, data = self.model, self.data
+        data = self.data
         if not self.frame_sinks:                 # the control loop's case: one call for the whole tick
             if n > 0:
-                mujoco.mj_step(model, data, nstep=n)
+                self._steps(n)
                 self._check_stable()
             n = 0
         while n > 0:
@@ -75,7 +88,7 @@ class Stepper:
             if due:
                 continue
             chunk = min([n] + [self.steps_until(s.next_time) for s in self.frame_sinks])
-            mujoco.mj_step(model, data, nstep=chunk)
+            self._steps(chunk)
             n -= chunk
             self._check_stable()
         for sink in self.frame_sinks:
