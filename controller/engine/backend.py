@@ -180,7 +180,8 @@ class GainControl(Protocol):
 
     Gains are in the Dynamixel control table's own units, the raw values of Position P/I/D Gain (addresses
     84/82/80 on X-series servos, 0..16383; the e-Manual's K_P = P/128, K_I = I/65536, K_D = D/16), whatever
-    the backend: a simulated robot maps them onto its actuators' stiffness and damping (see its docs).
+    the backend: a simulated robot maps them onto its actuators' stiffness, damping and an integral term (see
+    its docs).
     """
 
     def set_gains(self, joint: int, p: int, i: int, d: int) -> None:
