@@ -232,6 +232,10 @@ class MujocoBackend:
         gain, bias = self._gains[self._drives[joint].actuator]
         return float(gain[0]), -float(bias[2])
 
+    def integral_gain(self, joint: int) -> float:
+        """Joint ``joint``'s integral gain at the joint, N·m/(rad·s) or N/(m·s): 0 without an I gain."""
+        return float(self._integral.ki[joint])
+
     def integral_effort(self, joint: int) -> float:
         """The torque (N·m) or force (N) joint ``joint``'s integral term (an I gain) adds at the joint now:
         ki × the error's integral; 0 without an I gain, and within the actuator's force range."""

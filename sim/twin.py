@@ -83,8 +83,13 @@ class Twin:
             return self._bias_at
         return np.take(self._bias, self._dof, out=self._holding)
 
-    def servo_dynamics(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    def servo_dynamics(self, actuators: Sequence[tuple[float, float]] | None = None
+                       ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Each driven joint's position servo, linearised at the start pose: (stiffness, damping, inertia).
+
+        Args:
+            actuators: per driven joint, its actuator's (kp, kv) in actuator units (before the gear), as a
+                simulated robot whose gains were set reports them; None: the MJCF's own.
 
         Returns:
             three arrays of shape (n,): stiffness kp (N·m/rad or N/m: the actuator's gain times gear²),
@@ -103,8 +108,10 @@ class Twin:
         damping = np.empty(len(self._drives))
         for i, drive in enumerate(self._drives):
             g2 = drive.gear * drive.gear
-            stiffness[i] = m.actuator_gainprm[drive.actuator, 0] * g2
-            damping[i] = -m.actuator_biasprm[drive.actuator, 2] * g2 + m.dof_damping[drive.dof]
+            kp, kv = ((m.actuator_gainprm[drive.actuator, 0], -m.actuator_biasprm[drive.actuator, 2])
+                      if actuators is None else actuators[i])
+            stiffness[i] = kp * g2
+            damping[i] = kv * g2 + m.dof_damping[drive.dof]
         return stiffness, damping, full[self._dof, self._dof].copy()
 
     def effort_limits(self) -> np.ndarray:
