@@ -26,12 +26,23 @@ construction at a steady control rate; the final filter changes it only where th
 uneven length) would take it past a limit, and what is sent never breaks one. On the usual tick (a led command within
 the limits with room to brake) that filter's fast path passes it through.
 
+A servo with an integral term (``integral`` = ki / kp > 0) sums goal − position, and the lead is part of the
+goal: its integral would wind up on the lead and push the joint back. The lead sums what it adds (command −
+target, over each tick, the target at the tick's middle) and takes ``integral`` × that sum off the command, so
+the servo's integral acts on the joint's real error only (the gravity term's share included, which the
+integral takes over as it grows). At rest on a constant window the share is let go once below
+:data:`INTEGRAL_SNAP`; until then the lead is not :attr:`Lead.settled`.
+
+Responses can change while running (:meth:`Lead.set_responses`): blended in over a short time, inside the
+look-ahead the run started with.
+
 A joint whose variance cannot be matched (a first-order servo: ``2·acceleration < time²``) gets the narrowest
 kernel with the right mean (a single time shift, linearly interpolated between ticks).
 """
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from dataclasses import dataclass
 from typing import Callable, Sequence
@@ -44,6 +55,10 @@ from .limits import JointLimits
 from .safety import SafetyFilter
 
 
+INTEGRAL_SNAP = 1e-5
+"""rad (m for a slide joint): at rest, the integral's correction (see :class:`Lead`) below this is let go."""
+
+
 @dataclass(frozen=True)
 class Response:
     """How one joint follows its goal (see the module docstring for the model).
@@ -53,15 +68,18 @@ class Response:
         acceleration: acceleration coefficient (s²), in [0, MAX_LEAD_ACCELERATION]: inertia / stiffness.
         compliance: static sag per unit of holding torque, rad/(N·m) (m/N for a slide joint), >= 0:
             1 / stiffness.
+        integral: 1/s, >= 0: the servo's integral gain over its stiffness (ki / kp), for a servo with an
+            integral term (an I gain); 0 without one. See :class:`Lead`.
     """
 
     time: float = 0.0
     acceleration: float = 0.0
     compliance: float = 0.0
+    integral: float = 0.0
 
     def __post_init__(self):
         for name, top in (("time", MAX_LEAD_TIME), ("acceleration", MAX_LEAD_ACCELERATION),
-                          ("compliance", math.inf)):
+                          ("compliance", math.inf), ("integral", math.inf)):
             x = getattr(self, name)
             if not (isinstance(x, (int, float)) and 0.0 <= x <= top and math.isfinite(x)):
                 raise ValueError(f"response {name} must be a finite number in [0, {top:g}], got {x!r}")
@@ -122,10 +140,13 @@ class Lead:
         limits: the limits the final filter keeps the commands within (the robot's, SI).
         holding: position (n,) SI -> the torque/force (n,) that holds that pose at rest (gravity), for
             joints with a compliance; None: no gravity term.
+        remodel: () -> (the responses as they are now, the joints whose servo restarted its integral) after
+            the servos' gains changed, for :meth:`remodel`; None: the responses are fixed.
     """
 
     def __init__(self, responses: Sequence[Response | None], period: float, limits: JointLimits,
-                 holding: Callable[[np.ndarray], np.ndarray] | None = None):
+                 holding: Callable[[np.ndarray], np.ndarray] | None = None,
+                 remodel: Callable[[], tuple[Sequence[Response | None], Sequence[int]]] | None = None):
         n = limits.n_joints
         if len(responses) != n:
             raise ValueError(f"{len(responses)} responses for {n} joints")
@@ -139,10 +160,13 @@ class Lead:
         self._n = n
         # The kernels as one matrix over the window of the last `size` targets, flattened oldest first:
         # command = matrix @ window (mostly zeros; a few hundred multiply-adds).
-        self._matrix = np.zeros((n, size * n))
-        for j, k in enumerate(kernels):
-            for tap, w in k.items():
-                self._matrix[j, (tap + self.past) * n + j] += w
+        self._matrix, self.cut = self._matrix_of(kernels)
+        """Whether a kernel set by :meth:`set_responses` was cut to the look-ahead (it leads less)."""
+        self._remodel = remodel
+        self._holding_of = holding
+        self._blend: tuple[np.ndarray, np.ndarray, int, int] | None = None   # (old matrix, old compliance, left, of)
+        self._old_raw = np.empty(n)
+        self._old_sag = np.empty(n)
         # A ring of 2·size rows, each target written twice, so the window is always the contiguous rows
         # head+1 … head+size.
         self._ring = np.zeros((2 * size, n))
@@ -156,9 +180,85 @@ class Lead:
         compliance = np.array([r.compliance if r is not None else 0.0 for r in responses])
         self._compliance = compliance
         self._holding = holding if holding is not None and np.any(compliance > 0) else None
+        self._rate = np.array([r.integral if r is not None else 0.0 for r in responses])
+        self._sum = np.zeros(n)          # ∫(command − target) dt of each joint with an integral (rad·s or m·s)
+        self._correction = np.empty(n)
         self._sag = np.empty(n)
         self.clamp = SafetyFilter(limits, np.zeros(n), min_dt=period)
         """The final filter on what is sent (its events say where the lead met a limit)."""
+
+    def _matrix_of(self, kernels: Sequence[dict[int, float]]) -> tuple[np.ndarray, bool]:
+        """The kernels as the window's matrix, and whether any had to be cut to the window (its weight beyond
+        the window moved to the window's end: a shorter lead)."""
+        n, past, horizon = self._n, self.past, self.horizon
+        matrix = np.zeros((n, self._size * n))
+        cut = False
+        for j, k in enumerate(kernels):
+            for tap, w in k.items():
+                at = min(max(tap, -past), horizon)
+                cut = cut or at != tap
+                matrix[j, (at + past) * n + j] += w
+        return matrix, cut
+
+    def _fitting(self, response: Response) -> dict[int, float]:
+        """The kernel of ``response``, or, when it reaches outside the window, the widest one with the same mean
+        that does not (the acceleration term the window leaves room for)."""
+        def fits(k: dict[int, float]) -> bool:
+            return -self.past <= min(k) and max(k) <= self.horizon
+
+        k = kernel(response, self.period)
+        if fits(k):
+            return k
+        lo, hi = 0.5 * response.time ** 2, response.acceleration     # variance 0 ... the response's own
+        narrow = kernel(dataclasses.replace(response, acceleration=min(lo, hi)), self.period)
+        if not fits(narrow):
+            return k                                   # the mean itself is beyond the window: cut to it
+        for _ in range(40):
+            mid = 0.5 * (lo + hi)
+            if fits(kernel(dataclasses.replace(response, acceleration=mid), self.period)):
+                lo = mid
+            else:
+                hi = mid
+        return kernel(dataclasses.replace(response, acceleration=lo), self.period)
+
+    def set_responses(self, responses: Sequence[Response | None], blend: float = 0.5,
+                      restarted: Sequence[int] = ()) -> bool:
+        """Lead by new responses from now on, blended from the old ones over ``blend`` s (a mean of the two
+        commands whose weight moves linearly, so the command has no step). The look-ahead stays the one the run
+        started with: a kernel that reaches outside it keeps its mean with less spread (a smaller acceleration
+        term), and one whose mean is beyond it is cut to it (it then leads less than its response says;
+        :attr:`cut`).
+        ``restarted``: the joints whose servo restarted its integral (its integral gain changed); theirs here
+        restarts too.
+
+        Returns:
+            whether every new kernel's mean fits the look-ahead (not :attr:`cut`).
+        """
+        if len(responses) != self._n:
+            raise ValueError(f"{len(responses)} responses for {self._n} joints")
+        kernels = [self._fitting(r) if r is not None else {0: 1.0} for r in responses]
+        matrix, cut = self._matrix_of(kernels)
+        self.cut = cut
+        compliance = np.array([r.compliance if r is not None else 0.0 for r in responses])
+        ticks = max(1, round(blend / self.period))
+        self._blend = (self._matrix, self._compliance, ticks, ticks)
+        self._matrix, self._compliance = matrix, compliance
+        self._rate = np.array([r.integral if r is not None else 0.0 for r in responses])
+        self._sum[list(restarted)] = 0.0
+        self._sum[self._rate == 0] = 0.0
+        self.responses = tuple(responses)
+        self._holding = self._holding_of if np.any(compliance > 0) or np.any(self._blend[1] > 0) else None
+        return not cut
+
+    def remodel(self) -> bool:
+        """Follow the servos' new gains: the responses the ``remodel`` callable gives now, blended in
+        (:meth:`set_responses`). Returns False when this lead's responses are fixed (no ``remodel``)."""
+        if self._remodel is None:
+            return False
+        responses, restarted = self._remodel()
+        if list(responses) != list(self.responses) or len(restarted):
+            self.set_responses(responses, restarted=restarted)
+        return True
 
     @property
     def target(self) -> np.ndarray:
@@ -171,6 +271,7 @@ class Lead:
         the past ones) are it."""
         p = np.asarray(position, dtype=float)
         self._ring[:] = p
+        self._sum[:] = 0.0                              # torque on restarts the servos' integrals
         self._head = self._size - 1
         self._target = self._ring[self.past]
         self.clamp.reset(p)
@@ -211,11 +312,47 @@ class Lead:
             sag = self._sag
             np.multiply(self._holding(goal), self._compliance, out=sag)
             np.add(raw, sag, out=raw)
-        return self.clamp.apply(raw, dt)
+        if self._blend is not None:
+            self._blend_in(raw, h, goal, self._blend)
+        if not self._rate.any():
+            return self.clamp.apply(raw, dt)
+        return self._integrate(raw, h, goal, dt)
+
+    def _integrate(self, raw: np.ndarray, h: int, goal: np.ndarray, dt: float) -> np.ndarray:
+        """The command for servos with an integral term: ``raw`` less ``integral`` × the integral of what the
+        lead adds (command − target, summed over each tick at the middle of its targets), which the servo's
+        own integral would otherwise push back against; near rest on a constant window it is let go."""
+        s, correction = self._sum, self._correction
+        np.multiply(self._rate, s, out=correction)
+        if np.all(np.abs(correction) < INTEGRAL_SNAP):
+            first = h + 1
+            window = self._ring[first:first + self._size]
+            if np.all(window == window[-1]):
+                s[:] = 0.0
+                correction[:] = 0.0
+        np.subtract(raw, correction, out=raw)
+        cmd = self.clamp.apply(raw, dt)
+        after = self._ring[h + 2 + self.past] if self.horizon else goal
+        s += (cmd - 0.5 * (goal + after)) * dt * (self._rate > 0)
+        return cmd
+
+    def _blend_in(self, raw: np.ndarray, h: int, goal: np.ndarray,
+                  blend: tuple[np.ndarray, np.ndarray, int, int]) -> None:
+        """During a change of responses: ``raw`` (the new responses' command) becomes the mean of it and the
+        old responses' command, the old one's weight falling linearly to 0."""
+        old_matrix, old_compliance, left, of = blend
+        old = self._old_raw
+        np.dot(old_matrix, self._windows[h], out=old)
+        if self._holding is not None and np.any(old_compliance > 0):
+            np.add(old, np.multiply(self._holding(goal), old_compliance, out=self._old_sag), out=old)
+        w = (left - 1) / of                                     # the old command's weight, down to 0
+        raw *= 1.0 - w
+        raw += w * old
+        self._blend = (old_matrix, old_compliance, left - 1, of) if left > 1 else None
 
     @property
     def settled(self) -> bool:
         """True when every target in the window is the newest one and the command is at rest on it."""
         first = self._head + 1
         window = self._ring[first:first + self._size]
-        return bool(np.all(window == window[-1])) and self.clamp.settled
+        return bool(np.all(window == window[-1])) and self.clamp.settled and not self._sum.any()
