@@ -12,12 +12,12 @@ import os
 import sys
 from contextlib import contextmanager
 from dataclasses import dataclass
-from typing import TYPE_CHECKING, Callable, Iterator, Sequence
+from typing import TYPE_CHECKING, Any, Callable, Iterator, Sequence
 
 import numpy as np
 
 from servotween.controller.document.config import RobotConfig
-from servotween.controller.engine.backend import Backend, JointSpec
+from servotween.controller.engine.backend import Backend, GainControl, JointSpec
 from servotween.controller.errors import SetupError, UserError
 from servotween.controller.terms import DEG
 
@@ -164,6 +164,27 @@ def gains_of(config: RobotConfig, specs: Sequence[JointSpec]) -> list[tuple[int,
         p, i, d = factory_gains(joint.model)
         out.append((p if g.p is None else g.p, i if g.i is None else g.i, d if g.d is None else g.d))
     return out
+
+
+def apply_gains(config: RobotConfig, backend: Any) -> list[tuple[int, int, int] | None] | None:
+    """Write the config's ``gains`` to the open backend's servos (what ``play`` and ``identify`` run with).
+
+    Returns:
+        per backend joint the (P, I, D) written, None where the config sets none; None when the config sets
+        gains and the backend cannot change them (nothing written).
+    """
+    gains = gains_of(config, list(backend.joints))
+    if any(g is not None for g in gains):
+        if not isinstance(backend, GainControl):
+            return None
+        for i, g in enumerate(gains):
+            if g is not None:
+                backend.set_gains(i, *g)
+    return gains
+
+
+NO_GAINS = "servotween: warning: this robot's backend cannot set servo gains; gains not applied"
+"""What ``play`` and ``identify`` say when :func:`apply_gains` cannot write the config's gains."""
 
 
 def offsets_of(config: RobotConfig, specs: Sequence[JointSpec]) -> np.ndarray:

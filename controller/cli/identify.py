@@ -2,7 +2,8 @@
 
 The move and the fit are :mod:`servotween.controller.engine.identify`'s. The robot moves every joint at once by
 at most ``--amplitude`` (default 10°, 1 cm for slide joints) around where it stands, for about 6 s, within
-half its velocity and acceleration limits. The result is printed as a table and as the ``joints:`` lines to
+half its velocity and acceleration limits, at the config's ``gains`` (written first, as ``play`` writes them:
+:func:`~.backends.apply_gains`; the output says which). The result is printed as a table and as the ``joints:`` lines to
 add to the robot config; the config is never changed unless ``--write`` is given, and then the diff is
 printed first.
 
@@ -19,17 +20,18 @@ import argparse
 import difflib
 import sys
 from pathlib import Path
-from typing import Mapping
+from typing import Mapping, Sequence
 
 import numpy as np
 
 from servotween.controller.document.config import LeadSettings, load_robot_config, parse_robot_config
 from servotween.controller.document.source import Field, Mark, load_document, parse_text, read_text
+from servotween.controller.engine.backend import JointSpec
 from servotween.controller.engine.identify import DURATION, identify
 from servotween.controller.errors import EXIT_HARDWARE, EXIT_INTERRUPTED, EXIT_OK, UserError
 from servotween.controller.terms import DEG, unit_factors
 
-from .backends import Options, config_errors, make_backend, make_twin
+from .backends import NO_GAINS, Options, apply_gains, config_errors, make_backend, make_twin
 from .bundled import DEFAULT_ROBOT, bundled_path
 from .robot import joint_limits
 
@@ -53,8 +55,11 @@ def run(args: argparse.Namespace) -> int:
             raise ValueError("the twin's joints are not the backend's, in the same order")
         limits = joint_limits(config, specs)
         amplitude = np.array([args.amplitude * (DEG if s.kind == "hinge" else SLIDE_PER_DEGREE) for s in specs])
+        gains = apply_gains(config, backend)                # as `play` writes them: the lead is for these
+        if gains is None:
+            print(NO_GAINS, file=sys.stderr)
         print(f"identifying {config.name}: every joint moves by up to {args.amplitude:g}° around where it stands "
-              f"for {DURATION:g} s", flush=True)
+              f"for {DURATION:g} s, {measured_at(specs, gains)}", flush=True)
         fits, stats = identify(backend, limits, rate, amplitude, holding=holding, inertia=inertia)
     finally:
         backend.close()
@@ -91,6 +96,18 @@ def run(args: argparse.Namespace) -> int:
     path.write_text(new, encoding="utf-8")
     print(f"wrote {path}")
     return EXIT_OK
+
+
+def measured_at(specs: Sequence[JointSpec], gains: Sequence[tuple[int, int, int] | None] | None) -> str:
+    """Which gains the move runs at: ``at the servos' own gains`` or ``at gains shoulder P 1600 I 0 D 0, …``
+    (joints without ``gains`` in the config: ``own``)."""
+    if gains is None or all(g is None for g in gains):
+        return "at the servos' own gains (the config sets no `gains`)" if gains is not None else (
+            "at the servos' own gains")
+    shown = [f"P {g[0]} I {g[1]} D {g[2]}" if g is not None else "own" for g in gains]
+    if len(set(shown)) == 1:
+        return f"at gains {shown[0]} on every joint"
+    return "at gains " + ", ".join(f"{s.name} {x}" for s, x in zip(specs, shown))
 
 
 def flow(lead: LeadSettings) -> str:

@@ -33,7 +33,8 @@ from servotween.controller.errors import EXIT_INTERRUPTED, EXIT_OK, EXIT_VIOLATI
 from servotween.controller.errors import EXIT_HARDWARE, UserError
 from servotween.controller.terms import to_si, unit_factors
 
-from .backends import Options, backend_name, config_errors, gains_of, make_backend, make_twin, offsets_of
+from .backends import (NO_GAINS, Options, apply_gains, backend_name, config_errors, gains_of, make_backend, make_twin,
+                       offsets_of)
 from .check import TIME_BASE, Feasibility, assess
 from .robot import check_joints, joint_limits, lead_twin, make_lead, shifted_limits
 from servotween.controller.engine.runner import StopFlag, stop_on_signals
@@ -96,7 +97,9 @@ def _play(args, anim_path, anim, motion, config, backend, rate, speed, torque, u
     safety = SafetyFilter(limits, state.position, names=[s.name for s in specs],
                           on_event=lambda e: pending.append((e, player.animation_time, player.phase)),
                           min_dt=1.0 / rate)
-    lead, unled = (None, []) if args.no_lead else make_lead(config, specs, limits, rate, used, twin)
+    if apply_gains(config, backend) is None:                    # before the lead, which models them
+        print(NO_GAINS, file=sys.stderr)
+    lead, unled = (None, []) if args.no_lead else make_lead(config, specs, limits, rate, used, twin, backend)
     if unled:       # the command to run: the robot and port as given (not a bundled config's installed path)
         port = getattr(args, "port", None)
         identify = f"servotween identify --robot {getattr(args, 'robot', None) or 'arm'}" + (
@@ -213,19 +216,10 @@ def _flags(found: Feasibility, tried_retime: bool, retimed) -> str:
 
 
 def _start_live(args, anim_path, config, backend, player, safety, lead, specs, hold, display, offsets=False):
-    """Live tuning of this playback (see :mod:`~servotween.controller.engine.tuning`); writes the config's
-    gains first, where it sets any. ``offsets``: the backend maps the config's offsets (Dynamixel)."""
-    from servotween.controller.engine.backend import GainControl
+    """Live tuning of this playback (see :mod:`~servotween.controller.engine.tuning`), the config's gains
+    already written. ``offsets``: the backend maps the config's offsets (Dynamixel)."""
     from servotween.controller.engine.tuning import start_live
 
-    gains = gains_of(config, specs)
-    if any(g is not None for g in gains):
-        if isinstance(backend, GainControl):
-            for i, g in enumerate(gains):
-                if g is not None:
-                    backend.set_gains(i, *g)
-        else:
-            display.warn("servotween: warning: this robot's backend cannot set servo gains; gains not applied")
     kinds = [s.kind for s in specs]
     names = [s.name for s in specs]
     twins: list = []                    # the live check's own twin, loaded by its first use (in the watch thread)

@@ -5,15 +5,17 @@ servo's EEPROM limits, known once the backend is open); a joint without a veloci
 :data:`DEFAULT_VELOCITY` / :data:`DEFAULT_ACCELERATION`.
 
 Lag compensation, per joint in order: its own ``lead`` (``off`` or a response), else ``playback.lead`` (``off``,
-or one response for every joint), else (``auto``) on a simulated robot the response of its MJCF position servo,
-linearised at the start pose (lag = damping / kp, acceleration = inertia / kp, compliance = 1 / kp), and on
-hardware none: a hardware robot's responses are measured by ``servotween identify`` and stored in its config.
+or one response for every joint), else (``auto``) on a simulated robot the response of its MJCF position servo
+at the gains in force (the backend's actuators once the config's gains are written), linearised at the start
+pose (lag = damping / kp, acceleration = inertia / kp, compliance = 1 / kp, integral = ki / kp), following gains
+changed while playing; on hardware none: a hardware robot's responses are measured by ``servotween identify``
+and stored in its config.
 """
 
 from __future__ import annotations
 
 import dataclasses
-from typing import TYPE_CHECKING, Sequence
+from typing import TYPE_CHECKING, Any, Callable, Sequence
 
 import numpy as np
 
@@ -121,11 +123,28 @@ def shifted_limits(config: RobotConfig, specs: Sequence[JointSpec], shift: np.nd
     return joint_limits(config, moved).shifted(shift)
 
 
-def model_responses(twin: Twin) -> list[Response]:
-    """The responses of a model's position servos, in the twin's joint order (SI)."""
-    stiffness, damping, inertia = twin.servo_dynamics()
-    return [Response(min(float(c / k), MAX_LEAD_TIME), min(float(m / k), MAX_LEAD_ACCELERATION), float(1.0 / k))
-            for k, c, m in zip(stiffness, damping, inertia)]
+def servo_gains(servos: Any, n: int) -> tuple[list[tuple[float, float]], list[float]] | None:
+    """A simulated robot's actuators as their gains are now: per joint (kp, kv) in actuator units and the
+    integral gain at the joint (0 without an I gain); None when ``servos`` (an open backend) does not report
+    them."""
+    actuator = getattr(servos, "actuator_gains", None)
+    integral = getattr(servos, "integral_gain", None)
+    if actuator is None or integral is None:
+        return None
+    return [actuator(i) for i in range(n)], [integral(i) for i in range(n)]
+
+
+def model_responses(twin: Twin, servos: Any = None) -> list[Response]:
+    """The responses of a model's position servos, in the twin's joint order (SI): at the gains the simulated
+    robot ``servos`` (an open backend, same joints) has now, else at the MJCF's own. A servo with an integral
+    term (an I gain) keeps its compliance and gets ``integral`` = ki / kp: the lead then keeps the integral off
+    its own share of the goal (see :mod:`~servotween.controller.engine.lead`; the README measures the choice)."""
+    gains = servo_gains(servos, len(twin.joints)) if servos is not None else None
+    stiffness, damping, inertia = twin.servo_dynamics(gains[0] if gains is not None else None)
+    integral = gains[1] if gains is not None else [0.0] * len(stiffness)
+    return [Response(min(float(c / k), MAX_LEAD_TIME), min(float(m / k), MAX_LEAD_ACCELERATION),
+                     float(1.0 / k), float(ki / k))
+            for k, c, m, ki in zip(stiffness, damping, inertia, integral)]
 
 
 def to_response(lead: LeadSettings, to_units: float) -> Response:
@@ -133,14 +152,15 @@ def to_response(lead: LeadSettings, to_units: float) -> Response:
     return Response(lead.time, lead.acceleration, lead.compliance / to_units)
 
 
-def joint_responses(config: RobotConfig, specs: Sequence[JointSpec], twin: Twin | None, simulated: bool
-                    ) -> list[Response | None]:
+def joint_responses(config: RobotConfig, specs: Sequence[JointSpec], twin: Twin | None, simulated: bool,
+                    servos: Any = None) -> list[Response | None]:
     """Each joint's response (SI) in the backend's order, None where it is not led (module docstring);
-    ``simulated``: the run is on the simulated robot (not its real twin through ``--port``)."""
+    ``simulated``: the run is on the simulated robot (not its real twin through ``--port``), ``servos`` that
+    robot's open backend (its gains in force)."""
     to_units, _ = unit_factors([s.kind for s in specs], config.units)
     modelled: dict[str, Response] = {}
     if config.playback.lead == "auto" and simulated and twin is not None:
-        modelled = dict(zip((j.name for j in twin.joints), model_responses(twin)))
+        modelled = dict(zip((j.name for j in twin.joints), model_responses(twin, servos)))
     out: list[Response | None] = []
     for spec, scale in zip(specs, to_units):
         own = config.joint(spec.name).lead
@@ -168,7 +188,8 @@ def lead_twin(config: RobotConfig, backend: str = "sim") -> Twin | None:
 
 
 def make_lead(config: RobotConfig, specs: Sequence[JointSpec], limits: JointLimits, rate_hz: float,
-              backend: str = "sim", twin: Twin | None = None) -> tuple[Lead | None, list[str]]:
+              backend: str = "sim", twin: Twin | None = None, servos: Any = None
+              ) -> tuple[Lead | None, list[str]]:
     """The run's lag compensation (None when no joint is led) and the joints left without one on hardware
     whose ``lead`` is ``auto`` (the caller suggests ``servotween identify``).
 
@@ -176,17 +197,39 @@ def make_lead(config: RobotConfig, specs: Sequence[JointSpec], limits: JointLimi
         backend: the backend the run uses (``sim``, or ``dynamixel`` also for a simulated robot's config
             played through ``--port``).
         twin: the robot's MJCF twin (see :func:`lead_twin`), or None.
+        servos: the open backend, its gains already written (:func:`~.backends.apply_gains`): on a simulated
+            robot the ``auto`` responses are its servos' at those gains, and follow them when they change
+            (:meth:`Lead.remodel <servotween.controller.engine.lead.Lead.remodel>`).
     """
     if config.playback.lead == "off":
         return None, []
-    responses = joint_responses(config, specs, twin, simulated=backend == "sim")
+    simulated = backend == "sim"
+    responses = joint_responses(config, specs, twin, simulated, servos)
     unled = ([s.name for s, r in zip(specs, responses) if r is None and config.joint(s.name).lead is None]
              if backend != "sim" and config.playback.lead == "auto" else [])
     if all(r is None for r in responses):
         return None, unled
+    follows = (simulated and twin is not None and config.playback.lead == "auto"
+               and servo_gains(servos, len(specs)) is not None)
     holding = None
-    if twin is not None and any(r is not None and r.compliance > 0 for r in responses):
+    if twin is not None and (follows or any(r is not None and r.compliance > 0 for r in responses)):
         if [j.name for j in twin.joints] != [s.name for s in specs]:
             raise ValueError("the twin's joints are not the backend's, in the same order")
         holding = twin.holding_effort
-    return Lead(responses, 1.0 / rate_hz, limits, holding), unled
+    remodel = _remodel(config, specs, twin, servos) if follows else None
+    return Lead(responses, 1.0 / rate_hz, limits, holding, remodel), unled
+
+
+def _remodel(config: RobotConfig, specs: Sequence[JointSpec], twin: Twin | None, servos: Any
+             ) -> Callable[[], tuple[list[Response | None], list[int]]]:
+    """The responses of a simulated robot's servos at their gains now, and the joints whose integral gain
+    changed since the last call (the servo restarts its integral then)."""
+    integral = [float(servos.integral_gain(i)) for i in range(len(specs))]
+
+    def remodel() -> tuple[list[Response | None], list[int]]:
+        now = [float(servos.integral_gain(i)) for i in range(len(specs))]
+        restarted = [i for i, (a, b) in enumerate(zip(integral, now)) if a != b]
+        integral[:] = now
+        return joint_responses(config, specs, twin, True, servos), restarted
+
+    return remodel

@@ -103,6 +103,7 @@ class LiveTuning:
         self._say, self._warn = say, warn
         self._restart_said: set[str] = set()
         self._gains_warned = False
+        self._lead_warned = False
         self._offsets_warned = False
         self._gains = list(gains_of(config))
         self._offsets_of = offsets_of
@@ -215,6 +216,19 @@ class LiveTuning:
             return
         for i, (p, ki, d) in changed:
             self.backend.set_gains(i, p, ki, d)
+        if self.lead is None:
+            return
+        follows = self.lead.remodel()
+        if self._lead_warned:
+            return
+        if not follows:
+            self._lead_warned = True
+            self._warn("servotween: note: the lag compensation keeps the responses it started with (a `lead:` "
+                       "is for the gains it was measured at: `servotween identify` measures it again)")
+        elif self.lead.cut:
+            self._lead_warned = True
+            self._warn("servotween: note: the lag compensation looks ahead as far as the gains at start needed: "
+                       "it leads less than these gains need until playback restarts")
 
     # --------------------------------------------------------------------------------------- animation
     def animation_version(self, tree: Any, version: Any) -> None:
