@@ -33,7 +33,7 @@ from servotween.controller.errors import EXIT_INTERRUPTED, EXIT_OK, EXIT_VIOLATI
 from servotween.controller.errors import EXIT_HARDWARE, UserError
 from servotween.controller.terms import to_si, unit_factors
 
-from .backends import (NO_GAINS, Options, apply_gains, backend_name, config_errors, gains_of, make_backend, make_twin,
+from .backends import (NO_GAINS, Options, apply_gains, backend_name, config_errors, gains_of, make_backend,
                        offsets_of)
 from .check import TIME_BASE, Feasibility, assess
 from .robot import check_joints, joint_limits, lead_twin, make_lead, shifted_limits
@@ -61,7 +61,8 @@ def run(args: argparse.Namespace) -> int:
         claim_output(args.video, args.force, "video")
     for w in motion.warnings:
         print(f"servotween: warning: {w}", file=sys.stderr)
-    playable = _feasible(args, anim_path, assess(anim, motion, config, loops=args.loop, speed=speed))
+    found = assess(anim, motion, config, loops=args.loop, speed=speed)
+    playable = _feasible(args, anim_path, found)
     if playable is None:
         return EXIT_VIOLATIONS
     anim, motion = playable
@@ -75,7 +76,7 @@ def run(args: argparse.Namespace) -> int:
         with config_errors(config):
             backend.open()      # inside: a window opened before a failing video is closed again
         recorder = getattr(backend, "recorder", None)           # a simulated robot's video, once open
-        code = _play(args, anim_path, anim, motion, config, backend, rate, speed, torque, used, twin)
+        code = _play(args, anim_path, anim, motion, config, backend, rate, speed, torque, used, twin, found.twin)
     finally:
         backend.close()                                         # the video is complete once closed
     if args.video and recorder is not None:
@@ -83,7 +84,7 @@ def run(args: argparse.Namespace) -> int:
     return code
 
 
-def _play(args, anim_path, anim, motion, config, backend, rate, speed, torque, used, twin) -> int:
+def _play(args, anim_path, anim, motion, config, backend, rate, speed, torque, used, twin, check_twin) -> int:
     from servotween.controller.engine.player import Player
     from servotween.controller.engine.safety import SafetyFilter
 
@@ -128,7 +129,7 @@ def _play(args, anim_path, anim, motion, config, backend, rate, speed, torque, u
     with stop_on_signals(flag), Keys() as keys:
         display = make_display(player, anim.name, args.loop, keys=keys.active)
         live = _start_live(args, anim_path, config, backend, player, safety, lead, specs, state.position,
-                           display, offsets=used == "dynamixel")
+                           display, offsets=used == "dynamixel", twin=check_twin)
         display.start()
         try:
             stats = run_loop(backend, player, safety, rate, telemetry=telemetry, on_tick=on_tick,
@@ -215,22 +216,23 @@ def _flags(found: Feasibility, tried_retime: bool, retimed) -> str:
     return f"{clamp} (retiming cannot fix {' or '.join(kinds)})"
 
 
-def _start_live(args, anim_path, config, backend, player, safety, lead, specs, hold, display, offsets=False):
+def _start_live(args, anim_path, config, backend, player, safety, lead, specs, hold, display, offsets=False,
+                twin=None):
     """Live tuning of this playback (see :mod:`~servotween.controller.engine.tuning`), the config's gains
-    already written. ``offsets``: the backend maps the config's offsets (Dynamixel)."""
+    already written. ``offsets``: the backend maps the config's offsets (Dynamixel). ``twin``: the start
+    check's MJCF twin (None when the config names none), which the check of each new animation version reuses
+    in the watching thread (nothing else uses it while playing): loading a model there would hold the
+    interpreter, and the control loop with it, for as long as MuJoCo compiles."""
     from servotween.controller.engine.tuning import start_live
 
     kinds = [s.kind for s in specs]
     names = [s.name for s in specs]
-    twins: list = []                    # the live check's own twin, loaded by its first use (in the watch thread)
 
     def check(anim, motion, cfg):
         """A new version of the animation plays under the same rules as the first: checked against the limits,
         retimed with --retime, through the filter with --clamp, else refused."""
         check_joints(anim, cfg)
-        if not twins:
-            twins.append(make_twin(cfg))
-        found = assess(anim, motion, cfg, loops=args.loop, speed=player.target_speed, twin=twins[0])
+        found = assess(anim, motion, cfg, loops=args.loop, speed=player.target_speed, twin=twin)
         if found.ok or getattr(args, "clamp", False):
             return anim, motion
         if getattr(args, "retime", False) and any(v.retimable for v in found.violations):

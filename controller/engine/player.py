@@ -172,6 +172,8 @@ class Player:
         way keeps its plan: the safety filter has the last word). Raises ValueError on another joint count."""
         if limits.n_joints != self.limits.n_joints:
             raise ValueError(f"limits are for {limits.n_joints} joints, the player has {self.limits.n_joints}")
+        if _same_limits(limits, self.limits):
+            return                      # nothing to plan again (an edit of gains or speed only)
         self.limits = limits
         self._inv_acc = (1.0 / limits.acceleration).tolist()
         if self._seg in (_JOIN, _EASE_IN, _EASE_OUT):
@@ -179,7 +181,7 @@ class Player:
         else:
             self._plan()
 
-    def replace_motion(self, motion: BoundMotion) -> float:
+    def replace_motion(self, motion: BoundMotion, limits: JointLimits | None = None) -> float:
         """Continue with ``motion`` (an edited animation, same joints) from the same animation time.
 
         On the motion (playing, easing in): a quintic from the present state (position, velocity,
@@ -191,11 +193,21 @@ class Player:
         are planned again for the new motion. Before :meth:`start` the motion is simply replaced; once done,
         nothing changes.
 
+        ``limits``: new limits taken at the same time, as :meth:`set_limits` first would take them (the motion
+        is planned once, for them).
+
         Returns:
             the transition's length in playback time (s; 0 when none was needed or nothing changed).
         """
         if motion.n_joints != self.motion.n_joints:
             raise ValueError(f"motion drives {motion.n_joints} joints, the player {self.motion.n_joints}")
+        if limits is not None and not _same_limits(limits, self.limits):
+            if limits.n_joints != self.limits.n_joints:
+                raise ValueError(f"limits are for {limits.n_joints} joints, the player has {self.limits.n_joints}")
+            self.limits = limits
+            self._inv_acc = (1.0 / limits.acceleration).tolist()
+            if self._done:
+                self._plan()            # as set_limits would: nothing else is planned once done
         if not self._started:
             self._bind(motion)
             return 0.0
@@ -518,6 +530,12 @@ class Player:
     def join_duration(self) -> float:
         """Length of the loop join in τ (s; 0 when the motion wraps directly or does not loop)."""
         return self._tj
+
+
+def _same_limits(a: JointLimits, b: JointLimits) -> bool:
+    """Whether two limits are the same values (the same object, or equal arrays)."""
+    return a is b or all(np.array_equal(getattr(a, f), getattr(b, f))
+                         for f in ("lower", "upper", "velocity", "acceleration"))
 
 
 def _check_speed(speed) -> None:

@@ -138,14 +138,15 @@ class LiveTuning:
             self._warn(f"servotween: {e} (not applied: playing on with the last good version)")
             return
         self.player.set_speed(effective.playback.speed)
-        self.player.set_limits(limits)
         self.safety.set_limits(limits)
         if self.lead is not None:
             self.lead.clamp.set_limits(limits)
         self._write_gains(gains)
-        if not np.array_equal(shift, self.shift):
+        if not np.array_equal(shift, self.shift):           # the limits and the moved motion, planned once
             self.shift = shift
-            self.player.replace_motion(self._played(self._bound))
+            self.player.replace_motion(self._played(self._bound), limits=limits)
+        else:
+            self.player.set_limits(limits)                  # plans nothing when they are unchanged
         self.config, self._config_tree = effective, tree
         self.applied += 1
         self._lines("", live)
