@@ -283,9 +283,11 @@ joints:
 """
 
 
-def _offset_run(tmp_path, edits, *, mapped=True, steps=600, edit_at=100):
+def _offset_run(tmp_path, edits, *, mapped=True, steps=600, edit_at=100, ahead=None):
     """A player on base 0 -> 30°, elbow 0 -> -45° over 3 s (rest to rest), its commands through the safety
     filter at 100 Hz; at tick ``edit_at`` each config text of ``edits`` is given to the live tuning in turn.
+    ``ahead(tuning, new)``: as the watching thread, plans a loaded version (the tuning observed the player 10
+    ticks before), and the result is given with it; it may patch what the application then may not call.
     Returns (commands (ticks, 2) in degrees, the player's targets, said lines, warned lines, tuning, events)."""
     from servotween.controller.cli.backends import offsets_of
     from servotween.controller.cli.robot import shifted_limits
@@ -321,11 +323,14 @@ def _offset_run(tmp_path, edits, *, mapped=True, steps=600, edit_at=100):
                         units=(np.array([1 / DEG, 1 / DEG]), ("deg", "deg")))
     cmds, targets = [], []
     for k in range(steps):
+        if k == edit_at - 10:
+            tuning.observe()                                  # a UI callback
         if k == edit_at:
             for text in edits:
                 path.write_text(text)
                 root = load_document(path)
-                tuning.config_version(root.value, parse_robot_config(root, path))
+                new = parse_robot_config(root, path)
+                tuning.config_version(root.value, new, None if ahead is None else ahead(tuning, new))
         targets.append(player.step(DT).copy())
         cmds.append(safety.apply(targets[-1], DT).copy())
     return np.array(cmds) / DEG, np.array(targets) / DEG, said, warned, tuning, events

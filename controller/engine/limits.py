@@ -61,6 +61,11 @@ class JointLimits:
     def n_joints(self) -> int:
         return self.lower.size
 
+    def same(self, other: "JointLimits") -> bool:
+        """Whether ``other`` holds the same limits (the same object, or equal values)."""
+        return other is self or all(np.array_equal(getattr(self, f), getattr(other, f))
+                                    for f in ("lower", "upper", "velocity", "acceleration"))
+
     def shifted(self, delta) -> "JointLimits":
         """These limits with the position limits moved by ``delta`` (shape (n,), SI; velocity and acceleration
         unchanged): the same range as seen by positions that are ``delta`` larger."""

@@ -26,11 +26,21 @@ velocity step.
   time, through a quintic onto the new motion where it will be by the transition's end (see
   :func:`~.transition.plan_retarget`); during the blend-in or a join the transition goes where they were
   going, on the new motion, and during the ease-out to its last pose at rest.
+- Live edits planned off the control loop: planning a motion and its transition takes milliseconds of Python,
+  longer than a tick may wait. :meth:`Player.snapshot` (cheap, between ticks) says where the timeline is;
+  :func:`prepare_motion` (any thread; it only reads the snapshot and the motion) plans the edit for a point
+  of the current stretch a little ahead, :data:`PREPARE_AHEAD` s of wall time at the target speed;
+  :meth:`Player.commit` (between ticks, cheap) schedules it when the player is still before that point on
+  the same stretch, and the step that reaches the point switches: the transition starts from the old
+  motion's exact state there (position, velocity and acceleration), so it joins without a step wherever the
+  tick falls. When the commit finds the plan out of date it returns False and the caller replaces the motion
+  in place (:meth:`Player.replace_motion`).
 """
 
 from __future__ import annotations
 
 import math
+from dataclasses import dataclass
 from enum import Enum
 
 import numpy as np
@@ -57,6 +67,87 @@ class Phase(Enum):
 _BLEND, _EASE_IN, _MOTION, _JOIN, _EASE_OUT, _END, _RETARGET = range(7)
 _RAMP_SHARE = 0.5  # share of the acceleration limit a speed ramp may use
 _MIN_DU = 1e-12    # τ steps shorter than this do not update the velocity estimate
+PREPARE_AHEAD = 0.4
+"""How far ahead (s of wall time, at the target speed) a prepared edit starts: the snapshot's age (the UI
+callback's interval), the planning and the wait for the next commit must fit in it."""
+
+
+@dataclass(frozen=True)
+class Snapshot:
+    """Where a player's timeline was at one moment between ticks (:meth:`Player.snapshot`); read-only.
+
+    Attributes:
+        motion, limits, target, loops, loop: what it plays, its limits, target speed, loop count and
+            current loop.
+        tau: the animation time on the current stretch at clock rate 1 (s); None anywhere else (blend-in,
+            warps, joins, a live edit's transition, done).
+        stretch_end: where that stretch ends (s of τ: the ease-out's start on the last pass, else the
+            motion's end).
+    """
+
+    motion: BoundMotion
+    limits: JointLimits
+    target: float
+    loops: int
+    loop: int
+    tau: float | None
+    stretch_end: float
+
+
+@dataclass(frozen=True)
+class PreparedMotion:
+    """An edit planned off the control loop by :func:`prepare_motion`, for :meth:`Player.commit`.
+
+    Attributes:
+        old: the motion it replaces (the snapshot's); ``limits`` the limits it is planned for, ``target`` the
+            target speed, ``loop`` the loop it switches in.
+        at: the animation time (s) on the old motion's stretch where it switches.
+        motion, plan, first, span: the new motion, its warps and join, its first state and span.
+        curve, length, to: the transition from the old motion's state at ``at`` onto the new motion (None
+            when they are the same state), its length (s of playback time), and where it leads.
+    """
+
+    old: BoundMotion
+    limits: JointLimits
+    target: float
+    loop: int
+    at: float
+    motion: BoundMotion
+    plan: PlaybackPlan
+    first: tuple[np.ndarray, np.ndarray, np.ndarray]
+    span: tuple[float, float]
+    curve: PPoly | None
+    length: float
+    to: tuple[str, float]
+
+
+def prepare_motion(snapshot: Snapshot, motion: BoundMotion, limits: JointLimits | None = None,
+                   ahead: float = PREPARE_AHEAD) -> PreparedMotion | None:
+    """Plan replacing the snapshot's motion with ``motion`` (and its limits with ``limits``, if given) at the
+    animation time ``ahead`` s of wall time (at the target speed) past the snapshot, as
+    :meth:`Player.replace_motion` would plan it there. Pure: safe in any thread.
+
+    Returns:
+        the plan, or None when the snapshot is not on a stretch at clock rate 1 with that much of it left (the
+        caller then replaces the motion in place).
+    """
+    if snapshot.tau is None or motion.n_joints != snapshot.motion.n_joints:
+        return None
+    at = snapshot.tau + ahead * snapshot.target
+    if at > snapshot.stretch_end:
+        return None
+    limits = snapshot.limits if limits is None else limits
+    s = snapshot.target
+    velocity, acceleration = limits.velocity / s, limits.acceleration / (s * s)
+    t0, t1 = (float(x) for x in motion.span)
+    plan = plan_playback(motion, velocity, acceleration, loops=snapshot.loops)
+    last_pass = snapshot.loops != 0 and snapshot.loop >= snapshot.loops
+    end = plan.ease_out.start if (plan.ease_out is not None and last_pass) else t1
+    end = max(t0, end)
+    curve, length = plan_retarget(snapshot.motion.sample(at), lambda T: motion.sample(min(max(at + T, t0), end)),
+                                  velocity, acceleration)
+    return PreparedMotion(snapshot.motion, limits, s, snapshot.loop, at, motion, plan, motion.sample(t0),
+                          (t0, t1), curve, length, ("motion", min(max(at + length, t0), end)))
 
 
 class Player:
@@ -95,6 +186,7 @@ class Player:
         self._ret_to: tuple[str, float] = ("pass", 0.0)
         self._ret_tau: float | None = None
         self._replan = False             # limits changed during a join or warp: plan again when it ends
+        self._switch: PreparedMotion | None = None   # a committed edit, taken where the timeline reaches it
         self._out = np.empty(motion.n_joints)
         self._blend: PPoly | None = None
         self._tb = 0.0
@@ -172,8 +264,11 @@ class Player:
         way keeps its plan: the safety filter has the last word). Raises ValueError on another joint count."""
         if limits.n_joints != self.limits.n_joints:
             raise ValueError(f"limits are for {limits.n_joints} joints, the player has {self.limits.n_joints}")
-        if _same_limits(limits, self.limits):
+        if limits.same(self.limits):
             return                      # nothing to plan again (an edit of gains or speed only)
+        if self._switch is not None:    # a committed edit planned for the old limits: take it now, in place
+            self.replace_motion(self._switch.motion, limits=limits)
+            return
         self.limits = limits
         self._inv_acc = (1.0 / limits.acceleration).tolist()
         if self._seg in (_JOIN, _EASE_IN, _EASE_OUT):
@@ -201,7 +296,8 @@ class Player:
         """
         if motion.n_joints != self.motion.n_joints:
             raise ValueError(f"motion drives {motion.n_joints} joints, the player {self.motion.n_joints}")
-        if limits is not None and not _same_limits(limits, self.limits):
+        self._switch = None             # a committed edit not yet reached: this newer one replaces it
+        if limits is not None and not limits.same(self.limits):
             if limits.n_joints != self.limits.n_joints:
                 raise ValueError(f"limits are for {limits.n_joints} joints, the player has {self.limits.n_joints}")
             self.limits = limits
@@ -250,6 +346,56 @@ class Player:
             self._leave_retarget()
         self._evaluate()
         return length
+
+    def snapshot(self) -> Snapshot:
+        """Where the timeline is now, for :func:`prepare_motion` in another thread (cheap)."""
+        on_stretch = self._started and not self._done and self._seg == _MOTION and self._switch is None
+        return Snapshot(self.motion, self.limits, self._target, self._loops, self._loop,
+                        self._m0 + self._u if on_stretch else None, self._m1)
+
+    def commit(self, prepared: PreparedMotion) -> bool:
+        """Schedule ``prepared`` (see :func:`prepare_motion`): the step that reaches its animation time switches
+        to its motion and transition, planning nothing. Its limits take effect now (the speed ramp's bound);
+        the old motion's own plan is not needed again before the switch.
+
+        Returns:
+            False, changing nothing, when it no longer fits: another motion, limits or target speed than it
+            was planned for, another loop, or the timeline not on that stretch before its point (the caller
+            then replaces the motion in place).
+        """
+        if not (self._started and not self._done and self._seg == _MOTION and self._switch is None
+                and prepared.old is self.motion and prepared.target == self._target
+                and prepared.loop == self._loop and self._m0 + self._u < prepared.at <= self._m1):
+            return False
+        if not prepared.limits.same(self.limits):
+            self.limits = prepared.limits
+            self._inv_acc = (1.0 / prepared.limits.acceleration).tolist()
+        self._replan = False
+        self._switch = prepared
+        return True
+
+    def _take_switch(self, u: float) -> float:
+        """Switch to the committed edit, the timeline ``u`` s into the current stretch (at or past its point);
+        returns the time into the segment it leads to."""
+        sw = self._switch
+        assert sw is not None
+        self._switch = None
+        over = self._m0 + u - sw.at
+        self.motion = sw.motion
+        self._t0, self._t1 = sw.span
+        self._dur = self._t1 - self._t0
+        self._first = sw.first
+        self.plan = sw.plan
+        self._join = sw.plan.join
+        self._tj = self._join.span[1] if self._join is not None else 0.0
+        self._ein, self._eout = sw.plan.ease_in, sw.plan.ease_out
+        self._ret, self._tr, self._ret_to, self._ret_tau = sw.curve, sw.length, sw.to, sw.at
+        self._u = over
+        if sw.curve is not None:
+            self._seg = _RETARGET
+        else:
+            self._leave_retarget()
+        return self._u
 
     def _leave_retarget(self) -> None:
         """Go where the transition of a live edit leads (the playback time past it is already in ``_u``)."""
@@ -364,6 +510,9 @@ class Player:
                 self._seg = _MOTION
                 self._replanned()
             elif seg == _MOTION:
+                if self._switch is not None and self._m0 + u >= self._switch.at:
+                    u = self._take_switch(u)
+                    continue
                 length = self._m1 - self._m0
                 if u < length:
                     break
@@ -530,12 +679,6 @@ class Player:
     def join_duration(self) -> float:
         """Length of the loop join in τ (s; 0 when the motion wraps directly or does not loop)."""
         return self._tj
-
-
-def _same_limits(a: JointLimits, b: JointLimits) -> bool:
-    """Whether two limits are the same values (the same object, or equal arrays)."""
-    return a is b or all(np.array_equal(getattr(a, f), getattr(b, f))
-                         for f in ("lower", "upper", "velocity", "acceleration"))
 
 
 def _check_speed(speed) -> None:

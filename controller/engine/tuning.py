@@ -27,11 +27,23 @@ with a new version:
 
 A version that loads but cannot be applied (limits whose range misses the robot's own) is rejected with its
 one-line error; playback goes on with the last good version.
+
+What it costs the control loop: planning a new motion and the transition onto it takes milliseconds of
+Python, more than a tick may wait. So the watching thread, once a version has loaded, plans it too
+(:meth:`LiveTuning.prepare_animation`, :meth:`LiveTuning.prepare_config`) against where the player was at the
+last UI callback (:meth:`LiveTuning.observe`), for a point of the animation a little ahead
+(:func:`~.player.prepare_motion`); applying it between ticks then only schedules that plan
+(:meth:`Player.commit <.player.Player.commit>`). In a blend-in, a loop join or a warp, or too close to a
+stretch's end, the watching thread waits for the next stretch (at most :data:`PREPARE_WAIT`). Where the plan
+no longer fits (the player has moved on past its point, the speed or the limits changed meanwhile, or it
+waited in vain), the version is applied in place as before: nothing is lost, it only costs that tick its
+planning time.
 """
 
 from __future__ import annotations
 
 import dataclasses
+import time
 from typing import Any, Callable, Sequence
 
 import numpy as np
@@ -42,6 +54,33 @@ from servotween.controller.errors import UserError
 
 from .backend import GainControl
 from .limits import JointLimits
+from .player import PreparedMotion, prepare_motion
+
+
+@dataclasses.dataclass(frozen=True)
+class Ahead:
+    """A version's motion change, planned in the watching thread (see :meth:`LiveTuning.prepare_animation`).
+
+    Attributes:
+        bound: the animation as bound (before the offsets' shift) the version plays.
+        shift: the offsets' shift it was planned with (SI, backend order).
+        config: the config in force it was planned against (config versions; None for an animation).
+        limits: the limits it was planned for (config versions; None for an animation).
+        motion: the player's plan (None when the player was not where one can be made: applied in place).
+    """
+
+    bound: Any
+    shift: np.ndarray
+    config: RobotConfig | None
+    limits: JointLimits | None
+    motion: PreparedMotion | None
+
+
+PREPARE_WAIT = 1.0
+"""How long (s) the watching thread waits for the player to be where an edit can be planned ahead (a stretch of
+the animation with room left: past a blend-in, a loop join or a warp) before leaving it to be planned in place."""
+PREPARE_POLL = 0.05
+"""How often (s) it looks again meanwhile."""
 
 MAX_LINES = 12
 """At most this many change lines per new version; the rest are counted in one more line."""
@@ -87,6 +126,8 @@ class LiveTuning:
         offsets_of: config -> per backend joint, its offset as the backend takes it (SI), or None when the
             backend maps no offsets (a simulated robot: an offset changes nothing there).
         units: (per backend joint the factor from SI to the config's units, and each unit's name), for messages.
+        prepare_wait: how long (s) the watching thread's plans wait for the player to be where they can be made
+            (see :data:`PREPARE_WAIT`).
     """
 
     def __init__(self, *, player: Any, safety: Any, backend: Any, config: RobotConfig, config_tree: Any,
@@ -94,7 +135,7 @@ class LiveTuning:
                  gains_of: Callable[[RobotConfig], Sequence[tuple[int, int, int] | None]],
                  bind: Callable[[Any], Any], say: Callable[[str], None], warn: Callable[[str], None],
                  lead: Any = None, offsets_of: Callable[[RobotConfig], np.ndarray | None] = lambda c: None,
-                 units: tuple[Sequence[float], Sequence[str]] | None = None):
+                 units: tuple[Sequence[float], Sequence[str]] | None = None, prepare_wait: float = PREPARE_WAIT):
         self.player, self.safety, self.backend, self.lead = player, safety, backend, lead
         self.config = config
         self._started_tree = self._config_tree = config_tree
@@ -115,10 +156,67 @@ class LiveTuning:
         self._units = units
         self.applied = 0
         """How many versions took effect."""
+        self.prepared = 0
+        """How many of them took effect through a plan made in the watching thread (the rest were planned in
+        place, between two ticks)."""
+        self.snapshot = player.snapshot()
+        """Where the player was at the last :meth:`observe` (read by the watching thread)."""
+        self._prepare_wait = prepare_wait
+
+    def observe(self) -> None:
+        """Note where the player is now, for the plans the watching thread makes (between ticks; cheap)."""
+        self.snapshot = self.player.snapshot()
+
+    # ------------------------------------------------------------------------- planned off the control loop
+    def prepare_animation(self, version: Any) -> Ahead | None:
+        """Plan a loaded animation version's motion change (in the watching thread; reads, changes nothing)."""
+        try:
+            bound, shift = self._bind(version), self.shift
+            return Ahead(bound, shift, None, None, self._ahead(self._moved(bound, shift), None))
+        except Exception:      # noqa: BLE001 - only a head start: applied in place (and reported) without it
+            return None
+
+    def prepare_config(self, new: RobotConfig) -> Ahead | None:
+        """Plan a loaded config version's motion change, when its offsets move the motion (in the watching
+        thread; reads, changes nothing); None when they do not, or it does not apply."""
+        try:
+            config, bound = self.config, self._bound
+            effective = self._effective(new, config)
+            shift = self._shift_of(effective)
+            if np.array_equal(shift, self.shift):
+                return None
+            limits = self._limits_of(effective, shift)
+            return Ahead(bound, shift, config, limits, self._ahead(self._moved(bound, shift), limits))
+        except Exception:      # noqa: BLE001 - only a head start: applied in place (and reported) without it
+            return None
+
+    def _ahead(self, motion: Any, limits: JointLimits | None) -> PreparedMotion | None:
+        """The player's plan for ``motion`` from the latest snapshot, waiting up to :data:`PREPARE_WAIT` for
+        one where it can be made."""
+        waited = 0.0
+        while True:
+            prepared = prepare_motion(self.snapshot, motion, limits)
+            if prepared is not None or waited >= self._prepare_wait:
+                return prepared
+            time.sleep(PREPARE_POLL)
+            waited += PREPARE_POLL
+
+    def _commit(self, ahead: Ahead | None, bound: Any, shift: np.ndarray, limits: JointLimits | None) -> bool:
+        """Schedule ``ahead``'s plan if it was made for exactly this change; False: plan in place."""
+        if ahead is None or ahead.motion is None or ahead.bound is not bound or not np.array_equal(ahead.shift,
+                                                                                                   shift):
+            return False
+        if limits is not None and not (ahead.limits is not None and ahead.limits.same(limits)):
+            return False
+        if not self.player.commit(ahead.motion):
+            return False
+        self.prepared += 1
+        return True
 
     # ------------------------------------------------------------------------------------ robot config
-    def config_version(self, tree: Any, new: RobotConfig) -> None:
-        """A new robot config (its parsed document and its validated form)."""
+    def config_version(self, tree: Any, new: RobotConfig, ahead: Ahead | None = None) -> None:
+        """A new robot config (its parsed document and its validated form; ``ahead``: its motion change as
+        :meth:`prepare_config` planned it, if it did)."""
         joints = self.config.joint_names
         for c in diff(self._started_tree, tree):
             if not is_live(c, joints) and c.describe() not in self._restart_said:
@@ -143,8 +241,10 @@ class LiveTuning:
             self.lead.clamp.set_limits(limits)
         self._write_gains(gains)
         if not np.array_equal(shift, self.shift):           # the limits and the moved motion, planned once
+            fresh = ahead is not None and ahead.config is self.config
             self.shift = shift
-            self.player.replace_motion(self._played(self._bound), limits=limits)
+            if not (fresh and self._commit(ahead, self._bound, shift, limits)):
+                self.player.replace_motion(self._played(self._bound), limits=limits)
         else:
             self.player.set_limits(limits)                  # plans nothing when they are unchanged
         self.config, self._config_tree = effective, tree
@@ -156,18 +256,19 @@ class LiveTuning:
             self._warn("servotween: note: an offset maps a joint's angle to servo ticks; a simulated robot has "
                        "none, so it changes nothing here")
 
-    def _effective(self, new: RobotConfig) -> RobotConfig:
-        """The config in force with the new version's live values: its playback speed, and each driven joint's
-        limits, gains and offset (a joint the new version lacks keeps its own)."""
+    def _effective(self, new: RobotConfig, config: RobotConfig | None = None) -> RobotConfig:
+        """The config in force (or ``config``) with the new version's live values: its playback speed, and each
+        driven joint's limits, gains and offset (a joint the new version lacks keeps its own)."""
+        config = self.config if config is None else config
         joints = []
-        for j in self.config.joints:
+        for j in config.joints:
             if j.name in new.joint_names:
                 n = new.joint(j.name)
                 j = dataclasses.replace(j, limits=n.limits, gains=n.gains, offset=n.offset,
                                         offset_line=n.offset_line, offset_column=n.offset_column)
             joints.append(j)
-        playback = dataclasses.replace(self.config.playback, speed=new.playback.speed)
-        return dataclasses.replace(self.config, joints=tuple(joints), playback=playback)
+        playback = dataclasses.replace(config.playback, speed=new.playback.speed)
+        return dataclasses.replace(config, joints=tuple(joints), playback=playback)
 
     def _shift_of(self, config: RobotConfig) -> np.ndarray:
         """The motion's shift under ``config``'s offsets (zero where the backend maps none)."""
@@ -202,7 +303,11 @@ class LiveTuning:
 
     def _played(self, bound: Any) -> Any:
         """What the player plays for an animation bound as ``bound``: moved by the offsets' shift."""
-        return bound.shifted(self.shift) if np.any(self.shift) else bound
+        return self._moved(bound, self.shift)
+
+    @staticmethod
+    def _moved(bound: Any, shift: np.ndarray) -> Any:
+        return bound.shifted(shift) if np.any(shift) else bound
 
     def _write_gains(self, gains: list[tuple[int, int, int] | None]) -> None:
         changed = [(i, g) for i, (g, old) in enumerate(zip(gains, self._gains)) if g is not None and g != old]
@@ -232,14 +337,16 @@ class LiveTuning:
                        "it leads less than these gains need until playback restarts")
 
     # --------------------------------------------------------------------------------------- animation
-    def animation_version(self, tree: Any, version: Any) -> None:
-        """A new animation (its parsed document and what ``bind`` turns into the motion to play)."""
+    def animation_version(self, tree: Any, version: Any, ahead: Ahead | None = None) -> None:
+        """A new animation (its parsed document and what ``bind`` turns into the motion to play; ``ahead``: its
+        motion change as :meth:`prepare_animation` planned it, if it did)."""
         changes = diff(self._animation_tree, tree)
         self._animation_tree = tree
         if not changes:
             return
-        self._bound = self._bind(version)
-        self.player.replace_motion(self._played(self._bound))
+        self._bound = ahead.bound if ahead is not None else self._bind(version)
+        if not self._commit(ahead, self._bound, self.shift, None):
+            self.player.replace_motion(self._played(self._bound))
         self.applied += 1
         self._lines("animation: ", changes)
 
@@ -267,11 +374,14 @@ class LiveSession:
             if isinstance(item, Rejected):
                 self._warn(f"servotween: {item.error} (not applied: playing on with the last good version)")
             elif item.key == "config":
-                self.tuning.config_version(*item.value)
+                tree, config, ahead = item.value
+                self.tuning.config_version(tree, config, ahead)
             else:
-                for note in getattr(item.value[2], "warnings", ()):
+                tree, anim, motion, ahead = item.value
+                for note in getattr(motion, "warnings", ()):
                     self._warn(f"servotween: warning: {note}")
-                self.tuning.animation_version(item.value[0], item.value)
+                self.tuning.animation_version(tree, (tree, anim, motion), ahead)
+        self.tuning.observe()
 
     def stop(self) -> None:
         self.watch.stop()
@@ -294,8 +404,9 @@ def start_live(animation_path: str, config: RobotConfig, *, player: Any, safety:
         bind: (animation, motion) -> the BoundMotion to play.
         limits_of, gains_of, say, warn, offsets_of, units: as for :class:`LiveTuning`.
 
-    A new config version is (parsed document, RobotConfig); a new animation version is (parsed document,
-    Animation, Motion), compiled and checked against the robot in the watching thread.
+    A new config version is (parsed document, RobotConfig, Ahead or None); a new animation version is (parsed
+    document, Animation, Motion, Ahead or None), compiled, checked against the robot, bound and planned in the
+    watching thread.
     """
     from pathlib import Path
 
@@ -304,14 +415,15 @@ def start_live(animation_path: str, config: RobotConfig, *, player: Any, safety:
     from servotween.controller.document.source import load_document
     from servotween.controller.document.watch import DocumentWatch
 
-    def load_config(path: Path) -> tuple[Any, RobotConfig]:
+    def load_config(path: Path) -> tuple[Any, RobotConfig, Ahead | None]:
         root = load_document(path)
-        return root.value, parse_robot_config(root, path)
+        new = parse_robot_config(root, path)
+        return root.value, new, tuning.prepare_config(new)
 
-    def load_animation(path: Path) -> tuple[Any, Any, Any]:
+    def load_animation(path: Path) -> tuple[Any, Any, Any, Ahead | None]:
         root = load_document(path)
         anim, motion = check(*_compiled(parse_animation(root, path)), tuning.config)   # the limits in force
-        return root.value, anim, motion
+        return root.value, anim, motion, tuning.prepare_animation((root.value, anim, motion))
 
     config_tree = _tree(config.source)
     animation_tree = _tree(animation_path)
