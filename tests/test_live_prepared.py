@@ -225,3 +225,22 @@ def test_a_loader_runs_with_a_short_thread_switch_interval_which_is_then_set_bac
     assert seen == [LOAD_SWITCH_S] * 2
     assert sys.getswitchinterval() == before
     assert [type(x) for x in watch.poll()] == [Version, Rejected]
+
+
+def test_a_limits_edit_planned_in_the_watching_thread_gives_the_same_commands_as_planned_in_place(tmp_path,
+                                                                                                  no_planning):
+    """A lowered velocity limit: the watching thread plans the playing motion under it; set between ticks, the
+    player takes that plan (planning nothing) and the commands are those of the edit planned in place, bit for
+    bit."""
+    edited = OFFSET_CONFIG.replace("velocity: 60", "velocity: 50", 1)
+
+    def ahead(tuning, new):
+        planned = tuning.prepare_config(new)
+        assert planned is not None and planned.plan is not None and planned.motion is None
+        no_planning()
+        return planned
+
+    in_place, _, said_in_place, *_ = _offset_run(tmp_path, [edited])
+    cmds, _, said, warned, tuning, _ = _offset_run(tmp_path, [edited], ahead=ahead)
+    assert said == said_in_place == ["joints.base.limits.velocity 60 -> 50"] and warned == []
+    assert np.array_equal(cmds, in_place)

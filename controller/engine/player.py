@@ -121,6 +121,26 @@ class PreparedMotion:
     to: tuple[str, float]
 
 
+@dataclass(frozen=True)
+class PreparedLimits:
+    """The plan (warps, loop join) of the motion playing under new limits, made off the control loop by
+    :func:`prepare_limits` for :meth:`Player.set_limits`; used only if the player still plays that motion at
+    that target speed."""
+
+    motion: BoundMotion
+    limits: JointLimits
+    target: float
+    plan: PlaybackPlan
+
+
+def prepare_limits(snapshot: Snapshot, limits: JointLimits) -> PreparedLimits:
+    """Plan the snapshot's motion for ``limits`` as :meth:`Player.set_limits` would. Pure: safe in any thread."""
+    s = snapshot.target
+    return PreparedLimits(snapshot.motion, limits, s, plan_playback(snapshot.motion, limits.velocity / s,
+                                                                    limits.acceleration / (s * s),
+                                                                    loops=snapshot.loops))
+
+
 def prepare_motion(snapshot: Snapshot, motion: BoundMotion, limits: JointLimits | None = None,
                    ahead: float = PREPARE_AHEAD) -> PreparedMotion | None:
     """Plan replacing the snapshot's motion with ``motion`` (and its limits with ``limits``, if given) at the
@@ -186,6 +206,7 @@ class Player:
         self._ret_to: tuple[str, float] = ("pass", 0.0)
         self._ret_tau: float | None = None
         self._replan = False             # limits changed during a join or warp: plan again when it ends
+        self._replan_with: PreparedLimits | None = None   # with this plan, if it still fits then
         self._switch: PreparedMotion | None = None   # a committed edit, taken where the timeline reaches it
         self._out = np.empty(motion.n_joints)
         self._blend: PPoly | None = None
@@ -201,8 +222,14 @@ class Player:
         self._first = motion.sample(self._t0)
         self._plan()
 
-    def _plan(self) -> None:
-        self.plan: PlaybackPlan = plan_playback(self.motion, *self._scaled_limits(), loops=self._loops)
+    def _plan(self, prepared: PreparedLimits | None = None) -> None:
+        """Plan the warps and the join (or take ``prepared``'s plan, when it is for this motion, these limits
+        and this target speed)."""
+        if (prepared is not None and prepared.motion is self.motion and prepared.target == self._target
+                and prepared.limits.same(self.limits)):
+            self.plan: PlaybackPlan = prepared.plan
+        else:
+            self.plan = plan_playback(self.motion, *self._scaled_limits(), loops=self._loops)
         self._join = self.plan.join
         self._tj = self._join.span[1] if self._join is not None else 0.0
         self._ein: Warp | None = self.plan.ease_in
@@ -258,10 +285,12 @@ class Player:
         _check_speed(speed)
         self._target = float(speed)
 
-    def set_limits(self, limits: JointLimits) -> None:
+    def set_limits(self, limits: JointLimits, prepared: PreparedLimits | None = None) -> None:
         """Use ``limits`` (SI, same joints) from now on: the speed ramp's bound at once, and the transitions
         and warps planned from now on (planned again now, or when the join or warp under way ends; one under
-        way keeps its plan: the safety filter has the last word). Raises ValueError on another joint count."""
+        way keeps its plan: the safety filter has the last word). ``prepared``: that plan made off the control
+        loop (:func:`prepare_limits`), taken instead of planning when it still fits. Raises ValueError on
+        another joint count."""
         if limits.n_joints != self.limits.n_joints:
             raise ValueError(f"limits are for {limits.n_joints} joints, the player has {self.limits.n_joints}")
         if limits.same(self.limits):
@@ -273,8 +302,9 @@ class Player:
         self._inv_acc = (1.0 / limits.acceleration).tolist()
         if self._seg in (_JOIN, _EASE_IN, _EASE_OUT):
             self._replan = True
+            self._replan_with = prepared
         else:
-            self._plan()
+            self._plan(prepared)
 
     def replace_motion(self, motion: BoundMotion, limits: JointLimits | None = None) -> float:
         """Continue with ``motion`` (an edited animation, same joints) from the same animation time.
@@ -563,7 +593,8 @@ class Player:
         """Limits changed while a join or a warp was under way: plan what comes next with them now."""
         if self._replan:
             self._replan = False
-            self._plan()
+            self._plan(self._replan_with)
+            self._replan_with = None
 
     def _end_loop(self, past: float) -> None:
         """The current loop ended ``past`` s of τ before the end of this tick's advance: record when."""

@@ -54,7 +54,7 @@ from servotween.controller.errors import UserError
 
 from .backend import GainControl
 from .limits import JointLimits
-from .player import PreparedMotion, prepare_motion
+from .player import PreparedLimits, PreparedMotion, prepare_limits, prepare_motion
 
 
 @dataclasses.dataclass(frozen=True)
@@ -67,6 +67,8 @@ class Ahead:
         config: the config in force it was planned against (config versions; None for an animation).
         limits: the limits it was planned for (config versions; None for an animation).
         motion: the player's plan (None when the player was not where one can be made: applied in place).
+        plan: for a config version that changes the limits and not the offsets, the playing motion's plan under
+            them (else None).
     """
 
     bound: Any
@@ -74,6 +76,7 @@ class Ahead:
     config: RobotConfig | None
     limits: JointLimits | None
     motion: PreparedMotion | None
+    plan: PreparedLimits | None = None
 
 
 PREPARE_WAIT = 1.0
@@ -177,14 +180,18 @@ class LiveTuning:
             return None
 
     def prepare_config(self, new: RobotConfig) -> Ahead | None:
-        """Plan a loaded config version's motion change, when its offsets move the motion (in the watching
-        thread; reads, changes nothing); None when they do not, or it does not apply."""
+        """Plan a loaded config version's motion change, when its offsets move the motion, or the playing
+        motion under its limits, when only they change (in the watching thread; reads, changes nothing); None
+        when neither changes, or it does not apply."""
         try:
             config, bound = self.config, self._bound
             effective = self._effective(new, config)
             shift = self._shift_of(effective)
             if np.array_equal(shift, self.shift):
-                return None
+                limits = self._limits_of(effective, shift)
+                if limits.same(self.player.limits):
+                    return None
+                return Ahead(bound, shift, config, limits, None, prepare_limits(self.snapshot, limits))
             limits = self._limits_of(effective, shift)
             return Ahead(bound, shift, config, limits, self._ahead(self._moved(bound, shift), limits))
         except Exception:      # noqa: BLE001 - only a head start: applied in place (and reported) without it
@@ -245,8 +252,10 @@ class LiveTuning:
             self.shift = shift
             if not (fresh and self._commit(ahead, self._bound, shift, limits)):
                 self.player.replace_motion(self._played(self._bound), limits=limits)
-        else:
-            self.player.set_limits(limits)                  # plans nothing when they are unchanged
+        else:                                               # plans nothing when they are unchanged
+            fresh = (ahead is not None and ahead.config is self.config and ahead.limits is not None
+                     and ahead.limits.same(limits))
+            self.player.set_limits(limits, ahead.plan if fresh and ahead is not None else None)
         self.config, self._config_tree = effective, tree
         self.applied += 1
         self._lines("", live)
