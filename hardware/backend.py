@@ -153,6 +153,7 @@ class DynamixelBackend:
         self._tick_start = 0.0
         self._plain_fits = False           # a cycle with plain Sync Read fits the period (after a failure)
         self._last_write = 0.0
+        self._gap_s = math.inf              # half the watchdog's time (s), once open
         self._current_joints: tuple[int, ...] = ()
         self._effort_joints: tuple[int, ...] = ()
         self._steady: tuple[list[int], np.ndarray | None] | None = None
@@ -193,6 +194,7 @@ class DynamixelBackend:
         latency = adapter_latency(bus.port, bus.latency_ms)
         self._port, latency = open_port(bus.port, bus.baudrate, latency, self._slack)
         self._tick_slack = self._port.slack_s
+        self._gap_s = 0.5 * WATCHDOG_UNIT_S * self._watchdog_units()
         warning = latency.warning()
         if warning is not None:
             self._warn(warning)
@@ -634,12 +636,10 @@ class DynamixelBackend:
     def _watchdog_gap(self) -> SyncWriter | None:
         """A Sync Write of the armed servos' Bus Watchdog when the last goals went out more than half its time
         ago (a host that stalled: the watchdog may have expired), else None."""
-        since = time.perf_counter() - self._last_write
-        if since < 0.5 * WATCHDOG_UNIT_S:           # below half the shortest watchdog there is: no gap
+        if time.perf_counter() - self._last_write < self._gap_s:
             return None
-        armed = [s for s in self._servos if s.watchdog]
-        if not armed or since < 0.5 * WATCHDOG_UNIT_S * min(
-                s.watchdog for s in armed):
+        armed = [s for s in self._servos if s.watchdog]     # each armed at _watchdog_units()
+        if not armed:
             return None
         assert self._port is not None
         return SyncWriter(self._port, self._ph, armed[0].reg("bus_watchdog").address, 1, [s.sid for s in armed])
