@@ -121,14 +121,13 @@ class PositionReader:
                             for kind in "ui"]  # a Fast Sync Read's part per servo: unsigned, signed value
         self._sign_bit = 1 << (8 * size - 1)
 
-    def answer_s(self, n: int, fast: bool = False) -> float:
-        """Seconds one attempt on ``n`` servos takes when they answer: request, replies, return delays, the
-        latency both ways and :data:`ANSWER_MARGIN_S`."""
+    def answer_s(self, n: int) -> float:
+        """Seconds one retry (a plain Sync Read; Protocol 1.0: a READ each) on ``n`` servos takes when they
+        answer: request, replies, return delays, the latency both ways and :data:`ANSWER_MARGIN_S`."""
         byte, latency = self._port.byte_s, 2.0 * self._port.latency_s + ANSWER_MARGIN_S
         if self.protocol == 1:
             return n * ((8 + _P1_STATUS_OVERHEAD + self.size) * byte + self.return_delay_s + latency)
-        fast = fast and self.fast
-        return (14 + n + self._reply_bytes(n, fast)) * byte + self._reply_delay(n, fast) + latency
+        return (14 + n + self._reply_bytes(n, False)) * byte + self._reply_delay(n, False) + latency
 
     def read(self, ids: Sequence[int], deadline: float, fast: bool | None = None, once: Collection[int] = ()
              ) -> tuple[dict[int, int], dict[int, int]]:
@@ -206,12 +205,11 @@ class PositionReader:
 
     # -- Protocol 2.0 ------------------------------------------------------------------------------------
 
-    def _reply_bytes(self, n: int, fast: bool | None = None) -> int:
-        fast = self.fast if fast is None else fast
+    def _reply_bytes(self, n: int, fast: bool) -> int:
         return _P2_FAST_HEADER + (4 + self.size) * n if fast else (_P2_STATUS_OVERHEAD + self.size) * n
 
-    def _reply_delay(self, n: int, fast: bool | None = None) -> float:
-        return self.return_delay_s * (1 if (self.fast if fast is None else fast) else n)
+    def _reply_delay(self, n: int, fast: bool) -> float:
+        return self.return_delay_s * (1 if fast else n)
 
     def _request_p2(self, ids: list[int], fast: bool, until: float | None = None) -> tuple[list[int], int]:
         """Send the (Fast) Sync Read of ``ids``, its reply timeout ending at ``until`` (perf_counter s) at the
@@ -230,11 +228,10 @@ class PositionReader:
             return ph.rxPacket(port, True)
         return [], COMM_SUCCESS
 
-    def _read_p2(self, ids: list[int], fast: bool | None = None, until: float | None = None
+    def _read_p2(self, ids: list[int], fast: bool, until: float | None = None
                  ) -> dict[int, tuple[int, int]]:
         """One (Fast) Sync Read of ``ids``; its reply timeout ends at ``until`` (perf_counter s) at the latest."""
         port, ph, n = self._port, self._ph, len(ids)
-        fast = self.fast if fast is None else fast
         packet, result = self._request_p2(ids, fast, until)
         if result == _NOT_SENT:
             return {}

@@ -104,8 +104,3 @@ class Integral:
         self.integral[i] = min(bound, max(-bound, total))
         self.sampled[i] = now
         return goal + self.rate[i] * self.integral[i]
-
-    @property
-    def active(self) -> bool:
-        """Whether any servo has an integral gain."""
-        return bool(self.ki.any())
