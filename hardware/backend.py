@@ -132,6 +132,8 @@ class DynamixelBackend:
         self._port: UrlPortHandler | None = None
         self._ph = PacketHandler(float(bus.protocol))
         self._servos: list[Servo] = []
+        self._goals = np.zeros(len(self._joints), dtype=np.int64)    # each servo's last goal (ticks), as sent
+        self._held = np.zeros(len(self._joints), dtype=bool)         # rebooted servos, whose goals are not sent
         self._link: ServoLink | None = None
         self._health: HealthReads | None = None
         self._reboots: Reboots | None = None
@@ -203,6 +205,8 @@ class DynamixelBackend:
         self._reboots = Reboots(link, bus, self._tick_slack, arm_watchdog=self._arm_watchdog, warn=self._warn)
         try:
             self._servos = []
+            self._goals = np.zeros(len(self._joints), dtype=np.int64)
+            self._held = np.zeros(len(self._joints), dtype=bool)
             for j, expected in zip(self._joints, self._expected):
                 self._servos.append(self._identify(j, expected))
             self._check_layout()
@@ -384,18 +388,13 @@ class DynamixelBackend:
         np.rint(t, out=t)
         np.maximum(t, self._tick_low, out=t)
         np.minimum(t, self._tick_high, out=t)
-        ticks = t.astype(np.int64)
-        for i, (s, tick) in enumerate(zip(self._servos, ticks.tolist())):
-            if s.held:
-                ticks[i] = s.goal
-            else:
-                s.goal = tick
+        np.copyto(self._goals, t, casting="unsafe", where=~self._held)     # a held servo keeps its goal
         assert self._writer is not None and self._health is not None
         try:
             rearm = self._watchdog_gap()
             if rearm is not None:               # away long enough for a watchdog to expire: clear it first,
                 rearm.send(np.zeros(len(rearm.ids), dtype=np.int64))     # or the goals would be refused
-            self._writer.send_in_range(ticks)   # within the EEPROM limits, which are within the register's range
+            self._writer.send_in_range(self._goals)     # within the EEPROM limits, so the register's range
             if rearm is not None:
                 rearm.send(np.array([s.watchdog for s in self._servos if s.watchdog], dtype=np.int64))
             self._last_write = time.perf_counter()
@@ -504,7 +503,7 @@ class DynamixelBackend:
         if found is None:
             raise SetupError(f"ID {joint.servo_id} is model number {number}, which servotween has no control table "
                              f"for; supported: {', '.join(tables.MODELS)}", joint=joint.name)
-        servo = Servo(joint, found, len(self._servos))
+        servo = Servo(joint, found, len(self._servos), goals=self._goals, holds=self._held)
         servo.firmware = self._io().read(servo, "firmware_version")
         return servo
 

@@ -41,16 +41,43 @@ class Servo:
     firmware: int = 0
     tick_low: int = 0
     tick_high: int = 0
-    goal: int = 0                      # last goal written (ticks)
     torque: bool = False
     watchdog: int = 0                  # armed value (20 ms units), 0 when off
     error_bits: int = 0                # latched hardware error bits, as last read
     error_read_at: float = -math.inf   # when they were read (time.perf_counter, s)
     reboot_at: float | None = None     # when a REBOOT was sent, until the servo is back
     torque_at_reboot: bool = False     # whether torque was on when the REBOOT went out (to restore it)
-    held: bool = False                 # rebooted: holds its goal, the engine's goals are not sent
     gains: tuple[int, int, int] | None = None     # Position P, I, D Gain last written (RAM: lost on reboot)
     health_items: list[str] = field(default_factory=list)
+    goals: np.ndarray = field(default_factory=lambda: np.zeros(0, dtype=np.int64), repr=False)
+    """Last goal written (ticks) of every joint (int64, shape (n,)), shared with the backend's Sync Write: this
+    servo's ``goal`` is at ``index``."""
+    holds: np.ndarray = field(default_factory=lambda: np.zeros(0, dtype=bool), repr=False)
+    """Per joint (bool, shape (n,)), shared like ``goals``: this servo's ``held`` is at ``index``."""
+
+    def __post_init__(self) -> None:
+        if len(self.goals) <= self.index:
+            self.goals = np.zeros(self.index + 1, dtype=np.int64)
+        if len(self.holds) <= self.index:
+            self.holds = np.zeros(self.index + 1, dtype=bool)
+
+    @property
+    def goal(self) -> int:
+        """Last goal written (ticks)."""
+        return int(self.goals[self.index])
+
+    @goal.setter
+    def goal(self, ticks: int) -> None:
+        self.goals[self.index] = ticks
+
+    @property
+    def held(self) -> bool:
+        """Rebooted: holds its goal, the engine's goals are not sent."""
+        return bool(self.holds[self.index])
+
+    @held.setter
+    def held(self, value: bool) -> None:
+        self.holds[self.index] = value
 
     @property
     def sid(self) -> int:
