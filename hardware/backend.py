@@ -226,7 +226,8 @@ class DynamixelBackend:
             now = time.perf_counter()
             for i, s in enumerate(self._servos):
                 configure(link, s, bus)
-                self._position[i] = self._angle(i, s, link.present_ticks(s))
+                self._position[i] = tables.angle_from_ticks(link.present_ticks(s), s.table, s.joint.offset,
+                                                            s.joint.direction)
                 self._last_good[i] = now
             if bus.return_delay_us is not None:
                 self._port.return_delay_s = delay_s
@@ -394,7 +395,7 @@ class DynamixelBackend:
             rearm = self._watchdog_gap()
             if rearm is not None:               # away long enough for a watchdog to expire: clear it first,
                 rearm.send(np.zeros(len(rearm.ids), dtype=np.int64))     # or the goals would be refused
-            self._writer.send_in_range(self._goals)     # within the EEPROM limits, so the register's range
+            self._writer.send_in_range(self._goals)   # within the EEPROM limits, which are within the register's range
             if rearm is not None:
                 rearm.send(np.array([s.watchdog for s in self._servos if s.watchdog], dtype=np.int64))
             self._last_write = time.perf_counter()
@@ -556,8 +557,8 @@ class DynamixelBackend:
         raise SetupError(f"rate_hz: {message}", section="rate_hz")
 
     def _spec(self, s: Servo) -> JointSpec:
-        j, t = s.joint, s.table
-        ends = [j.direction * (tick - t.centre) * t.resolution - j.offset for tick in (s.tick_low, s.tick_high)]
+        j = s.joint
+        ends = [tables.angle_from_ticks(tick, s.table, j.offset, j.direction) for tick in (s.tick_low, s.tick_high)]
         return JointSpec(j.name, "hinge", min(ends), max(ends), j.servo_id)
 
     def _build_arrays(self) -> None:
@@ -625,10 +626,6 @@ class DynamixelBackend:
                 self._order.remove(i)
                 self._order.append(i)
                 return
-
-    def _angle(self, i: int, s: Servo, ticks: int) -> float:
-        j, t = s.joint, s.table
-        return j.direction * (ticks - t.centre) * t.resolution - j.offset
 
     # -- the Bus Watchdog ------------------------------------------------------------------------------------
 
