@@ -164,7 +164,8 @@ class Lead:
         """Whether a kernel set by :meth:`set_responses` was cut to the look-ahead (it leads less)."""
         self._remodel = remodel
         self._holding_of = holding
-        self._blend: tuple[np.ndarray, np.ndarray, int, int] | None = None   # (old matrix, old compliance, left, of)
+        # (old matrix, old compliance, whether any old compliance is > 0, ticks left, of)
+        self._blend: tuple[np.ndarray, np.ndarray, bool, int, int] | None = None
         self._old_raw = np.empty(n)
         self._old_sag = np.empty(n)
         # A ring of 2·size rows, each target written twice, so the window is always the contiguous rows
@@ -181,8 +182,10 @@ class Lead:
         self._compliance = compliance
         self._holding = holding if holding is not None and np.any(compliance > 0) else None
         self._rate = np.array([r.integral if r is not None else 0.0 for r in responses])
+        self._integrating = (self._rate > 0).astype(float)     # 1 where a joint has an integral, else 0
         self._sum = np.zeros(n)          # ∫(command − target) dt of each joint with an integral (rad·s or m·s)
         self._correction = np.empty(n)
+        self._added = np.empty(n)        # scratch: what the lead added over a tick, times dt
         self._sag = np.empty(n)
         self.clamp = SafetyFilter(limits, np.zeros(n), min_dt=period)
         """The final filter on what is sent (its events say where the lead met a limit)."""
@@ -241,13 +244,15 @@ class Lead:
         self.cut = cut
         compliance = np.array([r.compliance if r is not None else 0.0 for r in responses])
         ticks = max(1, round(blend / self.period))
-        self._blend = (self._matrix, self._compliance, ticks, ticks)
+        old_sags = bool(np.any(self._compliance > 0))
+        self._blend = (self._matrix, self._compliance, old_sags, ticks, ticks)
         self._matrix, self._compliance = matrix, compliance
         self._rate = np.array([r.integral if r is not None else 0.0 for r in responses])
+        self._integrating = (self._rate > 0).astype(float)
         self._sum[list(restarted)] = 0.0
         self._sum[self._rate == 0] = 0.0
         self.responses = tuple(responses)
-        self._holding = self._holding_of if np.any(compliance > 0) or np.any(self._blend[1] > 0) else None
+        self._holding = self._holding_of if np.any(compliance > 0) or old_sags else None
         return not cut
 
     def remodel(self) -> bool:
@@ -308,12 +313,14 @@ class Lead:
         raw = self._raw
         np.dot(self._matrix, self._windows[h], out=raw)
         self._target = goal = self._targets[h]
+        held = None
         if self._holding is not None:
+            held = self._holding(goal)
             sag = self._sag
-            np.multiply(self._holding(goal), self._compliance, out=sag)
+            np.multiply(held, self._compliance, out=sag)
             np.add(raw, sag, out=raw)
         if self._blend is not None:
-            self._blend_in(raw, h, goal, self._blend)
+            self._blend_in(raw, h, held, self._blend)
         if not self._rate.any():
             return self.clamp.apply(raw, dt)
         return self._integrate(raw, h, goal, dt)
@@ -333,22 +340,35 @@ class Lead:
         np.subtract(raw, correction, out=raw)
         cmd = self.clamp.apply(raw, dt)
         after = self._ring[h + 2 + self.past] if self.horizon else goal
-        s += (cmd - 0.5 * (goal + after)) * dt * (self._rate > 0)
+        added = self._added                  # (cmd − (goal + after)/2)·dt, masked to the integrating joints
+        np.add(goal, after, out=added)
+        added *= 0.5
+        np.subtract(cmd, added, out=added)
+        added *= dt
+        added *= self._integrating
+        s += added
         return cmd
 
-    def _blend_in(self, raw: np.ndarray, h: int, goal: np.ndarray,
-                  blend: tuple[np.ndarray, np.ndarray, int, int]) -> None:
+    def _blend_in(self, raw: np.ndarray, h: int, held: np.ndarray | None,
+                  blend: tuple[np.ndarray, np.ndarray, bool, int, int]) -> None:
         """During a change of responses: ``raw`` (the new responses' command) becomes the mean of it and the
-        old responses' command, the old one's weight falling linearly to 0."""
-        old_matrix, old_compliance, left, of = blend
+        old responses' command, the old one's weight falling linearly to 0. ``held``: the holding torque at
+        this tick's target (None without a gravity term)."""
+        old_matrix, old_compliance, old_sags, left, of = blend
         old = self._old_raw
         np.dot(old_matrix, self._windows[h], out=old)
-        if self._holding is not None and np.any(old_compliance > 0):
-            np.add(old, np.multiply(self._holding(goal), old_compliance, out=self._old_sag), out=old)
+        if held is not None and old_sags:
+            np.add(old, np.multiply(held, old_compliance, out=self._old_sag), out=old)
         w = (left - 1) / of                                     # the old command's weight, down to 0
         raw *= 1.0 - w
-        raw += w * old
-        self._blend = (old_matrix, old_compliance, left - 1, of) if left > 1 else None
+        old *= w
+        raw += old
+        if left > 1:
+            self._blend = (old_matrix, old_compliance, old_sags, left - 1, of)
+        else:
+            self._blend = None
+            if not np.any(self._compliance > 0):
+                self._holding = None                            # the old responses' gravity term is gone
 
     @property
     def settled(self) -> bool:
