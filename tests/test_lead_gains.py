@@ -101,14 +101,19 @@ def test_a_live_gain_change_remodels_the_auto_lead_as_a_fresh_start_would(tmp_pa
     assert lead.responses[0] == started[0] and lead.responses[2:] == started[2:]    # the others as they were
 
 
-def _ramp_lead(responses, n_ticks, change_at=None, new=None):
+def _ramp_lead(responses, n_ticks, change_at=None, new=None, changes=None):
+    """A lead on a ramp at 0.5 rad/s: its commands and how far each leads its target. ``changes``: tick ->
+    the responses set then (``change_at``/``new``: one of them)."""
     limits = JointLimits(np.array([-10.0]), np.array([10.0]), np.array([5.0]), np.array([50.0]))
     lead = Lead(responses, 0.01, limits)
     lead.reset(np.zeros(1))
+    changes = dict(changes or {})
+    if change_at is not None:
+        changes[change_at] = new
     cmds, ahead = [], []
     for k in range(n_ticks):
-        if k == change_at:
-            lead.set_responses(new)
+        if k in changes:
+            lead.set_responses(changes[k])
         cmds.append(lead.step(np.array([0.5 * 0.01 * max(0, k - lead.horizon)]), 0.01)[0])
         ahead.append(cmds[-1] - lead.target[0])
     return np.array(cmds), np.array(ahead)
@@ -126,6 +131,21 @@ def test_new_responses_blend_in_without_a_step_and_then_lead_as_their_own():
     _, fresh = _ramp_lead([new], 300)
     assert ahead[-50:] == pytest.approx(fresh[-50:], abs=1e-12)   # once blended, ahead as the new lead is
     assert ahead[-1] == pytest.approx(0.5 * (0.028 + 0.005), abs=1e-9)  # lag + half a tick, at 0.5 rad/s
+
+
+def test_a_change_during_a_blend_continues_from_the_mix_without_a_step():
+    """57 ms -> 28 ms, then back to 57 ms 0.1 s later (a fifth into the first blend): the second blend starts
+    from the mix in force, so no tick's change of the command departs from the ramp's more than a single
+    blend's does; once blended, the command leads as the last responses do."""
+    old, new = Response(0.057, 0.0022), Response(0.028, 0.0011)
+    ramp = 0.5 * 0.01
+    single, _ = _ramp_lead([old], 300, change_at=150, new=[new])
+    twice, ahead = _ramp_lead([old], 300, changes={150: [new], 160: [old]})
+    worst_single = np.abs(np.diff(single)[140:] - ramp).max()
+    assert worst_single == pytest.approx(0.5 * (0.057 - 0.028) / 50, rel=0.01)   # the lead's change / 50 ticks
+    assert np.abs(np.diff(twice)[140:] - ramp).max() <= worst_single + 1e-12
+    _, fresh = _ramp_lead([old], 300)
+    assert ahead[-50:] == pytest.approx(fresh[-50:], abs=1e-12)
 
 
 def test_identify_measures_at_the_configs_gains_and_says_which(tmp_path, capsys):

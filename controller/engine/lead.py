@@ -230,7 +230,7 @@ class Lead:
         commands whose weight moves linearly, so the command has no step). The look-ahead stays the one the run
         started with: a kernel that reaches outside it keeps its mean with less spread (a smaller acceleration
         term), and one whose mean is beyond it is cut to it (it then leads less than its response says;
-        :attr:`cut`).
+        :attr:`cut`). A change while a blend is still in progress blends from the mix of the last command.
         ``restarted``: the joints whose servo restarted its integral (its integral gain changed); theirs here
         restarts too.
 
@@ -244,8 +244,16 @@ class Lead:
         self.cut = cut
         compliance = np.array([r.compliance if r is not None else 0.0 for r in responses])
         ticks = max(1, round(blend / self.period))
-        old_sags = bool(np.any(self._compliance > 0))
-        self._blend = (self._matrix, self._compliance, old_sags, ticks, ticks)
+        old_matrix, old_compliance = self._matrix, self._compliance
+        if self._blend is not None:
+            # A blend in progress: the new one starts from the mix the last command was formed by (the
+            # command is linear in the matrix and the compliance), so it continues without a step.
+            was_matrix, was_compliance, _, left, of = self._blend
+            w = left / of
+            old_matrix = w * was_matrix + (1.0 - w) * old_matrix
+            old_compliance = w * was_compliance + (1.0 - w) * old_compliance
+        old_sags = bool(np.any(old_compliance > 0))
+        self._blend = (old_matrix, old_compliance, old_sags, ticks, ticks)
         self._matrix, self._compliance = matrix, compliance
         self._rate = np.array([r.integral if r is not None else 0.0 for r in responses])
         self._integrating = (self._rate > 0).astype(float)
