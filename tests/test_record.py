@@ -4,6 +4,7 @@ reduction checked with scipy's own interpolators; record -> file -> check -> pla
 from __future__ import annotations
 
 import math
+from pathlib import Path
 
 import mujoco
 import numpy as np
@@ -15,6 +16,7 @@ from servotween.controller.cli.bundled import robot_config_path
 from servotween.controller.cli.main import build_parser, main
 from servotween.controller.document.animation import load_animation
 from servotween.controller.document.compile import compile_animation
+from servotween.controller.errors import UserError
 from servotween.interp.reduce import fewest_keys
 
 from _telemetry import read_telemetry
@@ -461,3 +463,23 @@ def test_record_on_dynamixel_servos_over_the_emulator(tmp_path):
     assert np.abs(curve - samples[:, None]).min(axis=1).max() <= 1.0 + 1e-9
     target = rows[:, header.index("elbow.target")]          # (rows only where ticks ran: a loaded machine
     assert np.ptp(target) > 0.7 * np.ptp(samples)           # skips some, and the top may fall between them)
+
+
+def test_limits_that_miss_the_servos_range_stop_a_continuous_recording_before_it_starts(tmp_path, capsys):
+    """Continuous mode keeps its keys within the limits, so limits min/max that do not overlap the servo's
+    range are an error before anything is recorded (no capture to lose); keyframe mode does not use them."""
+    arm = Path(robot_config_path("arm")).read_text()
+    elbow = "    limits: {min: -130, max: 130, velocity: 150, acceleration: 750}\n"
+    assert arm.count(elbow) == 1
+    robot = tmp_path / "arm.yaml"
+    robot.write_text(arm.replace(elbow, "    limits: {min: 400, max: 410, velocity: 150, acceleration: 750}\n"))
+    out = tmp_path / "r.yaml"
+    ticks = []
+    args = record_args("-o", str(out), "--robot", str(robot), "--joints", "elbow", "--continuous", "50", "--fast")
+    with pytest.raises(UserError, match="limits min/max do not overlap"):
+        record.run(args, Script([(1.0, "quit")]), lambda backend, t: ticks.append(t))
+    assert not ticks and not out.exists() and "recording" not in capsys.readouterr().out
+    script = Script([(0.2, "capture"), (0.6, "capture"), (0.7, "quit")])
+    assert record.run(record_args("-o", str(out), "--robot", str(robot), "--joints", "elbow", "--fast"),
+                      script, Hand()) == 0
+    assert len(load_animation(out).keyframes) == 2

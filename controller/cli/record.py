@@ -306,6 +306,11 @@ def run(args: argparse.Namespace, source: InputSource | None = None,
         tolerance = args.tolerance
         if args.continuous is not None and tolerance is None:
             tolerance = {"deg": 0.5, "rad": 0.01}[config.units] if all(u != "m" for u in unit_names) else 0.001
+        to = np.asarray(to_units)
+        bounds = None
+        if tolerance is not None:            # the keys are kept within the limits: known before recording
+            limits = joint_limits(config, [specs[i] for i in chosen])
+            bounds = (limits.velocity * to, limits.acceleration * to)
         what = (f"sampling {args.continuous:g} times a second; q ends" if args.continuous is not None
                 else "Enter captures a keyframe, q ends and writes the file")
         print(f"recording {', '.join(chosen_names)} on {config.name}: torque off, move them by hand; {what}",
@@ -323,10 +328,8 @@ def run(args: argparse.Namespace, source: InputSource | None = None,
     if rec.times.size == 0:
         raise UserError("nothing was captured: press Enter to capture a keyframe before q "
                         "(or record with --continuous HZ)")
-    limits = joint_limits(config, [specs[i] for i in chosen])
-    to = np.asarray(to_units)
     times, poses = keyframes(rec, to, spacing=args.spacing, tolerance=tolerance, method=args.method,
-                             limits=(limits.velocity * to, limits.acceleration * to))
+                             limits=bounds)
     text = animation_text(Path(args.output).stem, config.units, args.method, chosen_names, times, poses,
                           config.name)
     with open_output(args.output, args.force, "animation") as f:
