@@ -114,8 +114,8 @@ class Capture:
     times: np.ndarray
     poses: np.ndarray
     captured: list[float]
+    spans: np.ndarray
     finished: bool = True
-    spans: np.ndarray | None = None
     unpowered: BackendError | None = None
 
 
@@ -204,8 +204,8 @@ def teach(backend: Backend, chosen: Sequence[int], rate_hz: float, source: Input
             except BackendError as exc:      # what was recorded is kept: the file is written, then this said
                 unpowered = exc
     k_joints = len(relaxed)
-    return Capture(np.array(times), np.array(poses).reshape(-1, k_joints), captured, finished, np.array(spans),
-                   unpowered)
+    return Capture(np.array(times), np.array(poses).reshape(-1, k_joints), captured, np.array(spans),
+                   finished, unpowered)
 
 
 # --------------------------------------------------------------------------------------------- the file
@@ -231,11 +231,10 @@ def keyframes(rec: Capture, scale: np.ndarray, *, spacing: float | None = None,
     if tolerance is None or t.size <= 2:
         return t, values
     margin = 0.5 * 10.0 ** -DECIMALS
-    late = rec.spans if rec.spans is not None and rec.spans.size == t.size else None
     try:
         bounds = {} if limits is None else {"velocity": LIMIT_SHARE * limits[0],
                                             "acceleration": LIMIT_SHARE * limits[1]}
-        keep = fewest_keys(t, values, max(tolerance - margin, 0.5 * tolerance), method, late=late, **bounds)
+        keep = fewest_keys(t, values, max(tolerance - margin, 0.5 * tolerance), method, late=rec.spans, **bounds)
     except InterpolationError as e:
         raise UserError(f"--method {method}: {e}; choose another method or a larger --tolerance") from None
     return t[keep], values[keep]
