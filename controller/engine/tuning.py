@@ -187,12 +187,11 @@ class LiveTuning:
             config, bound = self.config, self._bound
             effective = self._effective(new, config)
             shift = self._shift_of(effective)
+            limits = self._limits_of(effective, shift)
             if np.array_equal(shift, self.shift):
-                limits = self._limits_of(effective, shift)
                 if limits.same(self.player.limits):
                     return None
                 return Ahead(bound, shift, config, limits, None, prepare_limits(self.snapshot, limits))
-            limits = self._limits_of(effective, shift)
             return Ahead(bound, shift, config, limits, self._ahead(self._moved(bound, shift), limits))
         except Exception:      # noqa: BLE001 - only a head start: applied in place (and reported) without it
             return None
