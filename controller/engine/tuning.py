@@ -251,10 +251,9 @@ class LiveTuning:
             self.shift = shift
             if not (fresh and self._commit(ahead, self._bound, shift, limits)):
                 self.player.replace_motion(self._played(self._bound), limits=limits)
-        else:                                               # plans nothing when they are unchanged
-            fresh = (ahead is not None and ahead.config is self.config and ahead.limits is not None
-                     and ahead.limits.same(limits))
-            self.player.set_limits(limits, ahead.plan if fresh and ahead is not None else None)
+        else:          # plans nothing when they are unchanged; takes the plan ahead only if it is for the
+            # motion playing, these limits and the target speed (the player checks)
+            self.player.set_limits(limits, ahead.plan if ahead is not None else None)
         self.config, self._config_tree = effective, tree
         self.applied += 1
         self._lines("", live)
