@@ -81,7 +81,7 @@ def _lead_on_the_arm(tmp_path, gains: str | None):
     backend = make_backend(config, Options(fast=True, rate_hz=100))
     backend.open()
     specs = list(backend.joints)
-    assert apply_gains(config, backend) is not None
+    assert apply_gains(config, backend, pytest.fail) is not None
     lead, _ = make_lead(config, specs, joint_limits(config, specs), 100.0, "sim", twin, backend)
     return lead, backend
 

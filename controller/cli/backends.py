@@ -166,8 +166,10 @@ def gains_of(config: RobotConfig, specs: Sequence[JointSpec]) -> list[tuple[int,
     return out
 
 
-def apply_gains(config: RobotConfig, backend: Any) -> list[tuple[int, int, int] | None] | None:
+def apply_gains(config: RobotConfig, backend: Any,
+                warn: Callable[[str], None]) -> list[tuple[int, int, int] | None] | None:
     """Write the config's ``gains`` to the open backend's servos (what ``play`` and ``identify`` run with).
+    ``warn`` is given a one-line warning when the backend cannot change them.
 
     Returns:
         per backend joint the (P, I, D) written, None where the config sets none; None when the config sets
@@ -176,6 +178,7 @@ def apply_gains(config: RobotConfig, backend: Any) -> list[tuple[int, int, int] 
     gains = gains_of(config, list(backend.joints))
     if any(g is not None for g in gains):
         if not isinstance(backend, GainControl):
+            warn(_NO_GAINS)
             return None
         for i, g in enumerate(gains):
             if g is not None:
@@ -183,8 +186,8 @@ def apply_gains(config: RobotConfig, backend: Any) -> list[tuple[int, int, int] 
     return gains
 
 
-NO_GAINS = "servotween: warning: this robot's backend cannot set servo gains; gains not applied"
-"""What ``play`` and ``identify`` say when :func:`apply_gains` cannot write the config's gains."""
+_NO_GAINS = "servotween: warning: this robot's backend cannot set servo gains; gains not applied"
+"""What :func:`apply_gains` says when it cannot write the config's gains."""
 
 
 def offsets_of(config: RobotConfig, specs: Sequence[JointSpec]) -> np.ndarray:

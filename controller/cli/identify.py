@@ -31,7 +31,7 @@ from servotween.controller.engine.identify import DURATION, identify
 from servotween.controller.errors import EXIT_HARDWARE, EXIT_INTERRUPTED, EXIT_OK, UserError
 from servotween.controller.terms import DEG, unit_factors
 
-from .backends import NO_GAINS, Options, apply_gains, config_errors, make_backend, make_twin
+from .backends import Options, apply_gains, config_errors, make_backend, make_twin
 from .bundled import DEFAULT_ROBOT, bundled_path
 from .robot import joint_limits
 
@@ -55,9 +55,8 @@ def run(args: argparse.Namespace) -> int:
             raise ValueError("the twin's joints are not the backend's, in the same order")
         limits = joint_limits(config, specs)
         amplitude = np.array([args.amplitude * (DEG if s.kind == "hinge" else SLIDE_PER_DEGREE) for s in specs])
-        gains = apply_gains(config, backend)                # as `play` writes them: the lead is for these
-        if gains is None:
-            print(NO_GAINS, file=sys.stderr)
+        # as `play` writes them: the lead is for these
+        gains = apply_gains(config, backend, lambda line: print(line, file=sys.stderr))
         print(f"identifying {config.name}: every joint moves by up to {args.amplitude:g}° around where it stands "
               f"for {DURATION:g} s, {measured_at(specs, gains)}", flush=True)
         fits, stats = identify(backend, limits, rate, amplitude, holding=holding, inertia=inertia)

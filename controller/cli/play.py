@@ -33,7 +33,7 @@ from servotween.controller.errors import EXIT_INTERRUPTED, EXIT_OK, EXIT_VIOLATI
 from servotween.controller.errors import EXIT_HARDWARE, UserError
 from servotween.controller.terms import to_si, unit_factors
 
-from .backends import (NO_GAINS, Options, apply_gains, backend_name, config_errors, gains_of, make_backend,
+from .backends import (Options, apply_gains, backend_name, config_errors, gains_of, make_backend,
                        offsets_of)
 from .check import TIME_BASE, Feasibility, assess
 from .robot import check_joints, joint_limits, lead_twin, make_lead, shifted_limits
@@ -98,8 +98,7 @@ def _play(args, anim_path, anim, motion, config, backend, rate, speed, torque, u
     safety = SafetyFilter(limits, state.position, names=[s.name for s in specs],
                           on_event=lambda e: pending.append((e, player.animation_time, player.phase)),
                           min_dt=1.0 / rate)
-    if apply_gains(config, backend) is None:                    # before the lead, which models them
-        print(NO_GAINS, file=sys.stderr)
+    apply_gains(config, backend, lambda line: print(line, file=sys.stderr))   # before the lead, which models them
     lead, unled = (None, []) if args.no_lead else make_lead(config, specs, limits, rate, used, twin, backend)
     if unled:       # the command to run: the robot and port as given (not a bundled config's installed path)
         port = getattr(args, "port", None)
