@@ -206,7 +206,7 @@ def make_lead(config: RobotConfig, specs: Sequence[JointSpec], limits: JointLimi
     simulated = backend == "sim"
     responses = joint_responses(config, specs, twin, simulated, servos)
     unled = ([s.name for s, r in zip(specs, responses) if r is None and config.joint(s.name).lead is None]
-             if backend != "sim" and config.playback.lead == "auto" else [])
+             if not simulated and config.playback.lead == "auto" else [])
     if all(r is None for r in responses):
         return None, unled
     follows = (simulated and twin is not None and config.playback.lead == "auto"
