@@ -456,14 +456,11 @@ class DynamixelBackend:
         port, _ = self._require_open()
         link = self._io()
         s = self._servos[joint]
-        names = tables.GAIN_ITEMS
-        if not all(s.table.has(n) for n in names):
+        if not all(s.table.has(n) for n in tables.GAIN_ITEMS):
             raise BackendError(f"joint {s.joint.name!r} (ID {s.sid}): {s.table.name} has no Position P/I/D Gain")
         port.slack_s = max(self._tick_slack, PATIENT_SLACK_S)            # confirmed writes, not timed
         try:
-            for name, value in zip(names, (p, i, d)):
-                link.write(s, name, int(value))
-            s.gains = (int(p), int(i), int(d))
+            link.write_gains(s, (int(p), int(i), int(d)))
         except (OSError, serial.SerialException) as e:
             raise BackendError(f"port {self._bus.port!r}: {e}") from None
         finally:

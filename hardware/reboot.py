@@ -10,7 +10,6 @@ from dynamixel_sdk import COMM_SUCCESS
 
 from servotween.controller.engine.backend import BackendError
 
-from . import tables
 from .port import PATIENT_SLACK_S
 from .servo import Servo, ServoLink, configure
 from .settings import BusSettings
@@ -72,8 +71,7 @@ class Reboots:
         try:
             configure(link, s, self._bus)
             if s.gains is not None:
-                for name, value in zip(tables.GAIN_ITEMS, s.gains):
-                    link.write(s, name, value)
+                link.write_gains(s, s.gains)
             if s.torque_at_reboot:
                 s.held = True
                 link.write(s, "torque_enable", 1)

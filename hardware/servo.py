@@ -142,6 +142,13 @@ class ServoLink:
         raise BackendError(f"joint {s.joint.name!r} (ID {s.sid}): writing {name.replace('_', ' ')} = {value} failed: "
                            f"{sdk_words(failure)}", joint=s.joint.name, servo_id=s.sid)
 
+    def write_gains(self, s: Servo, gains: tuple[int, int, int]) -> None:
+        """Write the Position P, I and D Gain (:data:`~.tables.GAIN_ITEMS`, confirmed) and keep them in
+        ``s.gains`` (they live in RAM: a reboot's restoring writes them again)."""
+        for name, value in zip(tables.GAIN_ITEMS, gains):
+            self.write(s, name, value)
+        s.gains = gains
+
     def present_ticks(self, s: Servo) -> int:
         """The servo's Present Position (ticks, signed where the register is)."""
         reg = s.reg("present_position")
