@@ -66,7 +66,7 @@ from . import tables
 from .budget import BusBudget
 from .bus import PositionReader, SyncWriter, result_text, write_register
 from .health import HealthReads, hardware_faults
-from .port import PATIENT_SLACK_S, Latency, UrlPortHandler, adapter_latency, measure_network_latency, open_port
+from .port import Latency, UrlPortHandler, adapter_latency, measure_network_latency, open_port
 from .reboot import Reboots
 from .servo import STARTUP_ATTEMPTS, Servo, ServoLink, configure, sdk_words
 from .settings import BusSettings, ServoJoint
@@ -113,7 +113,6 @@ class DynamixelBackend:
         self._warn = warn or (lambda message: None)
         self._info = info or (lambda message: None)
         self._slack = slack_s
-        self._tick_slack = 0.0
         self._expected: list[tables.ModelTable | None] = []
         for j in self._joints:
             if j.model is None:
@@ -195,61 +194,57 @@ class DynamixelBackend:
         bus = self._bus
         latency = adapter_latency(bus.port, bus.latency_ms)
         self._port, latency = open_port(bus.port, bus.baudrate, latency, self._slack)
-        self._tick_slack = self._port.slack_s
         self._gap_s = 0.5 * WATCHDOG_UNIT_S * self._watchdog_units()
         warning = latency.warning()
         if warning is not None:
             self._warn(warning)
-        self._port.slack_s = max(self._tick_slack, PATIENT_SLACK_S)     # start-up is not timed: be patient
         link = self._link = ServoLink(self._port, self._ph, bus.protocol, self._last_good)
-        self._reboots = Reboots(link, bus, self._tick_slack, arm_watchdog=self._arm_watchdog, warn=self._warn)
+        self._reboots = Reboots(link, bus, arm_watchdog=self._arm_watchdog, warn=self._warn)
         try:
-            self._servos = []
-            self._goals = np.zeros(len(self._joints), dtype=np.int64)
-            self._held = np.zeros(len(self._joints), dtype=bool)
-            for j, expected in zip(self._joints, self._expected):
-                self._servos.append(self._identify(j, expected))
-            self._check_layout()
-            if latency.network and bus.latency_ms is None:
-                latency = self._measure_latency(latency)
-            self.latency = latency
-            fast = (bus.protocol == 2 and bus.fast_sync_read
-                    and all(s.table.fast_sync_read_firmware is not None
-                            and s.firmware >= s.table.fast_sync_read_firmware for s in self._servos))
-            delay_s = self._return_delay_s()
-            first = self._servos[0]
-            self.budget = BusBudget(len(self._servos), bus.baudrate, bus.protocol, fast, delay_s,
-                                    self._port.latency_s, first.reg("goal_position").size,
-                                    first.reg("present_position").size)
-            self._check_rate(self.budget)
-            self._plain_fits = replace(self.budget, fast=False).cycle_s <= 0.9 / self._rate
-            now = time.perf_counter()
-            for i, s in enumerate(self._servos):
-                configure(link, s, bus)
-                self._position[i] = tables.angle_from_ticks(link.present_ticks(s), s.table, s.joint.offset,
-                                                            s.joint.direction)
-                self._last_good[i] = now
-            if bus.return_delay_us is not None:
-                self._port.return_delay_s = delay_s
-            self._specs = tuple(self._spec(s) for s in self._servos)
-            self._current_joints = tuple(i for i, s in enumerate(self._servos) if s.table.has("present_current"))
-            self._effort_joints = tuple(i for i, s in enumerate(self._servos) if s.table.has("present_load"))
-            self._health = HealthReads(link, self._servos, self._rate, temperature=self.temperature,
-                                       current=self._current, effort=self._effort, rearm=self._rearm_watchdog)
-            self._health.first()                         # the first readings of what the ticks refresh slowly
-            self._build_arrays()
-            ids = [s.sid for s in self._servos]
-            self._writer = SyncWriter(self._port, self._ph, first.reg("goal_position").address,
-                                      first.reg("goal_position").size, ids)
-            self._reader = PositionReader(self._port, self._ph, first.reg("present_position").address,
-                                          first.reg("present_position").size, fast=fast,
-                                          return_delay_s=self._port.return_delay_s)
-            self._info(self.budget.describe(self._rate))
+            with link.patient():                        # start-up is not timed: be patient
+                self._servos = []
+                self._goals = np.zeros(len(self._joints), dtype=np.int64)
+                self._held = np.zeros(len(self._joints), dtype=bool)
+                for j, expected in zip(self._joints, self._expected):
+                    self._servos.append(self._identify(j, expected))
+                self._check_layout()
+                if latency.network and bus.latency_ms is None:
+                    latency = self._measure_latency(latency)
+                self.latency = latency
+                fast = (bus.protocol == 2 and bus.fast_sync_read
+                        and all(s.table.fast_sync_read_firmware is not None
+                                and s.firmware >= s.table.fast_sync_read_firmware for s in self._servos))
+                delay_s = self._return_delay_s()
+                first = self._servos[0]
+                self.budget = BusBudget(len(self._servos), bus.baudrate, bus.protocol, fast, delay_s,
+                                        self._port.latency_s, first.reg("goal_position").size,
+                                        first.reg("present_position").size)
+                self._check_rate(self.budget)
+                self._plain_fits = replace(self.budget, fast=False).cycle_s <= 0.9 / self._rate
+                now = time.perf_counter()
+                for i, s in enumerate(self._servos):
+                    configure(link, s, bus)
+                    self._position[i] = tables.angle_from_ticks(link.present_ticks(s), s.table, s.joint.offset,
+                                                                s.joint.direction)
+                    self._last_good[i] = now
+                if bus.return_delay_us is not None:
+                    self._port.return_delay_s = delay_s
+                self._specs = tuple(self._spec(s) for s in self._servos)
+                self._current_joints = tuple(i for i, s in enumerate(self._servos) if s.table.has("present_current"))
+                self._effort_joints = tuple(i for i, s in enumerate(self._servos) if s.table.has("present_load"))
+                self._health = HealthReads(link, self._servos, self._rate, temperature=self.temperature,
+                                           current=self._current, effort=self._effort, rearm=self._rearm_watchdog)
+                self._health.first()                         # the first readings of what the ticks refresh slowly
+                self._build_arrays()
+                ids = [s.sid for s in self._servos]
+                self._writer = SyncWriter(self._port, self._ph, first.reg("goal_position").address,
+                                          first.reg("goal_position").size, ids)
+                self._reader = PositionReader(self._port, self._ph, first.reg("present_position").address,
+                                              first.reg("present_position").size, fast=fast,
+                                              return_delay_s=self._port.return_delay_s)
+                self._info(self.budget.describe(self._rate))
         except (OSError, serial.SerialException) as e:
             raise BackendError(f"port {bus.port!r}: {e}") from None
-        finally:
-            if self._port is not None:
-                self._port.slack_s = self._tick_slack
 
     def close(self) -> None:
         """Disarm the watchdogs (the torque stays as the run left it) and close the port. Safe to call twice."""
@@ -413,35 +408,33 @@ class DynamixelBackend:
         Raises:
             BackendError: a servo did not confirm, naming the joint and ID.
         """
-        port, _ = self._require_open()
+        self._require_open()
         link = self._io()
         servos = [self._servos[i] for i in (range(len(self._servos)) if joints is None else joints)]
         dogs = [s for s in servos if s.table.has("bus_watchdog")]
-        port.slack_s = max(self._tick_slack, PATIENT_SLACK_S)            # confirmed writes, not timed
         try:
-            if not enabled:
+            with link.patient():                        # confirmed writes, not timed
+                if not enabled:
+                    for s in servos:
+                        link.write(s, "torque_enable", 0)
+                        s.torque = False
+                    return
+                if dogs:
+                    self._sync_watchdogs(dogs, 0)
                 for s in servos:
-                    link.write(s, "torque_enable", 0)
-                    s.torque = False
-                return
-            if dogs:
-                self._sync_watchdogs(dogs, 0)
-            for s in servos:
-                link.write(s, "goal_position", s.goal)
-                link.write(s, "torque_enable", 1)
-                s.torque = True
-            if dogs:
-                units = self._watchdog_units()
-                self._sync_watchdogs(dogs, units)
-                for s in dogs:
-                    if tables.decode_signed(link.read(s, "bus_watchdog"), 1) != units:
-                        link.write(s, "bus_watchdog", units)
-                    s.watchdog = units
-            self._last_write = time.perf_counter()
+                    link.write(s, "goal_position", s.goal)
+                    link.write(s, "torque_enable", 1)
+                    s.torque = True
+                if dogs:
+                    units = self._watchdog_units()
+                    self._sync_watchdogs(dogs, units)
+                    for s in dogs:
+                        if tables.decode_signed(link.read(s, "bus_watchdog"), 1) != units:
+                            link.write(s, "bus_watchdog", units)
+                        s.watchdog = units
+                self._last_write = time.perf_counter()
         except (OSError, serial.SerialException) as e:
             raise BackendError(f"port {self._bus.port!r}: {e}") from None
-        finally:
-            port.slack_s = self._tick_slack
 
     # -- extras --------------------------------------------------------------------------------------------
 
@@ -453,18 +446,16 @@ class DynamixelBackend:
             BackendError: the servo did not confirm, naming the joint and ID, or its model has no position PID
                 gains (Protocol 1.0 servos have compliance instead).
         """
-        port, _ = self._require_open()
+        self._require_open()
         link = self._io()
         s = self._servos[joint]
         if not all(s.table.has(n) for n in tables.GAIN_ITEMS):
             raise BackendError(f"joint {s.joint.name!r} (ID {s.sid}): {s.table.name} has no Position P/I/D Gain")
-        port.slack_s = max(self._tick_slack, PATIENT_SLACK_S)            # confirmed writes, not timed
         try:
-            link.write_gains(s, (int(p), int(i), int(d)))
+            with link.patient():                        # confirmed writes, not timed
+                link.write_gains(s, (int(p), int(i), int(d)))
         except (OSError, serial.SerialException) as e:
             raise BackendError(f"port {self._bus.port!r}: {e}") from None
-        finally:
-            port.slack_s = self._tick_slack
 
     @property
     def servo_models(self) -> tuple[str, ...]:

@@ -10,7 +10,6 @@ from dynamixel_sdk import COMM_SUCCESS
 
 from servotween.controller.engine.backend import BackendError
 
-from .port import PATIENT_SLACK_S
 from .servo import Servo, ServoLink, configure
 from .settings import BusSettings
 
@@ -26,16 +25,14 @@ class Reboots:
     Args:
         link: the servos' one-register transactions.
         bus: the bus settings (what :func:`~.servo.configure` writes again).
-        tick_slack_s: the port's reply slack during ticks (s), put back after the restoring's patient writes.
         arm_watchdog: clears then arms one servo's Bus Watchdog (where its model has one).
         warn: called with each warning (one line, no prefix).
     """
 
-    def __init__(self, link: ServoLink, bus: BusSettings, tick_slack_s: float, *,
+    def __init__(self, link: ServoLink, bus: BusSettings, *,
                  arm_watchdog: Callable[[Servo], None], warn: Callable[[str], None]):
         self._link = link
         self._bus = bus
-        self._tick_slack = tick_slack_s
         self._arm_watchdog = arm_watchdog
         self._warn = warn
 
@@ -67,20 +64,18 @@ class Reboots:
             if now - s.reboot_at > REBOOT_GIVE_UP_S:
                 s.reboot_at = None               # from now on an ordinary silent servo: stale, then no_reply
             return False
-        port.slack_s = max(self._tick_slack, PATIENT_SLACK_S)     # confirmed writes: a rare event, be patient
         try:
-            configure(link, s, self._bus)
-            if s.gains is not None:
-                link.write_gains(s, s.gains)
-            if s.torque_at_reboot:
-                s.held = True
-                link.write(s, "torque_enable", 1)
-                s.torque = True
-                self._arm_watchdog(s)
+            with link.patient():                 # confirmed writes: a rare event, be patient
+                configure(link, s, self._bus)
+                if s.gains is not None:
+                    link.write_gains(s, s.gains)
+                if s.torque_at_reboot:
+                    s.held = True
+                    link.write(s, "torque_enable", 1)
+                    s.torque = True
+                    self._arm_watchdog(s)
         except BackendError:
             return False                         # tried again from the start next tick
-        finally:
-            port.slack_s = self._tick_slack
         s.error_bits = 0
         s.reboot_at = None
         return True

@@ -6,7 +6,9 @@ from __future__ import annotations
 
 import math
 import time
+from contextlib import contextmanager
 from dataclasses import dataclass, field
+from typing import Iterator
 
 import numpy as np
 from dynamixel_sdk import PacketHandler
@@ -16,7 +18,7 @@ from servotween.controller.errors import SetupError
 
 from . import tables
 from .bus import read_register, write_register
-from .port import UrlPortHandler
+from .port import PATIENT_SLACK_S, UrlPortHandler
 from .settings import BusSettings, ServoJoint
 
 STARTUP_ATTEMPTS = 3
@@ -104,6 +106,18 @@ class ServoLink:
         self.ph = ph
         self.protocol = protocol
         self.last_good = last_good
+
+    @contextmanager
+    def patient(self) -> Iterator[None]:
+        """For confirmed transactions, which are not timed: the port's reply slack at least
+        :data:`~.port.PATIENT_SLACK_S` meanwhile, then as it was."""
+        port = self.port
+        slack = port.slack_s
+        port.slack_s = max(slack, PATIENT_SLACK_S)
+        try:
+            yield
+        finally:
+            port.slack_s = slack
 
     def settle(self) -> None:
         """After a failed transaction: let a late reply arrive, then drop it (it would answer the next one)."""
