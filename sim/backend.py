@@ -14,7 +14,7 @@ from servotween.controller.terms import Units
 
 from .clock import LockstepClock, RealtimeClock
 from .drives import effort_limits, inverse_dynamics, joint_spec, position_driven, reset_pose, resolve_drives
-from .gains import Integral, ServoGains
+from .gains import Integral, ServoGains, actuator_params
 from .mjcf import load_model
 from .stepper import Stepper
 
@@ -201,9 +201,7 @@ class MujocoBackend:
         integral (as torque on and off do)."""
         drive = self._drives[joint]
         gain0, bias0 = self._model_gains[drive.actuator]
-        kp, kv, ki = ServoGains(p, i, d, self._reference[joint]).actuator(float(gain0[0]), -float(bias0[2]))
-        gain, bias = gain0.copy(), bias0.copy()
-        gain[0], bias[1], bias[2] = kp, -kp, -kv
+        gain, bias, kp, ki = actuator_params(ServoGains(p, i, d, self._reference[joint]), gain0, bias0)
         self._gains[drive.actuator] = (gain, bias)
         if self._powered[joint]:
             self.model.actuator_gainprm[drive.actuator] = gain

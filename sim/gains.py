@@ -48,6 +48,17 @@ class ServoGains:
         return kp, kv, ki
 
 
+def actuator_params(gains: ServoGains, gain0: np.ndarray,
+                    bias0: np.ndarray) -> tuple[np.ndarray, np.ndarray, float, float]:
+    """A position actuator's ``gainprm`` and ``biasprm`` rows (copies of ``gain0``, ``bias0``, its MJCF ones, at the
+    reference gains) for ``gains`` (:meth:`ServoGains.actuator`), with its stiffness kp and integral gain ki
+    (actuator units)."""
+    kp, kv, ki = gains.actuator(float(gain0[0]), -float(bias0[2]))
+    gain, bias = gain0.copy(), bias0.copy()
+    gain[0], bias[1], bias[2] = kp, -kp, -kv
+    return gain, bias, kp, ki
+
+
 REFERENCE = ServoGains(1.0, 0.0, 0.0)
 """The reference gains themselves: the MJCF actuator as it is."""
 

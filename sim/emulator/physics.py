@@ -15,7 +15,7 @@ from typing import Callable, Mapping, Sequence
 import mujoco
 import numpy as np
 
-from servotween.sim.gains import REFERENCE, Integral, ServoGains
+from servotween.sim.gains import REFERENCE, Integral, ServoGains, actuator_params
 from servotween.sim.mjcf import load_model
 
 
@@ -150,9 +150,7 @@ class Physics:
         a changed integral gain restarts the integral."""
         a = int(self._acts[i])
         gain0, bias0 = self._model_gains[a]
-        kp, kv, ki = gains.actuator(float(gain0[0]), -float(bias0[2]))
-        gain, bias = gain0.copy(), bias0.copy()
-        gain[0], bias[1], bias[2] = kp, -kp, -kv
+        gain, bias, kp, ki = actuator_params(gains, gain0, bias0)
         self._gains[a] = (gain, bias)
         if self.torque[i]:
             self.model.actuator_gainprm[a] = gain
