@@ -105,6 +105,8 @@ class MujocoBackend:
         self._goals = self._ctrl_view[self._act_idx] / self._gear     # the last goals written (SI)
         self._integral = Integral(effort_limits(self.model, self._drives))
         self._integrating = np.zeros(0, dtype=int)    # joints whose integral term runs: powered, with I
+        self._integrating_qpos = self._integrating_act = self._integrating           # their qpos, ctrl indices
+        self._integrating_gear = np.zeros(0)
 
     # -- Backend -----------------------------------------------------------------------------------------
 
@@ -216,14 +218,17 @@ class MujocoBackend:
         self._integrating = np.flatnonzero(self._powered & (self._integral.ki != 0))
         for i in np.setdiff1d(was, self._integrating):     # stopped: its target is its goal again
             self._ctrl_view[self._act_idx[i]] = self._gear[i] * self._goals[i]
+        self._integrating_qpos = self._qpos_idx[self._integrating]
+        self._integrating_act = self._act_idx[self._integrating]
+        self._integrating_gear = self._gear[self._integrating]
         self.stepper.before_step = self._integrate if self._integrating.size else None
 
     def _integrate(self) -> None:
         """Before each physics step: each integrating joint's integral sampled, its actuator target moved by it."""
-        integral, qpos, ctrl, now = self._integral, self._qpos_view, self._ctrl_view, float(self.data.time)
-        for i in self._integrating:
-            target = integral.target(i, self._goals[i], qpos[self._qpos_idx[i]], now)
-            ctrl[self._act_idx[i]] = self._gear[i] * target
+        idx = self._integrating
+        targets = self._integral.targets(idx, self._goals[idx], self._qpos_view[self._integrating_qpos],
+                                         float(self.data.time))
+        self._ctrl_view[self._integrating_act] = self._integrating_gear * targets
 
     def actuator_gains(self, joint: int) -> tuple[float, float]:
         """(kp in N·m/rad or N/m, kv in N·m·s/rad or N·s/m) that joint ``joint``'s actuator has when powered."""

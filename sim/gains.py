@@ -87,6 +87,8 @@ class Integral:
         """ki/kp (1/s): the share of the integral added to the target."""
         self.sampled = np.zeros(n)
         """Simulated time (s) of each servo's last sample."""
+        self.bound = np.full(n, np.inf)
+        """effort_limit/ki: the integral's bound (rad·s or m·s), where ki is not 0."""
 
     def set_gain(self, i: int, kp: float, ki: float, gear: float, now: float) -> None:
         """Servo ``i``'s actuator stiffness ``kp`` and integral gain ``ki`` (actuator units, as
@@ -96,6 +98,7 @@ class Integral:
         if ki_joint != self.ki[i]:
             self.reset(i, now)
         self.ki[i] = ki_joint
+        self.bound[i] = self.effort_limit[i] / ki_joint if ki_joint else np.inf
         self.rate[i] = ki / kp if kp > 0 else 0.0
 
     def reset(self, i: int, now: float) -> None:
@@ -107,11 +110,20 @@ class Integral:
         """The actuator target (joint units) for servo ``i`` whose goal is ``goal`` and position ``position``
         at simulated time ``now`` (s): the goal plus ki/kp of the integral, once the error since the last
         sample is added to it. The goal itself where the servo has no integral gain."""
-        ki = self.ki[i]
-        if not ki:
+        if not self.ki[i]:
             return goal
-        bound = self.effort_limit[i] / ki                  # the integral's torque within the force range
+        bound = self.bound[i]                              # the integral's torque within the force range
         total = self.integral[i] + (goal - position) * (now - self.sampled[i])
         self.integral[i] = min(bound, max(-bound, total))
         self.sampled[i] = now
         return goal + self.rate[i] * self.integral[i]
+
+    def targets(self, idx: np.ndarray, goals: np.ndarray, positions: np.ndarray, now: float) -> np.ndarray:
+        """:meth:`target` of the servos at indices ``idx`` (int, shape (m,)), each with an integral gain, at once:
+        their goals and positions (shape (m,)) in, their actuator targets (shape (m,)) out."""
+        bound = self.bound[idx]
+        total = self.integral[idx] + (goals - positions) * (now - self.sampled[idx])
+        integral = np.minimum(bound, np.maximum(-bound, total))
+        self.integral[idx] = integral
+        self.sampled[idx] = now
+        return goals + self.rate[idx] * integral
