@@ -162,12 +162,26 @@ def prepare_motion(snapshot: Snapshot, motion: BoundMotion, limits: JointLimits 
     t0, t1 = (float(x) for x in motion.span)
     plan = plan_playback(motion, velocity, acceleration, loops=snapshot.loops)
     last_pass = snapshot.loops != 0 and snapshot.loop >= snapshot.loops
-    end = plan.ease_out.start if (plan.ease_out is not None and last_pass) else t1
-    end = max(t0, end)
-    curve, length = plan_retarget(snapshot.motion.sample(at), lambda T: motion.sample(min(max(at + T, t0), end)),
-                                  velocity, acceleration)
+    curve, length, to = _onto_motion(snapshot.motion.sample(at), motion, at, plan.ease_out if last_pass else None,
+                                     velocity, acceleration)
     return PreparedMotion(snapshot.motion, limits, s, snapshot.loop, at, motion, plan, motion.sample(t0),
-                          (t0, t1), curve, length, ("motion", min(max(at + length, t0), end)))
+                          (t0, t1), curve, length, to)
+
+
+def _onto_motion(state: tuple[np.ndarray, np.ndarray, np.ndarray], motion: BoundMotion, at: float,
+                 ease_out: Warp | None, velocity: np.ndarray,
+                 acceleration: np.ndarray) -> tuple[PPoly | None, float, tuple[str, float]]:
+    """The transition from ``state`` onto ``motion`` where it will be when the transition ends, its clock
+    running on from the animation time ``at`` (s), within this pass's stretch at clock rate 1 (up to
+    ``ease_out``'s start when given, the last pass's: past it the join, the ease-out or the end go on from the
+    stretch's end state, so a transition that would end later ends there). Returns the transition (None: none
+    needed), its length (s of playback time) and where it leads (``("motion", animation time)``)."""
+    t0, t1 = (float(x) for x in motion.span)
+    end = ease_out.start if ease_out is not None else t1
+    end = max(t0, end)
+    curve, length = plan_retarget(state, lambda T: motion.sample(min(max(at + T, t0), end)), velocity,
+                                  acceleration)
+    return curve, length, ("motion", min(max(at + length, t0), end))
 
 
 class Player:
@@ -349,14 +363,8 @@ class Player:
         zero = np.zeros_like(self._first[0])
         ret: PPoly | None
         if tau is not None:
-            # Onto the new motion within this pass's stretch at clock rate 1: past it the join, the ease-out
-            # or the end go on from the stretch's end state, so a transition that would end later ends there.
-            t0 = self._t0
-            t1 = self._eout.start if (self._eout is not None and self._last_pass()) else self._t1
-            t1 = max(t0, t1)
-            ret, length = plan_retarget(state, lambda T: motion.sample(min(max(tau + T, t0), t1)), velocity,
-                                        acceleration)
-            to = ("motion", min(max(tau + length, t0), t1))
+            ret, length, to = _onto_motion(state, motion, tau, self._eout if self._last_pass() else None,
+                                           velocity, acceleration)
         else:
             kind = self._ret_to[0] if seg == _RETARGET else None
             if seg == _EASE_OUT or kind == "end":
