@@ -305,20 +305,27 @@ class Player:
         way keeps its plan: the safety filter has the last word). ``prepared``: that plan made off the control
         loop (:func:`prepare_limits`), taken instead of planning when it still fits. Raises ValueError on
         another joint count."""
-        if limits.n_joints != self.limits.n_joints:
-            raise ValueError(f"limits are for {limits.n_joints} joints, the player has {self.limits.n_joints}")
+        self._check_joints(limits)
         if limits.same(self.limits):
             return                      # nothing to plan again (an edit of gains or speed only)
         if self._switch is not None:    # a committed edit planned for the old limits: take it now, in place
             self.replace_motion(self._switch.motion, limits=limits)
             return
-        self.limits = limits
-        self._inv_acc = (1.0 / limits.acceleration).tolist()
+        self._use_limits(limits)
         if self._seg in (_JOIN, _EASE_IN, _EASE_OUT):
             self._replan = True
             self._replan_with = prepared
         else:
             self._plan(prepared)
+
+    def _check_joints(self, limits: JointLimits) -> None:
+        if limits.n_joints != self.limits.n_joints:
+            raise ValueError(f"limits are for {limits.n_joints} joints, the player has {self.limits.n_joints}")
+
+    def _use_limits(self, limits: JointLimits) -> None:
+        """Take ``limits`` (SI, same joints) for what is planned from now on and the speed ramp's bound."""
+        self.limits = limits
+        self._inv_acc = (1.0 / limits.acceleration).tolist()
 
     def replace_motion(self, motion: BoundMotion, limits: JointLimits | None = None) -> float:
         """Continue with ``motion`` (an edited animation, same joints) from the same animation time.
@@ -342,10 +349,8 @@ class Player:
             raise ValueError(f"motion drives {motion.n_joints} joints, the player {self.motion.n_joints}")
         self._switch = None             # a committed edit not yet reached: this newer one replaces it
         if limits is not None and not limits.same(self.limits):
-            if limits.n_joints != self.limits.n_joints:
-                raise ValueError(f"limits are for {limits.n_joints} joints, the player has {self.limits.n_joints}")
-            self.limits = limits
-            self._inv_acc = (1.0 / limits.acceleration).tolist()
+            self._check_joints(limits)
+            self._use_limits(limits)
             if self._done:
                 self._plan()            # as set_limits would: nothing else is planned once done
         if not self._started:
@@ -406,8 +411,7 @@ class Player:
                 and prepared.loop == self._loop and self._m0 + self._u < prepared.at <= self._m1):
             return False
         if not prepared.limits.same(self.limits):
-            self.limits = prepared.limits
-            self._inv_acc = (1.0 / prepared.limits.acceleration).tolist()
+            self._use_limits(prepared.limits)
         self._replan = False
         self._switch = prepared
         return True
