@@ -92,6 +92,7 @@ def test_short_ticks_after_late_ones_keep_the_bounds(runs, seed, pinned):
     k = np.arange(1, len(desired) + 1)
     late = np.abs(rng.normal(0, 0.02 * T, k.size)) + np.where(rng.random(k.size) < 0.1,
                                                                 rng.uniform(0, 0.95 * T, k.size), 0)
+    late = np.minimum(late, 0.99 * T)        # a tick wakes before the next deadline is due: ticks stay in order
     dts = np.diff(np.r_[0.0, k * T + late])
     start = np.array([0.2, 0.0, 0.05])
     filt = SafetyFilter(LIMITS, start, min_dt=T if pinned else None)
