@@ -185,11 +185,11 @@ def test_replace_motion_near_the_end_meets_the_join_or_the_hold_without_a_step(a
         out.append(p.step(DT).copy())
     length = p.replace_motion(new)
     assert length > 0
-    ret = p._ret
+    ret = p.state.retarget
     end = [ret(np.array([length]), nu)[0] for nu in range(3)]
     out.append(p.step(length).copy())                     # exactly to the handover
     assert p.phase.value != "playing" or p.animation_time <= 3.0
-    for nu, x in enumerate(p._state()):                 # what follows starts where the transition ends
+    for nu, x in enumerate(p._kinematics()):                 # what follows starts where the transition ends
         np.testing.assert_allclose(x, end[nu], atol=1e-9, err_msg=f"derivative {nu}")
 
 

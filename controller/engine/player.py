@@ -40,8 +40,8 @@ velocity step.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
-from enum import Enum
+from dataclasses import dataclass, field
+from enum import Enum, IntEnum
 
 import numpy as np
 
@@ -64,7 +64,6 @@ class Phase(Enum):
     FINISHED = "finished"
 
 
-_BLEND, _EASE_IN, _MOTION, _JOIN, _EASE_OUT, _END, _RETARGET = range(7)
 _RAMP_SHARE = 0.5  # share of the acceleration limit a speed ramp may use
 _MIN_DU = 1e-12    # τ steps shorter than this do not update the velocity estimate
 PREPARE_AHEAD = 0.4
@@ -184,6 +183,94 @@ def _onto_motion(state: tuple[np.ndarray, np.ndarray, np.ndarray], motion: Bound
     return curve, length, ("motion", min(max(at + length, t0), end))
 
 
+class Segment(IntEnum):
+    """The stretch of the timeline the player is on (see the module docstring)."""
+
+    BLEND = 0       # the quintic from the measured pose onto the first pose
+    EASE_IN = 1     # the first stretch, its clock rate rising from 0
+    MOTION = 2      # the motion at clock rate 1
+    JOIN = 3        # the quintic from the last state back to the first
+    EASE_OUT = 4    # the last stretch, its clock rate falling to 0
+    END = 5         # done, holding the last pose
+    RETARGET = 6    # a live edit's transition onto the new motion
+
+
+_BLEND, _EASE_IN, _MOTION, _JOIN, _EASE_OUT, _END, _RETARGET = Segment   # plain names for the tick's hot path
+
+
+@dataclass(slots=True)
+class PlayerState:
+    """Everything a :class:`Player` knows, in one place: what it plays, what it planned, where it is.
+
+    Units: seconds, SI positions; "playback time" runs at the playback speed, "τ" is the animation's own time.
+
+    Attributes:
+        motion: the motion played (SI, robot joint order); ``start``, ``end`` its span (τ, s), ``duration``
+            end − start, ``first_state`` its (position, velocity, acceleration) at ``start``, shape (n,) each.
+        limits: the limits the transitions and the speed ramp are planned for (SI);
+            ``inverse_acceleration`` 1 / their acceleration limits, per joint.
+        plan: the warps (ease-in, ease-out) and the loop join for ``motion`` at ``target_speed``;
+            ``join_length`` the join's length (playback time, s; 0 without one).
+        loops: passes to play (0: until stopped); ``loop`` the current pass, 1-based.
+        target_speed: the speed asked for; ``speed`` the speed now (it ramps towards the target, or 0 when
+            paused or stopping), at most ``ramp_rate_cap`` per second.
+        segment: where on the timeline the player is; ``time_in_segment`` how far into it (playback time, s).
+        stretch_start, stretch_end: the current pass's stretch at clock rate 1 (τ, s).
+        blend, blend_length: the blend-in from the measured pose (None when none was needed) and its length.
+        retarget, retarget_length: a live edit's transition (segment RETARGET) and its length;
+            ``retarget_to`` where it leads (``("motion", τ)``, ``("pass", 0)`` or ``("end", 0)``);
+            ``retarget_from`` the animation time it started at (None: not on the motion).
+        replan_pending: limits changed during a join or a warp: plan again when it ends, with
+            ``replan_with`` when that plan still fits.
+        switch: a committed edit (:meth:`Player.commit`), taken where the timeline reaches its point.
+        started, paused, stopping, done: the control requests and the run's progress.
+        elapsed: real time stepped through since :meth:`Player.start` (s); ``loop_ends`` when each completed
+            pass ended (same base); ``last_tick`` the (elapsed, dt, τ step) of the last step.
+        position: the last desired positions, shape (n,) (the buffer :meth:`Player.step` returns).
+        chord_new, chord_old, chord_du: the last two distinct timeline positions and the τ step between
+            them: the chord velocity the speed ramp is bounded by.
+    """
+
+    motion: BoundMotion
+    start: float
+    end: float
+    duration: float
+    first_state: tuple[np.ndarray, np.ndarray, np.ndarray]
+    limits: JointLimits
+    inverse_acceleration: list[float]
+    plan: PlaybackPlan
+    join_length: float
+    loops: int
+    target_speed: float
+    ramp_rate_cap: float
+    position: np.ndarray
+    segment: Segment = Segment.BLEND
+    time_in_segment: float = 0.0
+    loop: int = 1
+    stretch_start: float = 0.0
+    stretch_end: float = 0.0
+    speed: float = 0.0
+    blend: PPoly | None = None
+    blend_length: float = 0.0
+    retarget: PPoly | None = None
+    retarget_length: float = 0.0
+    retarget_to: tuple[str, float] = ("pass", 0.0)
+    retarget_from: float | None = None
+    replan_pending: bool = False
+    replan_with: PreparedLimits | None = None
+    switch: PreparedMotion | None = None
+    started: bool = False
+    paused: bool = False
+    stopping: bool = False
+    done: bool = False
+    elapsed: float = 0.0
+    loop_ends: list[float] = field(default_factory=list)
+    last_tick: tuple[float, float, float] = (0.0, 0.0, 0.0)
+    chord_new: list[float] = field(default_factory=list)
+    chord_old: list[float] = field(default_factory=list)
+    chord_du: float = 1.0
+
+
 class Player:
     """Plays a BoundMotion: ``start(measured)`` once, then ``step(dt)`` every tick.
 
@@ -197,6 +284,8 @@ class Player:
 
     Raises:
         ValueError: on a bad argument (message says which).
+
+    Its whole state is :attr:`state` (a :class:`PlayerState`); the methods below are the only writers.
     """
 
     def __init__(self, motion: BoundMotion, limits: JointLimits, loops: int = 1, speed: float = 1.0,
@@ -208,96 +297,101 @@ class Player:
             raise ValueError(f"ramp_time must be a number of seconds >= 0, got {ramp_time!r}")
         if motion.n_joints != limits.n_joints:
             raise ValueError(f"motion drives {motion.n_joints} joints, limits are for {limits.n_joints}")
-        self.limits = limits
-        self._loops = int(loops)
-        self._target = float(speed)
-        self._rate_cap = 1.0 / ramp_time if ramp_time > 0 else math.inf
-        self._inv_acc = (1.0 / limits.acceleration).tolist()
-        self._seg = _BLEND
-        self._bind(motion)
-        self._ret: PPoly | None = None   # a live edit's transition (segment _RETARGET), its length, where it
-        self._tr = 0.0                   # leads and the animation time it started at (None: not on the motion)
-        self._ret_to: tuple[str, float] = ("pass", 0.0)
-        self._ret_tau: float | None = None
-        self._replan = False             # limits changed during a join or warp: plan again when it ends
-        self._replan_with: PreparedLimits | None = None   # with this plan, if it still fits then
-        self._switch: PreparedMotion | None = None   # a committed edit, taken where the timeline reaches it
-        self._out = np.empty(motion.n_joints)
-        self._blend: PPoly | None = None
-        self._tb = 0.0
-        self._started = False
+        t0, t1 = (float(x) for x in motion.span)
+        s = float(speed)
+        plan = plan_playback(motion, limits.velocity / s, limits.acceleration / (s * s), loops=int(loops))
+        self.state = PlayerState(
+            motion=motion, start=t0, end=t1, duration=t1 - t0, first_state=motion.sample(t0), limits=limits,
+            inverse_acceleration=(1.0 / limits.acceleration).tolist(), plan=plan, join_length=_join_length(plan),
+            loops=int(loops), target_speed=s, ramp_rate_cap=1.0 / ramp_time if ramp_time > 0 else math.inf,
+            position=np.empty(motion.n_joints))
         self._reset_clock()
+
+    # The parts of the state other modules read.
+    @property
+    def motion(self) -> BoundMotion:
+        """The motion being played (SI, robot joint order)."""
+        return self.state.motion
+
+    @property
+    def limits(self) -> JointLimits:
+        """The limits the player plans for (SI)."""
+        return self.state.limits
+
+    @property
+    def plan(self) -> PlaybackPlan:
+        """The motion's ease-in, ease-out and loop join at the target speed."""
+        return self.state.plan
 
     def _bind(self, motion: BoundMotion) -> None:
         """Take ``motion`` and plan what depends on it: span, first state, warps and the loop join."""
-        self.motion = motion
-        self._t0, self._t1 = (float(x) for x in motion.span)
-        self._dur = self._t1 - self._t0
-        self._first = motion.sample(self._t0)
+        st = self.state
+        st.motion = motion
+        st.start, st.end = (float(x) for x in motion.span)
+        st.duration = st.end - st.start
+        st.first_state = motion.sample(st.start)
         self._plan()
 
     def _plan(self, prepared: PreparedLimits | None = None) -> None:
         """Plan the warps and the join (or take ``prepared``'s plan, when it is for this motion, these limits
         and this target speed)."""
-        if (prepared is not None and prepared.motion is self.motion and prepared.target == self._target
-                and prepared.limits.same(self.limits)):
-            self.plan: PlaybackPlan = prepared.plan
+        st = self.state
+        if (prepared is not None and prepared.motion is st.motion and prepared.target == st.target_speed
+                and prepared.limits.same(st.limits)):
+            plan = prepared.plan
         else:
-            self.plan = plan_playback(self.motion, *self._scaled_limits(), loops=self._loops)
-        self._join = self.plan.join
-        self._tj = self._join.span[1] if self._join is not None else 0.0
-        self._ein: Warp | None = self.plan.ease_in
-        self._eout: Warp | None = self.plan.ease_out
+            plan = plan_playback(st.motion, *self._scaled_limits(), loops=st.loops)
+        st.plan, st.join_length = plan, _join_length(plan)
 
     def _scaled_limits(self) -> tuple[np.ndarray, np.ndarray]:
-        s = self._target
-        return self.limits.velocity / s, self.limits.acceleration / (s * s)
+        s = self.state.target_speed
+        return self.state.limits.velocity / s, self.state.limits.acceleration / (s * s)
 
     def _reset_clock(self) -> None:
-        self._seg = _BLEND
-        self._u = 0.0          # time within the current timeline segment (s of playback time)
-        self._loop = 1
-        self._m0, self._m1 = self._t0, self._t1   # the current pass's stretch at clock rate 1 (τ, s)
-        self._s = self._target
-        self._paused = False
-        self._stopping = False
-        self._done = False
-        self._elapsed = 0.0    # real time (s) stepped through since start()
-        self._loop_ends: list[float] = []
+        st = self.state
+        st.segment = _BLEND
+        st.time_in_segment = 0.0
+        st.loop = 1
+        st.stretch_start, st.stretch_end = st.start, st.end
+        st.speed = st.target_speed
+        st.paused = st.stopping = st.done = False
+        st.elapsed = 0.0
+        st.loop_ends = []
 
     # ------------------------------------------------------------------------------------ control
     def start(self, measured: np.ndarray) -> None:
         """Plan the blend-in from ``measured`` (shape (n,), SI, at rest) and rewind to its start."""
+        st = self.state
         m = np.array(measured, dtype=float)
-        if m.shape != self._out.shape or not np.all(np.isfinite(m)):
-            raise ValueError(f"measured pose must be finite with shape {self._out.shape}, got {measured!r}")
+        if m.shape != st.position.shape or not np.all(np.isfinite(m)):
+            raise ValueError(f"measured pose must be finite with shape {st.position.shape}, got {measured!r}")
         zero = np.zeros_like(m)
-        self._blend = plan_transition((m, zero, zero), (self._first[0], zero, zero), *self._scaled_limits())
-        self._tb = self._blend.span[1] if self._blend is not None else 0.0
+        st.blend = plan_transition((m, zero, zero), (st.first_state[0], zero, zero), *self._scaled_limits())
+        st.blend_length = st.blend.span[1] if st.blend is not None else 0.0
         self._reset_clock()
-        if self._blend is None:
+        if st.blend is None:
             self._enter_pass()
-        self._started = True
+        st.started = True
         self._evaluate()
-        self._q_new = self._out.tolist()   # the last two distinct timeline positions and their τ step:
-        self._q_old = self._q_new          # the chord velocity estimate for the speed ramp
-        self._du_old = 1.0
+        st.chord_new = st.position.tolist()
+        st.chord_old = st.chord_new
+        st.chord_du = 1.0
 
     def pause(self) -> None:
         """Ramp the speed to 0 and hold there until :meth:`resume`."""
-        self._paused = True
+        self.state.paused = True
 
     def resume(self) -> None:
         """Ramp the speed back to :attr:`target_speed`."""
-        self._paused = False
+        self.state.paused = False
 
     def toggle_pause(self) -> None:
-        self._paused = not self._paused
+        self.state.paused = not self.state.paused
 
     def set_speed(self, speed: float) -> None:
         """Request playback speed ``speed`` (> 0); reached through the ramp. Raises ValueError."""
         _check_speed(speed)
-        self._target = float(speed)
+        self.state.target_speed = float(speed)
 
     def set_limits(self, limits: JointLimits, prepared: PreparedLimits | None = None) -> None:
         """Use ``limits`` (SI, same joints) from now on: the speed ramp's bound at once, and the transitions
@@ -305,27 +399,29 @@ class Player:
         way keeps its plan: the safety filter has the last word). ``prepared``: that plan made off the control
         loop (:func:`prepare_limits`), taken instead of planning when it still fits. Raises ValueError on
         another joint count."""
+        st = self.state
         self._check_joints(limits)
-        if limits.same(self.limits):
+        if limits.same(st.limits):
             return                      # nothing to plan again (an edit of gains or speed only)
-        if self._switch is not None:    # a committed edit planned for the old limits: take it now, in place
-            self.replace_motion(self._switch.motion, limits=limits)
+        if st.switch is not None:       # a committed edit planned for the old limits: take it now, in place
+            self.replace_motion(st.switch.motion, limits=limits)
             return
         self._use_limits(limits)
-        if self._seg in (_JOIN, _EASE_IN, _EASE_OUT):
-            self._replan = True
-            self._replan_with = prepared
+        if st.segment in (_JOIN, _EASE_IN, _EASE_OUT):
+            st.replan_pending = True
+            st.replan_with = prepared
         else:
             self._plan(prepared)
 
     def _check_joints(self, limits: JointLimits) -> None:
-        if limits.n_joints != self.limits.n_joints:
-            raise ValueError(f"limits are for {limits.n_joints} joints, the player has {self.limits.n_joints}")
+        if limits.n_joints != self.state.limits.n_joints:
+            raise ValueError(f"limits are for {limits.n_joints} joints, the player has "
+                             f"{self.state.limits.n_joints}")
 
     def _use_limits(self, limits: JointLimits) -> None:
         """Take ``limits`` (SI, same joints) for what is planned from now on and the speed ramp's bound."""
-        self.limits = limits
-        self._inv_acc = (1.0 / limits.acceleration).tolist()
+        self.state.limits = limits
+        self.state.inverse_acceleration = (1.0 / limits.acceleration).tolist()
 
     def replace_motion(self, motion: BoundMotion, limits: JointLimits | None = None) -> float:
         """Continue with ``motion`` (an edited animation, same joints) from the same animation time.
@@ -345,56 +441,63 @@ class Player:
         Returns:
             the transition's length in playback time (s; 0 when none was needed or nothing changed).
         """
-        if motion.n_joints != self.motion.n_joints:
-            raise ValueError(f"motion drives {motion.n_joints} joints, the player {self.motion.n_joints}")
-        self._switch = None             # a committed edit not yet reached: this newer one replaces it
-        if limits is not None and not limits.same(self.limits):
+        st = self.state
+        if motion.n_joints != st.motion.n_joints:
+            raise ValueError(f"motion drives {motion.n_joints} joints, the player {st.motion.n_joints}")
+        st.switch = None                # a committed edit not yet reached: this newer one replaces it
+        if limits is not None and not limits.same(st.limits):
             self._check_joints(limits)
             self._use_limits(limits)
-            if self._done:
+            if st.done:
                 self._plan()            # as set_limits would: nothing else is planned once done
-        if not self._started:
+        if not st.started:
             self._bind(motion)
             return 0.0
-        if self._done:
+        if st.done:
             return 0.0
-        seg = self._seg
-        state = self._state()
-        on_motion = seg in (_MOTION, _EASE_IN) or (seg == _RETARGET and self._ret_tau is not None)
+        seg = st.segment
+        state = self._kinematics()
+        on_motion = seg in (_MOTION, _EASE_IN) or (
+            seg == _RETARGET and st.retarget_from is not None)
         tau = self.animation_time if on_motion else None
         self._bind(motion)
-        self._replan = False
+        st.replan_pending = False
         velocity, acceleration = self._scaled_limits()
-        zero = np.zeros_like(self._first[0])
-        ret: PPoly | None
         if tau is not None:
-            ret, length, to = _onto_motion(state, motion, tau, self._eout if self._last_pass() else None,
+            ret, length, to = _onto_motion(state, motion, tau, st.plan.ease_out if self._last_pass() else None,
                                            velocity, acceleration)
         else:
-            kind = self._ret_to[0] if seg == _RETARGET else None
-            if seg == _EASE_OUT or kind == "end":
-                end: tuple[np.ndarray, np.ndarray, np.ndarray] = (motion.sample(self._t1)[0], zero, zero)
-                to = ("end", 0.0)
-            elif seg == _BLEND or (kind == "pass" and self._loop == 1):
-                end, to = (self._first[0], zero, zero), ("pass", 0.0)
-            else:                                   # a join, or a transition into one
-                end, to = self._first, ("pass", 0.0)
+            end, to = self._where_it_leads(seg, motion)
             ret = plan_transition(state, end, velocity, acceleration)
             length = ret.span[1] if ret is not None else 0.0
-        self._ret, self._tr, self._ret_to, self._ret_tau = ret, length, to, tau
+        st.retarget, st.retarget_length, st.retarget_to, st.retarget_from = ret, length, to, tau
+        st.time_in_segment = 0.0
         if ret is not None:
-            self._seg, self._u = _RETARGET, 0.0
+            st.segment = _RETARGET
         else:
-            self._u = 0.0
             self._leave_retarget()
         self._evaluate()
         return length
 
+    def _where_it_leads(self, seg: Segment, motion: BoundMotion
+                        ) -> tuple[tuple[np.ndarray, np.ndarray, np.ndarray], tuple[str, float]]:
+        """Off the motion (a blend-in, a join, the ease-out, a transition into one of them): the state an edit's
+        transition onto ``motion`` (already bound) ends in, and where it leads then."""
+        st = self.state
+        zero = np.zeros_like(st.first_state[0])
+        kind = st.retarget_to[0] if seg == _RETARGET else None
+        if seg == _EASE_OUT or kind == "end":
+            return (motion.sample(st.end)[0], zero, zero), ("end", 0.0)
+        if seg == _BLEND or (kind == "pass" and st.loop == 1):
+            return (st.first_state[0], zero, zero), ("pass", 0.0)
+        return st.first_state, ("pass", 0.0)            # a join, or a transition into one
+
     def snapshot(self) -> Snapshot:
         """Where the timeline is now, for :func:`prepare_motion` in another thread (cheap)."""
-        on_stretch = self._started and not self._done and self._seg == _MOTION and self._switch is None
-        return Snapshot(self.motion, self.limits, self._target, self._loops, self._loop,
-                        self._m0 + self._u if on_stretch else None, self._m1)
+        st = self.state
+        on_stretch = st.started and not st.done and st.segment == _MOTION and st.switch is None
+        return Snapshot(st.motion, st.limits, st.target_speed, st.loops, st.loop,
+                        st.stretch_start + st.time_in_segment if on_stretch else None, st.stretch_end)
 
     def commit(self, prepared: PreparedMotion) -> bool:
         """Schedule ``prepared`` (see :func:`prepare_motion`): the step that reaches its animation time switches
@@ -406,76 +509,81 @@ class Player:
             was planned for, another loop, or the timeline not on that stretch before its point (the caller
             then replaces the motion in place).
         """
-        if not (self._started and not self._done and self._seg == _MOTION and self._switch is None
-                and prepared.old is self.motion and prepared.target == self._target
-                and prepared.loop == self._loop and self._m0 + self._u < prepared.at <= self._m1):
+        st = self.state
+        if not (st.started and not st.done and st.segment == _MOTION and st.switch is None
+                and prepared.old is st.motion and prepared.target == st.target_speed
+                and prepared.loop == st.loop and st.stretch_start + st.time_in_segment < prepared.at
+                <= st.stretch_end):
             return False
-        if not prepared.limits.same(self.limits):
+        if not prepared.limits.same(st.limits):
             self._use_limits(prepared.limits)
-        self._replan = False
-        self._switch = prepared
+        st.replan_pending = False
+        st.switch = prepared
         return True
 
     def _take_switch(self, u: float) -> float:
         """Switch to the committed edit, the timeline ``u`` s into the current stretch (at or past its point);
         returns the time into the segment it leads to."""
-        sw = self._switch
+        st = self.state
+        sw = st.switch
         assert sw is not None
-        self._switch = None
-        over = self._m0 + u - sw.at
-        self.motion = sw.motion
-        self._t0, self._t1 = sw.span
-        self._dur = self._t1 - self._t0
-        self._first = sw.first
-        self.plan = sw.plan
-        self._join = sw.plan.join
-        self._tj = self._join.span[1] if self._join is not None else 0.0
-        self._ein, self._eout = sw.plan.ease_in, sw.plan.ease_out
-        self._ret, self._tr, self._ret_to, self._ret_tau = sw.curve, sw.length, sw.to, sw.at
-        self._u = over
+        st.switch = None
+        over = st.stretch_start + u - sw.at
+        st.motion = sw.motion
+        st.start, st.end = sw.span
+        st.duration = st.end - st.start
+        st.first_state = sw.first
+        st.plan, st.join_length = sw.plan, _join_length(sw.plan)
+        st.retarget, st.retarget_length, st.retarget_to, st.retarget_from = sw.curve, sw.length, sw.to, sw.at
+        st.time_in_segment = over
         if sw.curve is not None:
-            self._seg = _RETARGET
+            st.segment = _RETARGET
         else:
             self._leave_retarget()
-        return self._u
+        return st.time_in_segment
 
     def _leave_retarget(self) -> None:
-        """Go where the transition of a live edit leads (the playback time past it is already in ``_u``)."""
-        kind, tau = self._ret_to
-        self._ret = None
+        """Go where the transition of a live edit leads (the playback time past it is already in
+        ``time_in_segment``)."""
+        st = self.state
+        kind, tau = st.retarget_to
+        st.retarget = None
         if kind == "motion":
-            self._m0 = self._t0
-            self._m1 = self._eout.start if (self._eout is not None and self._last_pass()) else self._t1
-            self._seg = _MOTION
-            self._u += tau - self._m0
+            ease_out = st.plan.ease_out
+            st.stretch_start = st.start
+            st.stretch_end = ease_out.start if (ease_out is not None and self._last_pass()) else st.end
+            st.segment = _MOTION
+            st.time_in_segment += tau - st.stretch_start
         elif kind == "end":
             self._finish()
         else:
             self._enter_pass()
 
-    def _state(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    def _kinematics(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """(position, velocity, acceleration) of the timeline now, shape (n,) each, SI per unit of playback
         time."""
-        seg, u = self._seg, self._u
+        st = self.state
+        seg, u = st.segment, st.time_in_segment
         if seg == _MOTION:
-            return self.motion.sample(self._m0 + u)
+            return st.motion.sample(st.stretch_start + u)
         if seg in (_EASE_IN, _EASE_OUT):
-            warp = self._ein if seg == _EASE_IN else self._eout
+            warp = st.plan.ease_in if seg == _EASE_IN else st.plan.ease_out
             assert warp is not None
-            _, q, qd, qdd = warp.states(self.motion, np.array([u]))
+            _, q, qd, qdd = warp.states(st.motion, np.array([u]))
             return q[0], qd[0], qdd[0]
-        curve = {_BLEND: self._blend, _JOIN: self._join, _RETARGET: self._ret}.get(seg)
+        curve = {_BLEND: st.blend, _JOIN: st.plan.join, _RETARGET: st.retarget}.get(seg)
         if curve is None:
-            pos = self._out.copy()
+            pos = st.position.copy()
             return pos, np.zeros_like(pos), np.zeros_like(pos)
         t = np.array([u])
         return curve(t, 0)[0], curve(t, 1)[0], curve(t, 2)[0]
 
     def stop(self) -> None:
         """Ramp the speed to 0, then be done (holding that pose). Overrides pause and resume."""
-        self._stopping = True
-        if self._started and self._s == 0.0:
-            self._done = True
+        st = self.state
+        st.stopping = True
+        if st.started and st.speed == 0.0:
+            st.done = True
 
     # --------------------------------------------------------------------------------------- tick
     def step(self, dt: float) -> np.ndarray:
@@ -485,243 +593,268 @@ class Player:
             desired positions, shape (n,), SI — a view of an internal buffer, overwritten by the next
             call (copy it to keep it).
         """
-        if not self._started:
+        st = self.state
+        if not st.started:
             raise RuntimeError("Player.step() before start()")
         if not (dt >= 0 and dt != math.inf):
             raise ValueError(f"tick length must be finite and >= 0, got {dt}")
-        if self._done or dt == 0:
-            return self._out
-        s = self._s
-        goal = 0.0 if (self._paused or self._stopping) else self._target
-        if s != goal:
-            rate = self._rate_cap
-            w = max(abs(x - y) * ia for x, y, ia in zip(self._q_new, self._q_old, self._inv_acc))
-            w /= self._du_old
-            if w > 0:
-                rate = min(rate, _RAMP_SHARE / w)
-            ds = rate * dt
-            if abs(goal - s) <= ds * (1 + 1e-9):  # snap: no leftover of rounding
-                s_new = goal
-            else:
-                s_new = s + ds if goal > s else s - ds
-        else:
-            s_new = s
+        if st.done or dt == 0:
+            return st.position
+        s = st.speed
+        s_new = s if s == (0.0 if (st.paused or st.stopping) else st.target_speed) else self._ramped_speed(s, dt)
         du = 0.5 * (s + s_new) * dt  # exact for the linear ramp within the tick
-        self._s = s_new
-        self._tick = (self._elapsed, dt, du)
-        self._elapsed += dt
+        st.speed = s_new
+        st.last_tick = (st.elapsed, dt, du)
+        st.elapsed += dt
         if du > 0:
             self._advance(du)
             self._evaluate()
             if du > _MIN_DU:
-                self._q_old = self._q_new
-                self._q_new = self._out.tolist()
-                self._du_old = du
-        if self._stopping and s_new == 0.0:
-            self._done = True
-        return self._out
+                st.chord_old = st.chord_new
+                st.chord_new = st.position.tolist()
+                st.chord_du = du
+        if st.stopping and s_new == 0.0:
+            st.done = True
+        return st.position
+
+    def _ramped_speed(self, s: float, dt: float) -> float:
+        """The speed after a tick of ``dt`` s, from ``s`` towards the goal (0 when paused or stopping) at the
+        ramp's rate: at most ``ramp_rate_cap``, and slow enough that the velocity change it causes along the
+        chord stays within :data:`_RAMP_SHARE` of each joint's acceleration limit."""
+        st = self.state
+        goal = 0.0 if (st.paused or st.stopping) else st.target_speed
+        rate = st.ramp_rate_cap
+        w = max(abs(x - y) * ia for x, y, ia in zip(st.chord_new, st.chord_old, st.inverse_acceleration))
+        w /= st.chord_du
+        if w > 0:
+            rate = min(rate, _RAMP_SHARE / w)
+        ds = rate * dt
+        if abs(goal - s) <= ds * (1 + 1e-9):  # snap: no leftover of rounding
+            return goal
+        return s + ds if goal > s else s - ds
 
     def _last_pass(self) -> bool:
-        return self._loops != 0 and self._loop >= self._loops
+        return self.state.loops != 0 and self.state.loop >= self.state.loops
 
     def _enter_pass(self) -> None:
         """Begin the current loop's pass: its ease-in (first loop) or its stretch at clock rate 1."""
-        ein = self._ein if self._loop == 1 else None
-        self._m0 = ein.end if ein is not None else self._t0
-        self._m1 = self._eout.start if (self._eout is not None and self._last_pass()) else self._t1
-        self._seg = _EASE_IN if ein is not None else _MOTION
+        st = self.state
+        ein = st.plan.ease_in if st.loop == 1 else None
+        ease_out = st.plan.ease_out
+        st.stretch_start = ein.end if ein is not None else st.start
+        st.stretch_end = ease_out.start if (ease_out is not None and self._last_pass()) else st.end
+        st.segment = _EASE_IN if ein is not None else _MOTION
 
     def _finish(self) -> None:
-        self._seg = _END
-        self._done = True
+        self.state.segment = _END
+        self.state.done = True
 
     def _advance(self, du: float) -> None:
-        u = self._u + du
+        """Move ``du`` s of playback time along the timeline, through as many segments as that crosses."""
+        st = self.state
+        u = st.time_in_segment + du
         while True:
-            seg = self._seg
-            if seg == _BLEND:
-                if u < self._tb:
-                    break
-                u -= self._tb
-                self._enter_pass()
-            elif seg == _EASE_IN:
-                assert self._ein is not None
-                if u < self._ein.duration:
-                    break
-                u -= self._ein.duration
-                self._seg = _MOTION
-                self._replanned()
-            elif seg == _MOTION:
-                if self._switch is not None and self._m0 + u >= self._switch.at:
+            seg = st.segment
+            if seg == _MOTION:
+                if st.switch is not None and st.stretch_start + u >= st.switch.at:
                     u = self._take_switch(u)
                     continue
-                length = self._m1 - self._m0
-                if u < length:
+                if u < st.stretch_end - st.stretch_start:
                     break
-                if self._last_pass() or self._dur <= 0:
-                    if self._eout is not None and self._dur > 0:
-                        u -= length
-                        self._seg = _EASE_OUT
-                        continue
-                    u = length
-                    self._finish()
-                    break
-                u -= length
-                remaining = (self._loops - self._loop) if self._loops else math.inf   # passes after this one
-                period = self._dur + self._tj
-                skip = int(min(u // period, remaining - 1))       # whole middle cycles in one tick
-                for _ in range(max(0, skip)):
-                    self._end_loop(u)
-                    u -= period
-                self._end_loop(u)
-                if self._join is not None:
-                    self._seg = _JOIN
-                else:
-                    self._enter_pass()
-            elif seg == _JOIN:
-                if u < self._tj:
-                    break
-                u -= self._tj
-                self._enter_pass()
-                self._replanned()
+                u, more = self._past_stretch(u)
             elif seg == _RETARGET:
-                if u < self._tr:
+                if u < st.retarget_length:
                     break
-                self._u = u - self._tr
+                st.time_in_segment = u - st.retarget_length
                 self._leave_retarget()
-                u = self._u
-            elif seg == _EASE_OUT:
-                assert self._eout is not None
-                if u < self._eout.duration:
-                    break
-                u = self._eout.duration
-                self._finish()
+                u, more = st.time_in_segment, True
+            elif seg == _END:
                 break
             else:
+                u, more = self._past_planned(seg, u)
+            if not more:
                 break
-        self._u = u
+        st.time_in_segment = u
+
+    def _past_planned(self, seg: Segment, u: float) -> tuple[float, bool]:
+        """On a planned segment (blend-in, warp, join) ``u`` s in: where the timeline goes once ``u`` is past
+        its end (the time into the next segment, and whether to go on), else (``u``, False)."""
+        st = self.state
+        length = {_BLEND: st.blend_length, _JOIN: st.join_length,
+                  _EASE_IN: st.plan.ease_in.duration if st.plan.ease_in is not None else 0.0,
+                  _EASE_OUT: st.plan.ease_out.duration if st.plan.ease_out is not None else 0.0}[seg]
+        if u < length:
+            return u, False
+        if seg == _EASE_OUT:
+            self._finish()
+            return length, False
+        u -= length
+        if seg == _BLEND:
+            self._enter_pass()
+        elif seg == _EASE_IN:
+            st.segment = _MOTION
+            self._replanned()
+        else:                                       # the join
+            self._enter_pass()
+            self._replanned()
+        return u, True
+
+    def _past_stretch(self, u: float) -> tuple[float, bool]:
+        """On the motion's stretch ``u`` s in: past its end, the ease-out, the end, or the next passes (whole
+        middle cycles in one step) and the join; returns the time into the segment reached and whether to go
+        on."""
+        st = self.state
+        length = st.stretch_end - st.stretch_start
+        if u < length:
+            return u, False
+        if self._last_pass() or st.duration <= 0:
+            if st.plan.ease_out is not None and st.duration > 0:
+                st.segment = _EASE_OUT
+                return u - length, True
+            self._finish()
+            return length, False
+        u -= length
+        remaining = (st.loops - st.loop) if st.loops else math.inf   # passes after this one
+        period = st.duration + st.join_length
+        skip = int(min(u // period, remaining - 1))
+        for _ in range(max(0, skip)):
+            self._end_loop(u)
+            u -= period
+        self._end_loop(u)
+        if st.plan.join is not None:
+            st.segment = _JOIN
+        else:
+            self._enter_pass()
+        return u, True
 
     def _replanned(self) -> None:
         """Limits changed while a join or a warp was under way: plan what comes next with them now."""
-        if self._replan:
-            self._replan = False
-            self._plan(self._replan_with)
-            self._replan_with = None
+        st = self.state
+        if st.replan_pending:
+            st.replan_pending = False
+            self._plan(st.replan_with)
+            st.replan_with = None
 
     def _end_loop(self, past: float) -> None:
         """The current loop ended ``past`` s of τ before the end of this tick's advance: record when."""
-        t, dt, du = self._tick
-        self._loop_ends.append(t + dt * max(0.0, 1.0 - past / du) if du > 0 else t + dt)
-        self._loop += 1
+        st = self.state
+        t, dt, du = st.last_tick
+        st.loop_ends.append(t + dt * max(0.0, 1.0 - past / du) if du > 0 else t + dt)
+        st.loop += 1
 
     def _evaluate(self) -> None:
-        seg, out = self._seg, self._out
+        st = self.state
+        seg, out, u = st.segment, st.position, st.time_in_segment
         if seg == _MOTION:
-            self.motion.position(self._m0 + self._u, out)
-        elif seg == _BLEND:
-            assert self._blend is not None
-            self._blend.at(self._u, out)
-        elif seg == _JOIN:
-            assert self._join is not None
-            self._join.at(self._u, out)
-        elif seg == _EASE_IN:
-            assert self._ein is not None
-            self.motion.position(self._ein.tau_at(self._u), out)
-        elif seg == _EASE_OUT:
-            assert self._eout is not None
-            self.motion.position(self._eout.tau_at(self._u), out)
-        elif seg == _RETARGET:
-            ret = self._ret
-            assert ret is not None
-            ret.at(self._u, out)
+            st.motion.position(st.stretch_start + u, out)
+        elif seg == _EASE_IN or seg == _EASE_OUT:
+            warp = st.plan.ease_in if seg == _EASE_IN else st.plan.ease_out
+            assert warp is not None
+            st.motion.position(warp.tau_at(u), out)
+        elif seg == _END:
+            st.motion.position(st.end, out)
         else:
-            self.motion.position(self._t1, out)
+            curve = st.blend if seg == _BLEND else st.plan.join if seg == _JOIN else st.retarget
+            assert curve is not None
+            curve.at(u, out)
 
     # ------------------------------------------------------------------------------------- status
     @property
     def phase(self) -> Phase:
-        if self._done:
+        st = self.state
+        if st.done:
             return Phase.FINISHED
-        if self._stopping:
+        if st.stopping:
             return Phase.STOPPING
-        if self._paused:
+        if st.paused:
             return Phase.PAUSED
-        return {_BLEND: Phase.BLEND_IN, _EASE_IN: Phase.EASING_IN, _MOTION: Phase.PLAYING,
-                _JOIN: Phase.JOINING, _EASE_OUT: Phase.EASING_OUT, _RETARGET: Phase.PLAYING}[self._seg]
+        return _PHASES[st.segment]
 
     @property
     def done(self) -> bool:
         """True once the last loop has ended or a stop has brought the speed to 0."""
-        return self._done
+        return self.state.done
 
     @property
     def loop(self) -> int:
         """The current loop, 1-based (a join counts to the loop it leads into)."""
-        return self._loop
+        return self.state.loop
 
     @property
     def loop_end_times(self) -> tuple[float, ...]:
         """When each completed loop (but the last) ended: seconds of real time since :meth:`start`, the
         runner's time base (interpolated within the tick that crossed the end)."""
-        return tuple(self._loop_ends)
+        return tuple(self.state.loop_ends)
 
     @property
     def animation_time(self) -> float | None:
         """Where the player is on the animation's own time line (s, the key times' base); None during the
         blend-in and the loop joins."""
-        seg = self._seg
+        st = self.state
+        seg, u = st.segment, st.time_in_segment
         if seg == _MOTION:
-            return self._m0 + self._u
-        if seg == _EASE_IN and self._ein is not None:
-            return self._ein.tau_at(self._u)
-        if seg == _EASE_OUT and self._eout is not None:
-            return self._eout.tau_at(self._u)
+            return st.stretch_start + u
+        if seg == _EASE_IN and st.plan.ease_in is not None:
+            return st.plan.ease_in.tau_at(u)
+        if seg == _EASE_OUT and st.plan.ease_out is not None:
+            return st.plan.ease_out.tau_at(u)
         if seg == _END:
-            return self._t1
-        if seg == _RETARGET and self._ret_tau is not None:
-            return self._ret_tau + self._u
+            return st.end
+        if seg == _RETARGET and st.retarget_from is not None:
+            return st.retarget_from + u
         return None
 
     @property
     def time_in_animation(self) -> float:
         """Seconds into the motion (0 … :attr:`duration`); 0 during the blend-in and joins."""
         t = self.animation_time
-        return 0.0 if t is None else t - self._t0
+        return 0.0 if t is None else t - self.state.start
 
     @property
     def duration(self) -> float:
         """The motion's duration (s), first to last key."""
-        return self._dur
+        return self.state.duration
 
     @property
     def speed(self) -> float:
         """The playback speed now (0 when paused or stopped)."""
-        return self._s
+        return self.state.speed
 
     @property
     def target_speed(self) -> float:
         """The requested playback speed (set_speed / constructor), whatever pause or stop do."""
-        return self._target
+        return self.state.target_speed
 
     @property
     def blend_in_duration(self) -> float:
         """Length of the planned blend-in in τ (s; 0 when none was needed, or before start)."""
-        return self._tb
+        return self.state.blend_length
 
     @property
     def ease_in_duration(self) -> float:
         """Playback time (s) of the ease-in (0 when the motion starts at rest)."""
-        return self._ein.duration if self._ein is not None else 0.0
+        ein = self.state.plan.ease_in
+        return ein.duration if ein is not None else 0.0
 
     @property
     def ease_out_duration(self) -> float:
         """Playback time (s) of the ease-out (0 when the motion ends at rest or loops until stopped)."""
-        return self._eout.duration if self._eout is not None else 0.0
+        eout = self.state.plan.ease_out
+        return eout.duration if eout is not None else 0.0
 
     @property
     def join_duration(self) -> float:
         """Length of the loop join in τ (s; 0 when the motion wraps directly or does not loop)."""
-        return self._tj
+        return self.state.join_length
+
+
+_PHASES = {_BLEND: Phase.BLEND_IN, _EASE_IN: Phase.EASING_IN, _MOTION: Phase.PLAYING,
+           _JOIN: Phase.JOINING, _EASE_OUT: Phase.EASING_OUT, _RETARGET: Phase.PLAYING,
+           _END: Phase.FINISHED}
+
+
+def _join_length(plan: PlaybackPlan) -> float:
+    return plan.join.span[1] if plan.join is not None else 0.0
 
 
 def _check_speed(speed) -> None:
