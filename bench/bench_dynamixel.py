@@ -46,7 +46,7 @@ from servotween.controller.document.animation import load_animation
 from servotween.controller.document.compile import compile_animation
 from servotween.controller.engine.limits import JointLimits
 from servotween.controller.engine.player import Player
-from servotween.controller.engine.runner import StopFlag, run
+from servotween.controller.engine.runner import LoopSettings, Pipeline, StopFlag, run
 from servotween.controller.engine.safety import SafetyFilter
 from servotween.controller.engine.stats import RunStats
 from servotween.controller.terms import DEG
@@ -231,8 +231,8 @@ def paced(loop: Loop, rate: float, seconds: float) -> RunStats:
     state = loop.backend.read_state()
     player = Player(loop.motion, loop.limits, loops=0)
     safety = SafetyFilter(loop.limits, state.position)
-    return run(loop.backend, player, safety, rate, on_tick=on_tick, stop_requested=flag, handle_signals=False,
-               expected_ticks=int(rate * (seconds + 5)), faults={"no_reply": "warn"})   # counted, not stopped
+    settings = LoopSettings(rate, expected_ticks=int(rate * (seconds + 5)), faults={"no_reply": "warn"})
+    return run(loop.backend, Pipeline(player, safety), settings, stop=flag, on_tick=on_tick)  # no_reply: counted
 
 
 class Bare:

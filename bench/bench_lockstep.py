@@ -34,7 +34,7 @@ from servotween.controller.document.config import load_robot_config
 from servotween.controller.cli.robot import joint_limits, lead_twin, make_lead
 from servotween.controller.terms import DEG
 from servotween.controller.engine.player import Player
-from servotween.controller.engine.runner import run
+from servotween.controller.engine.runner import LoopSettings, Pipeline, run
 from servotween.controller.engine.safety import SafetyFilter
 from servotween.controller.engine.telemetry import TelemetryWriter
 from servotween.sim.backend import MujocoBackend
@@ -80,8 +80,8 @@ def servotween_run(motion, config, telemetry_dir: str | None, led: bool = True):
     if telemetry_dir is not None:
         telemetry = TelemetryWriter(open(Path(telemetry_dir) / "t.csv", "wb", buffering=0), specs, config.units)
     wall = CLOCK()
-    stats = run(backend, player, safety, RATE, telemetry=telemetry, handle_signals=False,
-                expected_ticks=int(RATE * 12), lead=lead)
+    stats = run(backend, Pipeline(player, safety, lead), LoopSettings(RATE, expected_ticks=int(RATE * 12)),
+                telemetry=telemetry)
     wall = CLOCK() - wall
     steps = round(backend.data.time / backend.model.opt.timestep)
     backend.close()

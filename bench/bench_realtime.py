@@ -22,7 +22,7 @@ from servotween.controller.document.config import load_robot_config
 from servotween.controller.cli.robot import joint_limits
 from servotween.controller.terms import DEG
 from servotween.controller.engine.player import Player
-from servotween.controller.engine.runner import StopFlag, run
+from servotween.controller.engine.runner import LoopSettings, Pipeline, StopFlag, run
 from servotween.controller.engine.safety import SafetyFilter
 from servotween.controller.engine.telemetry import TelemetryWriter
 from servotween.sim.backend import MujocoBackend
@@ -60,8 +60,8 @@ def main(argv=None) -> int:
             flag.request()
 
     wall = time.perf_counter()
-    stats = run(backend, player, safety, args.rate, telemetry=telemetry, on_tick=on_tick, stop_requested=flag,
-                expected_ticks=int(args.rate * (args.seconds + 5)))
+    settings = LoopSettings(args.rate, expected_ticks=int(args.rate * (args.seconds + 5)))
+    stats = run(backend, Pipeline(player, safety), settings, stop=flag, telemetry=telemetry, on_tick=on_tick)
     wall = time.perf_counter() - wall
     sim_lag = backend.clock.now() - float(backend.data.time)
     backend.close()

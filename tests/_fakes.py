@@ -1,4 +1,4 @@
-"""Small fakes for the runner tests: a lock-step clock, a backend, a motion and a player."""
+"""Small fakes for the runner tests: a lock-step clock and a backend (I/O), a motion and the real pipeline."""
 
 from __future__ import annotations
 
@@ -6,6 +6,10 @@ import numpy as np
 
 from servotween.controller.engine.backend import BackendError, Capabilities, Fault, JointSpec, RobotState
 from servotween.controller.document.motion import Motion
+from servotween.controller.engine.limits import JointLimits
+from servotween.controller.engine.player import Player
+from servotween.controller.engine.runner import Pipeline
+from servotween.controller.engine.safety import SafetyFilter
 from servotween.interp import quintic_hermite
 
 JOINTS = (JointSpec("base"), JointSpec("elbow"), JointSpec("lift", "slide"))
@@ -109,44 +113,10 @@ def fake_motion(duration: float = 2.0):
     return motion.bind([j.name for j in JOINTS], [np.pi / 180, np.pi / 180, 1.0], np.array([0.0, 0.0, 0.05]))
 
 
-class FakePlayer:
-    """Plays a BoundMotion once; ``stop()`` ends it after ``stop_ticks`` further steps that hold still."""
-
-    def __init__(self, motion, stop_ticks: int = 3):
-        self.motion = motion
-        self.duration = motion.span[1] - motion.span[0]
-        self.time_in_animation = 0.0
-        self.speed = 1.0
-        self.done = False
-        self.stop_ticks = stop_ticks
-        self._stopping: int | None = None
-        self.dts: list[float] = []
-        self.started_from = None
-
-    def start(self, measured):
-        self.started_from = np.array(measured)
-
-    def step(self, dt: float) -> np.ndarray:
-        self.dts.append(dt)
-        if self._stopping is not None:
-            self._stopping -= 1
-            self.done = self._stopping <= 0
-        else:
-            self.time_in_animation = min(self.duration, self.time_in_animation + dt * self.speed)
-            self.done = self.time_in_animation >= self.duration
-        return self.motion.position(self.motion.span[0] + self.time_in_animation)
-
-    def stop(self):
-        self._stopping = self.stop_ticks
+LIMITS = JointLimits.build([-np.inf] * 3, [np.inf] * 3, [3.0, 3.0, 0.5], [15.0, 15.0, 2.5])
+"""Limits for JOINTS (SI): wide enough that the fake motion plays as written."""
 
 
-class PassThrough:
-    """A safety filter that changes nothing (and so is always at rest on its target)."""
-
-    settled = True
-
-    def reset(self, position):
-        pass
-
-    def apply(self, desired, dt):
-        return desired
+def pipeline(duration: float = 2.0, start=(0.0, 0.0, 0.0), lead=None, limits: JointLimits = LIMITS) -> Pipeline:
+    """The real Player and SafetyFilter on :func:`fake_motion`, as the runner drives them."""
+    return Pipeline(Player(fake_motion(duration), limits), SafetyFilter(limits, np.array(start, dtype=float)), lead)

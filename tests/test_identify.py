@@ -15,7 +15,7 @@ from servotween.controller.engine.identify import excitation, identify
 from servotween.controller.engine.lead import Lead
 from servotween.controller.engine.limits import JointLimits
 from servotween.controller.engine.player import Player
-from servotween.controller.engine.runner import run
+from servotween.controller.engine.runner import LoopSettings, Pipeline, run
 from servotween.controller.engine.safety import SafetyFilter
 from servotween.interp import quintic_hermite
 
@@ -108,8 +108,7 @@ def test_the_move_stays_within_half_the_limits_and_the_amplitude_and_ends_where_
 
 def test_identification_recovers_the_lag_of_first_order_servos():
     taus = (0.03, 0.08)
-    fits, stats = identify(LinearServos.first_order(taus), LIMITS, RATE, np.full(2, 10 * DEG),
-                           handle_signals=False)
+    fits, stats = identify(LinearServos.first_order(taus), LIMITS, RATE, np.full(2, 10 * DEG))
     for tau, fit in zip(taus, fits):
         assert fit.response.time == pytest.approx(tau, rel=0.02)
         assert fit.response.acceleration < 1e-4
@@ -128,8 +127,7 @@ def test_identification_recovers_inertia_and_compliance_of_second_order_servos()
         return np.array([g0 + g1 * x for (_, _, _, g0, g1), x in zip(params, q)])
 
     inertia = np.array([j for _, _, j, _, _ in params])
-    fits, _ = identify(servos, LIMITS, RATE, np.full(2, 10 * DEG), holding=holding, inertia=inertia,
-                       handle_signals=False)
+    fits, _ = identify(servos, LIMITS, RATE, np.full(2, 10 * DEG), holding=holding, inertia=inertia)
     for (kp, c, j, _, _), fit in zip(params, fits):
         assert fit.response.time == pytest.approx(c / kp, rel=0.03)
         assert fit.response.acceleration == pytest.approx(j / kp, rel=0.05)
@@ -146,11 +144,10 @@ def test_a_compliance_that_disagrees_with_the_inertia_is_not_taken_for_sag():
     def wrong(q):
         return np.array([3 * (0.8 + 1.5 * q[0])])
 
-    kept, _ = identify(LinearServos.second_order(params), lim, RATE, np.full(1, 10 * DEG), holding=wrong,
-                       handle_signals=False)
+    kept, _ = identify(LinearServos.second_order(params), lim, RATE, np.full(1, 10 * DEG), holding=wrong)
     assert kept[0].gravity and kept[0].response.compliance == pytest.approx(1 / 63.0, rel=0.05)
     checked, _ = identify(LinearServos.second_order(params), lim, RATE, np.full(1, 10 * DEG), holding=wrong,
-                          inertia=np.array([0.06]), handle_signals=False)
+                          inertia=np.array([0.06]))
     assert not checked[0].gravity and checked[0].response.compliance == 0
     assert checked[0].response.time == pytest.approx(1.2 / 21, rel=0.03)
 
@@ -162,11 +159,10 @@ def test_the_identified_lead_puts_the_servos_on_their_targets():
         curve = quintic_hermite(t, y, np.zeros_like(y), np.zeros_like(y))
         motion = Motion(["j0", "j1"], "rad", curve, [0, 1], key_times=t).bind(["j0", "j1"], [1, 1], np.zeros(2))
         backend = LinearServos.first_order((0.03, 0.08))
-        return run(backend, Player(motion, LIMITS), SafetyFilter(LIMITS, np.zeros(2), min_dt=1 / RATE), RATE,
-                   handle_signals=False, lead=lead, units="rad")
+        return run(backend, Pipeline(Player(motion, LIMITS), SafetyFilter(LIMITS, np.zeros(2), min_dt=1 / RATE), lead),
+                   LoopSettings(RATE, units="rad"))
 
-    fits, _ = identify(LinearServos.first_order((0.03, 0.08)), LIMITS, RATE, np.full(2, 10 * DEG),
-                       handle_signals=False)
+    fits, _ = identify(LinearServos.first_order((0.03, 0.08)), LIMITS, RATE, np.full(2, 10 * DEG))
     plain = play(None)
     led = play(Lead([f.response for f in fits], 1 / RATE, LIMITS))
     assert np.all(plain.max_error > 0.02)

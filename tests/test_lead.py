@@ -183,7 +183,7 @@ def test_the_gravity_term_removes_the_static_sag():
 
 def test_overslept_deadlines_keep_the_targets_on_the_control_grid():
     from servotween.controller.engine.player import Player
-    from servotween.controller.engine.runner import run
+    from servotween.controller.engine.runner import LoopSettings, Pipeline, run
 
     from _fakes import JOINTS, FakeBackend, FakeClock, fake_motion
 
@@ -205,8 +205,9 @@ def test_overslept_deadlines_keep_the_targets_on_the_control_grid():
         clock.oversleep.update(oversleep)
         rows = Rows()
         lead = Lead([Response(0.06, 0.003), Response(0.03), None], PERIOD, lim)
-        run(FakeBackend(clock=clock), Player(fake_motion(1.0), lim), SafetyFilter(lim, np.zeros(3), min_dt=PERIOD),
-            100, telemetry=rows, handle_signals=False, lead=lead, units="rad")
+        run(FakeBackend(clock=clock), Pipeline(Player(fake_motion(1.0), lim),
+                                               SafetyFilter(lim, np.zeros(3), min_dt=PERIOD), lead),
+            LoopSettings(100, units="rad"), telemetry=rows)
         ticks = np.rint(np.array(clock.deadlines[:len(rows.target)]) / PERIOD).astype(int)
         return ticks, np.array(rows.target), np.array(rows.cmd)
 
@@ -226,15 +227,15 @@ def test_overslept_deadlines_keep_the_targets_on_the_control_grid():
 def test_stop_and_hold_with_a_lead_end_at_rest_within_the_limits(policy):
     from servotween.controller.engine.backend import Fault
     from servotween.controller.engine.player import Player
-    from servotween.controller.engine.runner import run
+    from servotween.controller.engine.runner import LoopSettings, Pipeline, run
 
     from _fakes import FakeBackend, fake_motion
 
     lim = JointLimits.build([-2.0, -2.0, -1.0], [2.0, 2.0, 1.0], [1.0, 1.0, 0.5], [5.0, 5.0, 2.5])
     backend = FakeBackend(health={100: ((), (Fault(0, "overheating"),))})
     lead = Lead([Response(0.06, 0.003), Response(0.03), None], PERIOD, lim)
-    stats = run(backend, Player(fake_motion(2.0), lim), SafetyFilter(lim, np.zeros(3), min_dt=PERIOD), 100,
-                handle_signals=False, faults={"overheating": policy}, lead=lead)
+    stats = run(backend, Pipeline(Player(fake_motion(2.0), lim), SafetyFilter(lim, np.zeros(3), min_dt=PERIOD), lead),
+                LoopSettings(100, faults={"overheating": policy}))
     assert stats.failure is not None and stats.failure.policy == policy
     goals = np.array(backend.goals)
     assert_within(goals[1:], lim, goals[0])

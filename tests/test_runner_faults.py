@@ -8,7 +8,7 @@ import pytest
 from servotween.controller.engine.backend import Fault
 from servotween.controller.engine.limits import JointLimits
 from servotween.controller.engine.player import Player
-from servotween.controller.engine.runner import run
+from servotween.controller.engine.runner import LoopSettings, Pipeline, run
 from servotween.controller.engine.safety import SafetyFilter
 
 from _fakes import FakeBackend, fake_motion
@@ -22,7 +22,7 @@ def play(backend, faults=None, duration=2.0):
     player = Player(motion, LIMITS)
     safety = SafetyFilter(LIMITS, state.position, min_dt=0.01)
     reports = []
-    stats = run(backend, player, safety, 100, handle_signals=False, faults=faults, on_fault=reports.append)
+    stats = run(backend, Pipeline(player, safety), LoopSettings(100, faults=faults), on_fault=reports.append)
     return stats, reports, np.array(backend.goals)
 
 

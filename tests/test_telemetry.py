@@ -8,13 +8,13 @@ import pytest
 
 from servotween.controller.engine.backend import BackendError
 from servotween.controller.errors import UserError
-from servotween.controller.engine.runner import run
+from servotween.controller.engine.runner import LoopSettings, run
 from servotween.controller.engine.telemetry import TelemetryWriter
 from servotween.controller.output import open_output
 from servotween.controller.terms import unit_factors
 
 from _telemetry import read_telemetry
-from _fakes import JOINTS, FakeBackend, FakePlayer, PassThrough, fake_motion
+from _fakes import JOINTS, FakeBackend, pipeline
 
 
 def read(path):
@@ -29,8 +29,7 @@ def writer(path, joints=JOINTS, units="deg", force=False, **kwargs):
 def test_header_and_rows_follow_spec_in_config_units(tmp_path):
     path = tmp_path / "t.csv"
     backend = FakeBackend()
-    stats = run(backend, FakePlayer(fake_motion(1.0)), PassThrough(), 100,
-                telemetry=writer(path), handle_signals=False)
+    stats = run(backend, pipeline(1.0), LoopSettings(100), telemetry=writer(path))
     header, rows = read(path)
     assert header == ["time", "late_ms", "base.target", "base.cmd", "base.meas", "elbow.target", "elbow.cmd",
                       "elbow.meas", "lift.target", "lift.cmd", "lift.meas"]
@@ -40,7 +39,8 @@ def test_header_and_rows_follow_spec_in_config_units(tmp_path):
     goals = np.array(backend.goals[1:])                      # goals[0] is the latched start pose
     np.testing.assert_allclose(rows[:, 3], np.degrees(goals[:, 0]), atol=1e-4)
     assert rows[-1, 3] == pytest.approx(30.0) and rows[-1, 6] == pytest.approx(-45.0)   # degrees
-    np.testing.assert_allclose(rows[:, 9], 0.05)             # slide joint: metres
+    # slide joint: metres (the blend-in takes the lift from 0 to its held 0.05 m)
+    assert np.all((rows[:, 9] >= 0) & (rows[:, 9] <= 0.05 + 1e-9)) and rows[-1, 9] == pytest.approx(0.05)
     assert rows[0, 10] == 0.0 and rows[-1, 10] == pytest.approx(0.05, abs=1e-6)
 
 
@@ -52,8 +52,7 @@ def test_radian_config_writes_radians():
 def test_file_is_complete_after_a_backend_error_mid_run(tmp_path):
     path = tmp_path / "crash.csv"
     with pytest.raises(BackendError):
-        run(FakeBackend(fail_after=251), FakePlayer(fake_motion(5.0)), PassThrough(), 100,
-            telemetry=writer(path), handle_signals=False)
+        run(FakeBackend(fail_after=251), pipeline(5.0), LoopSettings(100), telemetry=writer(path))
     text = path.read_text()
     assert text.endswith("\n")
     lines = text.splitlines()

@@ -28,12 +28,14 @@ from servotween.controller.document.config import LeadSettings, load_robot_confi
 from servotween.controller.document.source import Field, Mark, load_document, parse_text, read_text
 from servotween.controller.engine.backend import JointSpec
 from servotween.controller.engine.identify import DURATION, identify
+from servotween.controller.engine.runner import StopFlag
 from servotween.controller.errors import EXIT_HARDWARE, EXIT_INTERRUPTED, EXIT_OK, UserError
 from servotween.controller.terms import DEG, unit_factors
 
 from .backends import Options, apply_gains, config_errors, make_backend, make_twin
 from .bundled import DEFAULT_ROBOT, bundled_path
 from .robot import joint_limits
+from .terminal import frozen_heap, stop_on_signals
 
 SLIDE_PER_DEGREE = 0.001
 """Metres of slide-joint amplitude per degree of ``--amplitude`` (10° → 1 cm)."""
@@ -59,7 +61,9 @@ def run(args: argparse.Namespace) -> int:
         gains = apply_gains(config, backend, lambda line: print(line, file=sys.stderr))
         print(f"identifying {config.name}: every joint moves by up to {args.amplitude:g}° around where it stands "
               f"for {DURATION:g} s, {measured_at(specs, gains)}", flush=True)
-        fits, stats = identify(backend, limits, rate, amplitude, holding=holding, inertia=inertia)
+        flag = StopFlag()
+        with stop_on_signals(flag), frozen_heap():
+            fits, stats = identify(backend, limits, rate, amplitude, holding=holding, inertia=inertia, stop=flag)
     finally:
         backend.close()
     if stats.failure is not None:

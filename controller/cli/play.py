@@ -37,8 +37,9 @@ from .backends import (Options, apply_gains, backend_name, config_errors, gains_
                        offsets_of)
 from .check import TIME_BASE, Feasibility, assess
 from .robot import check_joints, joint_limits, lead_twin, make_lead, shifted_limits
-from servotween.controller.engine.runner import StopFlag, stop_on_signals
+from servotween.controller.engine.runner import LoopSettings, Pipeline, StopFlag
 from servotween.controller.engine.runner import run as run_loop
+from .terminal import frozen_heap, stop_on_signals
 from servotween.controller.engine.stats import print_summary
 from servotween.controller.output import claim_output, open_output
 from servotween.controller.engine.telemetry import TelemetryWriter
@@ -125,17 +126,17 @@ def _play(args, anim_path, anim, motion, config, backend, rate, speed, torque, u
     expected = min(int(rate * (motion.duration / speed + 2.0) * loops) + 16, 1 << 20)  # grows if need be
     # The handlers span the whole time the terminal is in cbreak mode: a SIGTERM then never ends the
     # process without restoring it (one before the loop starts is a stop request at its first tick).
-    with stop_on_signals(flag), Keys() as keys:
+    with stop_on_signals(flag), Keys() as keys, frozen_heap():
         display = make_display(player, anim.name, args.loop, keys=keys.active)
         live = _start_live(args, anim_path, config, backend, player, safety, lead, specs, state.position,
                            display, offsets=used == "dynamixel", twin=check_twin)
         display.start()
         try:
-            stats = run_loop(backend, player, safety, rate, telemetry=telemetry, on_tick=on_tick,
-                             stop_requested=flag, torque=torque, units=config.units, expected_ticks=expected,
-                             handle_signals=False, faults=config.playback.faults,
-                             on_fault=lambda r: pending.append(f"servotween: warning: {r.describe()}"),
-                             lead=lead)
+            settings = LoopSettings(rate, torque=torque, units=config.units, expected_ticks=expected,
+                                    faults=config.playback.faults)
+            stats = run_loop(backend, Pipeline(player, safety, lead), settings, stop=flag, telemetry=telemetry,
+                             on_tick=on_tick,
+                             on_fault=lambda r: pending.append(f"servotween: warning: {r.describe()}"))
             on_tick(stats)
         finally:
             live.stop()

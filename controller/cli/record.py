@@ -32,7 +32,8 @@ from servotween.controller.document.animation import METHODS, load_animation
 from servotween.controller.document.config import RobotConfig, load_robot_config
 from servotween.controller.document.source import suggest
 from servotween.controller.engine.backend import Backend
-from servotween.controller.engine.runner import StopFlag, stop_on_signals
+from servotween.controller.engine.runner import StopFlag
+from .terminal import stop_on_signals
 from servotween.controller.errors import EXIT_HARDWARE, EXIT_INTERRUPTED, EXIT_OK, BackendError, UserError
 from servotween.controller.output import claim_output, open_output
 from servotween.controller.terms import unit_factors

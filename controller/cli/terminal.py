@@ -7,14 +7,24 @@
   completed loop.
 - :class:`Keys` (stdin is a terminal): media-player keys read without blocking — space pauses/resumes,
   ``+``/``-`` multiply/divide the speed by 1.25, ``q`` stops smoothly as Ctrl-C does.
+- :func:`stop_on_signals`: Ctrl-C and SIGTERM; the first asks for a smooth stop, the next one aborts.
+- :func:`frozen_heap`: ``play`` and ``identify`` run their loop with what was allocated before it
+  (the motion, the models, the modules) moved out of the garbage collector's generations, so a collection
+  during the loop only walks what the loop itself allocates (``gc.freeze``; undone when the loop ends).
+
+These are the process-wide settings the command line makes while a robot moves; library code makes none.
 """
 
 from __future__ import annotations
 
+import gc
 import os
 import select
+import signal
 import sys
-from typing import IO, Protocol
+import threading
+from contextlib import contextmanager
+from typing import IO, Iterator, Protocol
 
 from servotween.controller.engine.runner import StopFlag
 from servotween.controller.engine.stats import RunStats
@@ -215,3 +225,36 @@ class PlainDisplay:
 
     def finish(self) -> None:
         self._file.flush()
+
+
+@contextmanager
+def stop_on_signals(flag: StopFlag, signals: tuple[signal.Signals, ...] = (signal.SIGINT, signal.SIGTERM)
+                    ) -> Iterator[None]:
+    """While active, the first of ``signals`` requests a smooth stop and the next one aborts.
+
+    The previous handlers are restored on exit. Outside the main thread (where Python cannot install
+    handlers) this does nothing.
+    """
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+
+    def handler(signum, frame):
+        flag.escalate()
+
+    previous = {s: signal.signal(s, handler) for s in signals}
+    try:
+        yield
+    finally:
+        for s, h in previous.items():
+            signal.signal(s, h)
+
+
+@contextmanager
+def frozen_heap() -> Iterator[None]:
+    """Freeze the objects alive now out of the garbage collector's reach until the block ends."""
+    gc.freeze()
+    try:
+        yield
+    finally:
+        gc.unfreeze()

@@ -34,7 +34,7 @@ from .backend import Backend
 from .lead import Response
 from .limits import JointLimits
 from .player import Player
-from .runner import StopFlag, run
+from .runner import LoopSettings, Pipeline, StopFlag, run
 from .safety import SafetyFilter
 from .stats import RunStats
 
@@ -219,9 +219,7 @@ def _least_squares(columns: list[np.ndarray], y: np.ndarray) -> tuple[list[tuple
 
 def identify(backend: Backend, limits: JointLimits, rate_hz: float, amplitude: np.ndarray, *,
              holding: Callable[[np.ndarray], np.ndarray] | None = None, inertia: np.ndarray | None = None,
-             duration: float = DURATION,
-             stop_requested: StopFlag | None = None, handle_signals: bool = True
-             ) -> tuple[list[Fit] | None, RunStats]:
+             duration: float = DURATION, stop: StopFlag | None = None) -> tuple[list[Fit] | None, RunStats]:
     """Play the identification move on an opened backend and fit every joint's response.
 
     Returns:
@@ -233,8 +231,8 @@ def identify(backend: Backend, limits: JointLimits, rate_hz: float, amplitude: n
     player = Player(motion, limits)
     safety = SafetyFilter(limits, start, names=names, min_dt=1.0 / rate_hz)
     recorder = Recorder()
-    stats = run(backend, player, safety, rate_hz, telemetry=recorder, stop_requested=stop_requested,
-                handle_signals=handle_signals, expected_ticks=int(rate_hz * (duration + 2)) + 16)
+    settings = LoopSettings(rate_hz, expected_ticks=int(rate_hz * (duration + 2)) + 16)
+    stats = run(backend, Pipeline(player, safety), settings, stop=stop, telemetry=recorder)
     if stats.interrupted or stats.aborted or stats.failure is not None:
         return None, stats
     fits = fit_responses(1.0 / rate_hz, np.array(recorder.cmd), np.array(recorder.meas), holding,
