@@ -310,19 +310,27 @@ def test_a_desired_value_on_a_limit_within_rounding_is_clamped_without_an_event(
 
 # ------------------------------------------------------------------------- the fast path
 class _FullLaw(SafetyFilter):
-    """The filter with its fast path turned off: every tick through the full law."""
+    """The filter without the law's early exit for its common case: every tick through steps 1-3."""
 
-    def _passes(self, dl, dt, inv_dt):
+    def _on_course(self, dl, dt, inv_dt):
         return False
+
+
+class _Counting(SafetyFilter):
+    """The filter as it is, counting the ticks its early exit took."""
+
+    taken = 0
+
+    def _on_course(self, dl, dt, inv_dt):
+        on = super()._on_course(dl, dt, inv_dt)
+        self.taken += on
+        return on
 
 
 def _same_as_full_law(limits, start, desired, dts) -> int:
     """Runs ``desired`` through a filter and through :class:`_FullLaw`; asserts the commands, state and
-    events are the same bit for bit; returns how many ticks the fast path took."""
-    fast, full = SafetyFilter(limits, start), _FullLaw(limits, start)
-    taken = []
-    inner = fast._passes
-    fast._passes = lambda *a: taken.append(inner(*a)) or taken[-1]
+    events are the same bit for bit; returns how many (tick, joint) pairs took the early exit."""
+    fast, full = _Counting(limits, start), _FullLaw(limits, start)
     for d, dt in zip(desired, dts):
         a = fast.apply(np.asarray(d, dtype=float), dt)
         b = full.apply(np.asarray(d, dtype=float), dt)
@@ -332,7 +340,7 @@ def _same_as_full_law(limits, start, desired, dts) -> int:
         assert fast.settled == full.settled
         assert np.array_equal(fast.stopping_point(), full.stopping_point())
     assert fast.events == full.events
-    return sum(taken)
+    return fast.taken
 
 
 @settings(max_examples=150, deadline=None)
@@ -340,10 +348,13 @@ def _same_as_full_law(limits, start, desired, dts) -> int:
        start=st.tuples(st.floats(-1.0, 1.5), st.floats(-5.0, 5.0), st.floats(0.0, 0.1)),
        dt=st.sampled_from([0.002, 0.01, 0.02]), late=st.integers(0, 400))
 def test_fast_path_sends_what_the_full_law_sends(runs, start, dt, late):
-    """Any input, one late tick somewhere: commands, state and events bit for bit those of the full law."""
-    desired = _expand(runs)
-    dts = [dt * (3 if i == late else 1) for i in range(len(desired))]
-    _same_as_full_law(LIMITS, np.array(start), desired, dts)
+    """Any input, one late tick somewhere: commands, state and events bit for bit those of the full law. The
+    input starts by holding the start pose for 5 ticks, on course from the second tick when the start is inside
+    the limits, so those examples exercise the early exit."""
+    desired = [list(start)] * 5 + _expand(runs)
+    dts = [dt * (3 if i == late + 5 else 1) for i in range(len(desired))]
+    inside = all(lo <= x <= up for x, lo, up in zip(start, LIMITS.lower, LIMITS.upper))
+    assert _same_as_full_law(LIMITS, np.array(start), desired, dts) >= 4 * inside
 
 
 @settings(max_examples=100, deadline=None)
@@ -360,7 +371,10 @@ def test_fast_path_at_the_edges_of_the_window(acc, edge):
         v = max(-1.0000001, min(1.0000001, v + a * 5.0 * dt))
         p = p + v * dt
         desired.append([p])
-    _same_as_full_law(lim, np.array([1.0 - edge]), desired, [dt] * len(desired))
+    taken = _same_as_full_law(lim, np.array([1.0 - edge]), desired, [dt] * len(desired))
+    assert 0 <= taken <= len(desired) - 1            # never on the first tick (no previous tick length)
+    if edge > 0.2 and acc[:2] == [0.0, 0.0]:         # at rest, far from the limit: the second tick is on course
+        assert taken >= 1
 
 
 def test_fast_path_carries_a_feasible_motion():

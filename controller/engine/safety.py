@@ -219,108 +219,26 @@ class SafetyFilter:
             self._dt_seen = dt
         inv_dt = 1.0 / dt
         dl = desired.tolist()
-        if self._passes(dl, dt, inv_dt):
+        if self._on_course(dl, dt, inv_dt):       # the usual tick: the command is the desired
             self._tick += 1
             self._out[:] = desired
             return self._out
         h = self._min_dt if self._min_dt is not None else self._dt_seen
         inv_mid = 2.0 / (dt + (self._dt_prev or dt))  # second differences of the desired, for events
         self._dt_prev = dt
-        P, V, D, VD, DL = self._p, self._v, self._d, self._vd, self._dlast
-        LO, UP, LOE, UPE, VMAX, AMAX = self._lo, self._up, self._loe, self._upe, self._vmax, self._amax
         for j in range(self._n):
-            d = dl[j]
-            if d - d != 0.0:  # NaN or ±inf
-                self._report(j, "nan", math.nan, math.nan)
-                d = DL[j]
-            else:
-                DL[j] = d
-            lo, up, vmax, amax = LO[j], UP[j], VMAX[j], AMAX[j]
-            if d > up:      # clamped; rounding on a key that sits on the limit is not an event
-                if d - up > _TOL * (1.0 + abs(up)):
-                    self._report(j, "position", d, up)
-                d = up
-            elif d < lo:
-                if lo - d > _TOL * (1.0 + abs(lo)):
-                    self._report(j, "position", d, lo)
-                d = lo
-            vd = (d - D[j]) * inv_dt
-            ad = (vd - VD[j]) * inv_mid
-            if abs(vd) > vmax * (1 + _TOL):
-                self._report(j, "velocity", vd, math.copysign(vmax, vd))
-            if abs(ad) > amax * (1 + _TOL):
-                self._report(j, "acceleration", ad, math.copysign(amax, ad))
-            p, v = P[j], V[j]
-            # 2. Time-optimal approach to the target, in the target's moving frame.
-            x = p - D[j]
-            if x == 0.0:
-                pn = d
-            elif x > 0.0:
-                pn = d + (x - _brake_step(x, dt, h, amax))
-            else:
-                pn = d + (x + _brake_step(-x, dt, h, amax))
-            vn = (pn - p) * inv_dt
-            # 3. The velocity window: acceleration, velocity, braking envelopes of both limits.
-            adt = amax * dt
-            vhi = v + adt
-            vlo = v - adt
-            if vhi > vmax:      # faster than a lowered limit (set_limits): brake at the acceleration limit
-                vhi = vmax if vlo <= vmax else vlo
-            if vlo < -vmax:
-                vlo = -vmax if vhi >= -vmax else vhi
-            reach = (vmax if vmax >= abs(v) else abs(v)) + adt  # beyond this braking distance the envelope
-            # cannot bind
-            far = reach * dt + reach * reach / (2.0 * amax)
-            lo_e, up_e = LOE[j], UPE[j]
-            env_hi = up_e - p
-            if env_hi < far:
-                env_hi = _brake_step(env_hi, dt, h, amax) * inv_dt
-                if vhi > env_hi:
-                    vhi = env_hi
-            else:
-                env_hi = math.inf
-            env_lo = p - lo_e
-            if env_lo < far:
-                env_lo = _brake_step(env_lo, dt, h, amax) * inv_dt
-                if vlo < -env_lo:
-                    vlo = -env_lo
-            else:
-                env_lo = math.inf
-            slack = _ACCEPT * vmax
-            if not (vlo - slack <= vn <= vhi + slack):
-                vn = vhi if vn > vhi else vlo
-                if vn > env_hi:  # the envelope wins over the acceleration window
-                    vn = env_hi
-                elif vn < -env_lo:
-                    vn = -env_lo
-                pn = p + vn * dt
-            if pn > up_e:
-                pn = up_e
-            elif pn < lo_e:
-                pn = lo_e
-            V[j] = (pn - p) * inv_dt
-            P[j] = pn
-            D[j] = d
-            VD[j] = vd
+            self._law(j, self._target(j, dl[j], inv_dt, inv_mid), dt, inv_dt, h)
         if self._outside:
             self._shrink_bounds()
         self._tick += 1
         out = self._out
-        out[:] = P
+        out[:] = self._p
         return out
 
-    def _stop_points(self, j: int, h: float, acc: float | None = None) -> tuple[float, float]:
-        """Joint j's command and where it comes to rest braking at ``acc`` (default its acceleration limit),
-        with two ticks of margin, as (lowest, highest) of the two."""
-        p, v = self._p[j], self._v[j]
-        if v == 0.0:
-            return p, p
-        stop = p + v * abs(v) / (2.0 * (self._amax[j] if acc is None else acc)) + 2.0 * v * h
-        return (stop, p) if v < 0.0 else (p, stop)
-
-    def _passes(self, dl: list[float], dt: float, inv_dt: float) -> bool:
-        """The common case in one cheap pass: if the desired ``dl`` is a step the law sends unchanged, record
-        it as this tick's command and return True; else change nothing and return False.
+    def _on_course(self, dl: list[float], dt: float, inv_dt: float) -> bool:
+        """The law's common case, decided in one cheap pass before steps 1-3: if every joint's desired value
+        in ``dl`` is a step the law sends unchanged, take them as this tick's command and return True; else
+        change nothing and return False.
 
         It is when the last command sits on the last target and moves with it (step 2 is the identity), this
         tick is as long as the last one, and per joint: the desired is within the position limits, its
@@ -329,19 +247,13 @@ class SafetyFilter:
         bind. That is so when the last command is farther than ``far`` from both limits, or when the
         distance ``room`` to that limit is at least ``u·dt + u²/(2·acceleration)`` at the speed ``u``: braking
         in ticks of any length h after this one covers ``h·Σ_{i≥1} max(u − i·acceleration·h, 0)``, at most
-        ``u²/(2·acceleration)``. The full law would then send the same command; the fast path only saves time.
+        ``u²/(2·acceleration)``. Steps 1-3 would then give the same command, bit for bit.
         """
         P, V = self._p, self._v
         if self._outside or dt != self._dt_prev or P != self._d or V != self._vd:
             return False
         if dt != self._fast_dt:
-            self._fast_dt = dt
-            self._fast = []
-            for lo, up, vmax, amax in zip(self._lo, self._up, self._vmax, self._amax):
-                adt = amax * dt
-                reach = vmax + adt  # the same bound as in apply
-                far = reach * dt + reach * reach / (2.0 * amax)
-                self._fast.append((lo, up, lo + far, up - far, vmax, adt, 0.5 / amax))
+            self._course_bounds(dt)
         vel = []
         for d, p, v, (lo, up, lo_far, up_far, vmax, adt, half_inv_a) in zip(dl, P, V, self._fast):
             vn = (d - p) * inv_dt
@@ -355,6 +267,91 @@ class SafetyFilter:
         self._p, self._d, self._dlast = dl, dl[:], dl[:]
         self._v, self._vd = vel, vel[:]
         return True
+
+    def _course_bounds(self, dt: float) -> None:
+        """For ticks of ``dt`` s, per joint: the bounds :meth:`_on_course` checks against."""
+        self._fast_dt = dt
+        self._fast = []
+        for lo, up, vmax, amax in zip(self._lo, self._up, self._vmax, self._amax):
+            adt = amax * dt
+            reach = vmax + adt  # the same bound as in _law
+            far = reach * dt + reach * reach / (2.0 * amax)
+            self._fast.append((lo, up, lo + far, up - far, vmax, adt, 0.5 / amax))
+
+    def _target(self, j: int, d: float, inv_dt: float, inv_mid: float) -> float:
+        """Step 1 for joint j: the desired ``d`` held when not finite and clamped to the limits, each limit
+        it breaks reported (rounding on a key that sits on a limit is not an event)."""
+        if d - d != 0.0:  # NaN or ±inf
+            self._report(j, "nan", math.nan, math.nan)
+            d = self._dlast[j]
+        else:
+            self._dlast[j] = d
+        lo, up, vmax, amax = self._lo[j], self._up[j], self._vmax[j], self._amax[j]
+        if d > up:
+            if d - up > _TOL * (1.0 + abs(up)):
+                self._report(j, "position", d, up)
+            d = up
+        elif d < lo:
+            if lo - d > _TOL * (1.0 + abs(lo)):
+                self._report(j, "position", d, lo)
+            d = lo
+        vd = (d - self._d[j]) * inv_dt
+        ad = (vd - self._vd[j]) * inv_mid
+        if abs(vd) > vmax * (1 + _TOL):
+            self._report(j, "velocity", vd, math.copysign(vmax, vd))
+        if abs(ad) > amax * (1 + _TOL):
+            self._report(j, "acceleration", ad, math.copysign(amax, ad))
+        self._vd[j] = vd
+        return d
+
+    def _law(self, j: int, d: float, dt: float, inv_dt: float, h: float) -> None:
+        """Steps 2 and 3 for joint j towards the target ``d`` (already clamped): this tick's command."""
+        p, v, vmax, amax = self._p[j], self._v[j], self._vmax[j], self._amax[j]
+        # 2. Time-optimal approach to the target, in the target's moving frame.
+        x = p - self._d[j]
+        if x == 0.0:
+            pn = d
+        elif x > 0.0:
+            pn = d + (x - _brake_step(x, dt, h, amax))
+        else:
+            pn = d + (x + _brake_step(-x, dt, h, amax))
+        vn = (pn - p) * inv_dt
+        # 3. The velocity window: acceleration, velocity, braking envelopes of both limits.
+        adt = amax * dt
+        vhi = v + adt
+        vlo = v - adt
+        if vhi > vmax:      # faster than a lowered limit (set_limits): brake at the acceleration limit
+            vhi = vmax if vlo <= vmax else vlo
+        if vlo < -vmax:
+            vlo = -vmax if vhi >= -vmax else vhi
+        reach = (vmax if vmax >= abs(v) else abs(v)) + adt  # beyond this braking distance the envelope
+        far = reach * dt + reach * reach / (2.0 * amax)      # cannot bind
+        lo_e, up_e = self._loe[j], self._upe[j]
+        env_hi = env_lo = math.inf
+        if up_e - p < far:
+            env_hi = _brake_step(up_e - p, dt, h, amax) * inv_dt
+            vhi = min(vhi, env_hi)
+        if p - lo_e < far:
+            env_lo = _brake_step(p - lo_e, dt, h, amax) * inv_dt
+            vlo = max(vlo, -env_lo)
+        slack = _ACCEPT * vmax
+        if not (vlo - slack <= vn <= vhi + slack):
+            vn = vhi if vn > vhi else vlo
+            vn = min(max(vn, -env_lo), env_hi)   # the envelope wins over the acceleration window
+            pn = p + vn * dt
+        pn = min(max(pn, lo_e), up_e)
+        self._v[j] = (pn - p) * inv_dt
+        self._p[j] = pn
+        self._d[j] = d
+
+    def _stop_points(self, j: int, h: float, acc: float | None = None) -> tuple[float, float]:
+        """Joint j's command and where it comes to rest braking at ``acc`` (default its acceleration limit),
+        with two ticks of margin, as (lowest, highest) of the two."""
+        p, v = self._p[j], self._v[j]
+        if v == 0.0:
+            return p, p
+        stop = p + v * abs(v) / (2.0 * (self._amax[j] if acc is None else acc)) + 2.0 * v * h
+        return (stop, p) if v < 0.0 else (p, stop)
 
     def _shrink_bounds(self) -> None:
         """Narrow the widened bounds of joints outside their limits (a start outside them, or limits changed by
