@@ -17,6 +17,8 @@ where the motion had none.
 
 from __future__ import annotations
 
+from dataclasses import dataclass, field
+
 import numpy as np
 
 from .methods import build
@@ -53,58 +55,88 @@ def fewest_keys(t, y, tolerance, method: str = "pchip", *, late=None, velocity=N
         InterpolationError: the method cannot be built through the keys (e.g. a polynomial past 100 keys).
         ValueError: bad shapes or a tolerance that is not > 0.
     """
-    t = np.asarray(t, dtype=float)
-    y = np.asarray(y, dtype=float)
-    if y.ndim == 1:
-        y = y[:, None]
-    if t.ndim != 1 or y.shape[0] != t.size:
-        raise ValueError(f"t has shape {t.shape}, y {y.shape}: expected (m,) and (m, D)")
-    if t.size > 1 and not np.all(np.diff(t) > 0):
-        raise ValueError("sample times must be strictly increasing")
-    tol = np.broadcast_to(np.asarray(tolerance, dtype=float), (y.shape[1],))
-    if not np.all(tol > 0):
-        raise ValueError(f"tolerance must be > 0, got {tolerance!r}")
-    m = t.size
-    spread = None
-    if late is not None:
-        late = np.asarray(late, dtype=float)
-        if late.shape != t.shape or not np.all(late >= 0) or not np.all(np.isfinite(late)):
-            raise ValueError(f"late must be finite and >= 0 with shape {t.shape}, got shape {late.shape}")
-        if np.any(late > 0):
-            spread = np.concatenate([t + 0.5 * late, t + late])
-    rates = []
-    for nu, bound in ((1, velocity), (2, acceleration)):
-        if bound is not None:
-            b = np.broadcast_to(np.asarray(bound, dtype=float), (y.shape[1],))
-            if not np.all(b > 0):
-                raise ValueError(f"{'velocity' if nu == 1 else 'acceleration'} bound must be > 0, got {bound!r}")
-            rates.append((nu, b))
+    search = _Search.of(t, y, tolerance, method, options, late)
+    search.rates = _rates(velocity, acceleration, search.y.shape[1])
+    m = search.t.size
     if m <= 2:
         return np.arange(m)
     keep = np.zeros(m, dtype=bool)
     keep[[0, m - 1]] = True
+    search.add_misses(keep)
+    over = search.add_excess(keep)
+    search.drop_unneeded(keep, over)
+    return np.flatnonzero(keep)
 
-    def worst(mask: np.ndarray) -> tuple[int, float]:
+
+@dataclass
+class _Search:
+    """The samples, their tolerance and the method whose curves :func:`fewest_keys` tries.
+
+    Attributes:
+        t, y: sample times (m,) and values (m, D); ``tol`` the tolerance per channel (D,).
+        spread: where else each sample may have been taken (the middles and ends of its intervals, (2m,)), or
+            None when every sample was taken at its time.
+        keyable: (m,) which samples may be keys (see :func:`_keyable`).
+        rates: (derivative order, bound per channel) pairs the curve should keep within.
+    """
+
+    t: np.ndarray
+    y: np.ndarray
+    tol: np.ndarray
+    method: str
+    options: dict
+    spread: np.ndarray | None
+    keyable: np.ndarray
+    rates: list[tuple[int, np.ndarray]] = field(default_factory=list)
+
+    @classmethod
+    def of(cls, t, y, tolerance, method: str, options: dict, late) -> "_Search":
+        """The search over validated samples (see :func:`fewest_keys` for the arguments and errors)."""
+        t = np.asarray(t, dtype=float)
+        y = np.asarray(y, dtype=float)
+        if y.ndim == 1:
+            y = y[:, None]
+        if t.ndim != 1 or y.shape[0] != t.size:
+            raise ValueError(f"t has shape {t.shape}, y {y.shape}: expected (m,) and (m, D)")
+        if t.size > 1 and not np.all(np.diff(t) > 0):
+            raise ValueError("sample times must be strictly increasing")
+        tol = np.broadcast_to(np.asarray(tolerance, dtype=float), (y.shape[1],))
+        if not np.all(tol > 0):
+            raise ValueError(f"tolerance must be > 0, got {tolerance!r}")
+        spread = None
+        if late is not None:
+            late = np.asarray(late, dtype=float)
+            if late.shape != t.shape or not np.all(late >= 0) or not np.all(np.isfinite(late)):
+                raise ValueError(f"late must be finite and >= 0 with shape {t.shape}, got shape {late.shape}")
+            if np.any(late > 0):
+                spread = np.concatenate([t + 0.5 * late, t + late])
+        return cls(t, y, tol, method, options, spread, _keyable(t, y, tol, late))
+
+    def curve(self, mask: np.ndarray) -> PPoly:
         idx = np.flatnonzero(mask)
-        curve = _curve(method, t[idx], y[idx], options)
-        at = curve(t)
-        if spread is None:
-            miss = np.abs(at - y)
+        return _curve(self.method, self.t[idx], self.y[idx], self.options)
+
+    def worst(self, mask: np.ndarray) -> tuple[int, float]:
+        """The sample the curve through the ``mask`` keys misses most, and by how many tolerances."""
+        curve = self.curve(mask)
+        at = curve(self.t)
+        if self.spread is None:
+            miss = np.abs(at - self.y)
         else:                                    # the nearest the curve comes while the sample was taken
-            more = curve(spread)
+            m = self.t.size
+            more = curve(self.spread)
             low = np.minimum(at, np.minimum(more[:m], more[m:]))
             high = np.maximum(at, np.maximum(more[:m], more[m:]))
-            miss = np.maximum(np.maximum(low - y, y - high), 0.0)
-        err = (miss / tol).max(axis=1)
+            miss = np.maximum(np.maximum(low - self.y, self.y - high), 0.0)
+        err = (miss / self.tol).max(axis=1)
         k = int(np.argmax(err))
         return k, float(err[k])
 
-    def excess(mask: np.ndarray) -> tuple[float, float]:
+    def excess(self, mask: np.ndarray) -> tuple[float, float]:
         """The curve's largest |derivative| / bound (<= 1: within the bounds) and a time it is reached."""
-        idx = np.flatnonzero(mask)
-        curve = _curve(method, t[idx], y[idx], options)
-        most, where = 0.0, float(t[0])
-        for nu, bound in rates:
+        curve = self.curve(mask)
+        most, where = 0.0, float(self.t[0])
+        for nu, bound in self.rates:
             e = curve.derivative(nu).extrema()
             for value, at in ((e.min, e.t_min), (e.max, e.t_max)):
                 r = np.abs(value) / bound
@@ -113,33 +145,53 @@ def fewest_keys(t, y, tolerance, method: str = "pchip", *, late=None, velocity=N
                     most, where = float(r[c]), float(at[c])
         return most, where
 
-    keyable = _keyable(t, y, tol, late)
-    while True:
-        k, e = worst(keep)
-        if e <= 1.0:
-            break
-        if not keyable[k]:      # its time is too uncertain to key on: the nearest that is not, if any
-            near = _nearest_free(keep, keyable, t, t[k], wide=False)
-            k = k if near is None else near
-        if keep[k]:
-            break
-        keep[k] = True
-    over = 0.0
-    while rates:
-        over, at = excess(keep)
-        if over <= 1.0:
-            break
-        near = _nearest_free(keep, keyable, t, at)
-        near = _nearest_free(keep, ~keep, t, at) if near is None else near
-        if near is None:
-            break
-        keep[near] = True
-    # Drop what the later keys made unnecessary (earliest kept first, so long holds stay single keys).
-    for k in np.flatnonzero(keep)[1:-1]:
-        keep[k] = False
-        if worst(keep)[1] > 1.0 or (rates and excess(keep)[0] > max(1.0, over)):
+    def add_misses(self, keep: np.ndarray) -> None:
+        """Key the worst-missed sample (or the nearest keyable one) until every sample is within tolerance."""
+        while True:
+            k, e = self.worst(keep)
+            if e <= 1.0:
+                return
+            if not self.keyable[k]:      # its time is too uncertain to key on: the nearest that is not, if any
+                near = _nearest_free(keep, self.keyable, self.t, self.t[k], wide=False)
+                k = k if near is None else near
+            if keep[k]:
+                return
             keep[k] = True
-    return np.flatnonzero(keep)
+
+    def add_excess(self, keep: np.ndarray) -> float:
+        """Key the sample nearest the worst excess over the rate bounds until there is none (or no sample is
+        left to key); returns the excess left (0 without bounds)."""
+        over = 0.0
+        while self.rates:
+            over, at = self.excess(keep)
+            if over <= 1.0:
+                break
+            near = _nearest_free(keep, self.keyable, self.t, at)
+            near = _nearest_free(keep, ~keep, self.t, at) if near is None else near
+            if near is None:
+                break
+            keep[near] = True
+        return over
+
+    def drop_unneeded(self, keep: np.ndarray, over: float) -> None:
+        """Drop what the later keys made unnecessary (earliest kept first, so long holds stay single keys),
+        never past the tolerance nor making the excess ``over`` worse."""
+        for k in np.flatnonzero(keep)[1:-1]:
+            keep[k] = False
+            if self.worst(keep)[1] > 1.0 or (self.rates and self.excess(keep)[0] > max(1.0, over)):
+                keep[k] = True
+
+
+def _rates(velocity, acceleration, channels: int) -> list[tuple[int, np.ndarray]]:
+    """The (derivative order, bound per channel) pairs of the velocity and acceleration bounds given."""
+    rates = []
+    for nu, bound in ((1, velocity), (2, acceleration)):
+        if bound is not None:
+            b = np.broadcast_to(np.asarray(bound, dtype=float), (channels,))
+            if not np.all(b > 0):
+                raise ValueError(f"{'velocity' if nu == 1 else 'acceleration'} bound must be > 0, got {bound!r}")
+            rates.append((nu, b))
+    return rates
 
 
 def _keyable(t: np.ndarray, y: np.ndarray, tol: np.ndarray, late: np.ndarray | None) -> np.ndarray:
