@@ -60,6 +60,7 @@ class Phase(Enum):
     EASING_OUT = "easing out"
     JOINING = "joining"
     PAUSED = "paused"
+    SEEKING = "seeking"
     STOPPING = "stopping"
     FINISHED = "finished"
 
@@ -193,9 +194,10 @@ class Segment(IntEnum):
     EASE_OUT = 4    # the last stretch, its clock rate falling to 0
     END = 5         # done, holding the last pose
     RETARGET = 6    # a live edit's transition onto the new motion
+    SEEK = 7        # a seek's move at rest onto the motion at the new time, in real time
 
 
-_BLEND, _EASE_IN, _MOTION, _JOIN, _EASE_OUT, _END, _RETARGET = Segment   # plain names for the tick's hot path
+_BLEND, _EASE_IN, _MOTION, _JOIN, _EASE_OUT, _END, _RETARGET, _SEEK = Segment   # plain names for the tick's hot path
 
 
 @dataclass(slots=True)
@@ -223,6 +225,8 @@ class PlayerState:
         replan_pending: limits changed during a join or a warp: plan again when it ends, with
             ``replan_with`` when that plan still fits.
         switch: a committed edit (:meth:`Player.commit`), taken where the timeline reaches its point.
+        seek_to: the animation time a :meth:`Player.seek` goes to, once the speed has ramped to 0 (None: no
+            seek pending); a seek's move (segment SEEK) is ``retarget`` with ``retarget_from`` the time sought.
         started, paused, stopping, done: the control requests and the run's progress.
         elapsed: real time stepped through since :meth:`Player.start` (s); ``loop_ends`` when each completed
             pass ended (same base); ``last_tick`` the (elapsed, dt, τ step) of the last step.
@@ -259,6 +263,7 @@ class PlayerState:
     replan_pending: bool = False
     replan_with: PreparedLimits | None = None
     switch: PreparedMotion | None = None
+    seek_to: float | None = None
     started: bool = False
     paused: bool = False
     stopping: bool = False
@@ -456,6 +461,15 @@ class Player:
         if st.done:
             return 0.0
         seg = st.segment
+        if seg == _SEEK or st.seek_to is not None:     # a seek goes onto the new motion at the time sought
+            target = st.seek_to if st.seek_to is not None else st.retarget_from
+            assert target is not None
+            self._bind(motion)
+            st.replan_pending = False
+            st.seek_to = min(max(target, st.start), st.end)
+            if seg == _SEEK:
+                self._begin_seek()
+            return 0.0
         state = self._kinematics()
         on_motion = seg in (_MOTION, _EASE_IN) or (
             seg == _RETARGET and st.retarget_from is not None)
@@ -571,12 +585,80 @@ class Player:
             assert warp is not None
             _, q, qd, qdd = warp.states(st.motion, np.array([u]))
             return q[0], qd[0], qdd[0]
-        curve = {_BLEND: st.blend, _JOIN: st.plan.join, _RETARGET: st.retarget}.get(seg)
+        curve = {_BLEND: st.blend, _JOIN: st.plan.join, _RETARGET: st.retarget, _SEEK: st.retarget}.get(seg)
         if curve is None:
             pos = st.position.copy()
             return pos, np.zeros_like(pos), np.zeros_like(pos)
         t = np.array([u])
         return curve(t, 0)[0], curve(t, 1)[0], curve(t, 2)[0]
+
+    def seek(self, tau: float) -> float:
+        """Go to the animation time ``tau`` (s, within the motion's span): the speed ramps to 0 (as for a pause),
+        then the joints move at rest onto the motion's pose at ``tau`` (a rest-to-rest quintic within 90 % of the
+        limits, in real time), and playback goes on from ``tau``, the speed ramping up again unless paused. A
+        jump of the playhead never jumps the robot. On the last pass of a motion that eases out, a time past the
+        ease-out's start goes to that start. A later seek replaces one not yet under way (one under way ends its
+        move first); a pending live edit (:meth:`commit`) is dropped for it.
+
+        Returns:
+            the animation time it goes to.
+
+        Raises:
+            ValueError: ``tau`` is not a number within the motion's span, or the player has not started or is
+                done.
+        """
+        st = self.state
+        if not (st.started and not st.done):
+            raise ValueError("seek: the player is not playing (not started, or done)")
+        if isinstance(tau, bool) or not isinstance(tau, (int, float, np.floating, np.integer)) \
+                or not st.start <= tau <= st.end:
+            raise ValueError(f"seek: expected an animation time within [{st.start:g}, {st.end:g}] s, got {tau!r}")
+        tau = float(tau)
+        ease_out = st.plan.ease_out
+        if ease_out is not None and self._last_pass():
+            tau = min(tau, ease_out.start)
+        st.seek_to = tau
+        st.switch = None
+        if st.speed == 0.0:
+            self._begin_seek()
+        return tau
+
+    def _begin_seek(self) -> None:
+        """At rest with a seek pending, or during a seek's move: plan the move from here (the move's state, else
+        at rest) onto the motion at the time sought."""
+        st = self.state
+        tau = st.seek_to
+        assert tau is not None
+        st.seek_to = None
+        zero = np.zeros_like(st.position)
+        here = self._kinematics() if st.segment == _SEEK else (st.position.copy(), zero, zero)
+        curve = plan_transition(here, (st.motion.sample(tau)[0], zero, zero), st.limits.velocity,
+                                st.limits.acceleration)
+        st.retarget, st.retarget_to, st.retarget_from = curve, ("motion", tau), tau
+        st.retarget_length = curve.span[1] if curve is not None else 0.0
+        st.segment, st.time_in_segment = _SEEK, 0.0
+        if curve is None:
+            self._end_seek()
+
+    def _seek_step(self, dt: float) -> None:
+        """A tick of a seek's move: real time, the speed held at 0."""
+        st = self.state
+        st.elapsed += dt
+        st.time_in_segment += dt
+        if st.time_in_segment >= st.retarget_length:
+            self._end_seek()
+        else:
+            curve = st.retarget
+            assert curve is not None
+            curve.at(st.time_in_segment, st.position)
+
+    def _end_seek(self) -> None:
+        """The seek's move is done: on the motion at the time sought, at rest (the speed ramps up from 0)."""
+        st = self.state
+        st.time_in_segment = 0.0
+        self._leave_retarget()
+        self._evaluate()
+        st.chord_old = st.chord_new = st.position.tolist()
 
     def stop(self) -> None:
         """Ramp the speed to 0, then be done (holding that pose). Overrides pause and resume."""
@@ -600,8 +682,12 @@ class Player:
             raise ValueError(f"tick length must be finite and >= 0, got {dt}")
         if st.done or dt == 0:
             return st.position
+        if st.segment == _SEEK:
+            self._seek_step(dt)
+            return st.position
         s = st.speed
-        s_new = s if s == (0.0 if (st.paused or st.stopping) else st.target_speed) else self._ramped_speed(s, dt)
+        goal = 0.0 if (st.paused or st.stopping or st.seek_to is not None) else st.target_speed
+        s_new = s if s == goal else self._ramped_speed(s, goal, dt)
         du = 0.5 * (s + s_new) * dt  # exact for the linear ramp within the tick
         st.speed = s_new
         st.last_tick = (st.elapsed, dt, du)
@@ -613,16 +699,18 @@ class Player:
                 st.chord_old = st.chord_new
                 st.chord_new = st.position.tolist()
                 st.chord_du = du
-        if st.stopping and s_new == 0.0:
-            st.done = True
+        if s_new == 0.0:
+            if st.stopping:
+                st.done = True
+            elif st.seek_to is not None:
+                self._begin_seek()
         return st.position
 
-    def _ramped_speed(self, s: float, dt: float) -> float:
-        """The speed after a tick of ``dt`` s, from ``s`` towards the goal (0 when paused or stopping) at the
-        ramp's rate: at most ``ramp_rate_cap``, and slow enough that the velocity change it causes along the
+    def _ramped_speed(self, s: float, goal: float, dt: float) -> float:
+        """The speed after a tick of ``dt`` s, from ``s`` towards ``goal`` (0 when paused, stopping or seeking)
+        at the ramp's rate: at most ``ramp_rate_cap``, and slow enough that the velocity change it causes along the
         chord stays within :data:`_RAMP_SHARE` of each joint's acceleration limit."""
         st = self.state
-        goal = 0.0 if (st.paused or st.stopping) else st.target_speed
         rate = st.ramp_rate_cap
         w = max(abs(x - y) * ia for x, y, ia in zip(st.chord_new, st.chord_old, st.inverse_acceleration))
         w /= st.chord_du
@@ -802,6 +890,8 @@ class Player:
             return st.end
         if seg == _RETARGET and st.retarget_from is not None:
             return st.retarget_from + u
+        if seg == _SEEK:
+            return st.retarget_from
         return None
 
     @property
@@ -849,7 +939,7 @@ class Player:
 
 
 _PHASES = {_BLEND: Phase.BLEND_IN, _EASE_IN: Phase.EASING_IN, _MOTION: Phase.PLAYING,
-           _JOIN: Phase.JOINING, _EASE_OUT: Phase.EASING_OUT, _RETARGET: Phase.PLAYING,
+           _JOIN: Phase.JOINING, _EASE_OUT: Phase.EASING_OUT, _RETARGET: Phase.PLAYING, _SEEK: Phase.SEEKING,
            _END: Phase.FINISHED}
 
 
