@@ -5,9 +5,9 @@ Start-up (:meth:`DynamixelBackend.open`), in this order on the wire:
 
 1. open the port (:mod:`.port`: any pyserial URL; reply timeouts from the adapter's real latency; a warning with
    the fix when a USB adapter's latency timer is above 1 ms);
-2. PING every configured ID: a missing servo, or one of another model than the config names, is a
-   :class:`SetupError` naming the joint and the ID; read each servo's firmware (Fast Sync Read needs 45+ on
-   X430/X540, 46+ on X330);
+2. PING every configured ID: a servo that does not answer is a :class:`BackendError` (a hardware or
+   communication failure), one of another model than the config names a :class:`SetupError`, each naming the
+   joint and the ID; read each servo's firmware (Fast Sync Read needs 45+ on X430/X540, 46+ on X330);
 3. refuse a control rate above what the bus carries (:mod:`.budget`);
 4. per servo (:func:`~.servo.configure`): Status Return Level 2; where the EEPROM needs a change (Return Delay
    Time, position mode = Operating Mode 3 on Protocol 2.0, the AX's angle limits out of wheel mode) and torque is
@@ -187,9 +187,10 @@ class DynamixelBackend:
         """Open the port and bring every servo to a known state (module docstring, steps 1–4).
 
         Raises:
-            SetupError: a servo missing or of another model (naming the joint and ID); a refused ``rate_hz``.
+            SetupError: a servo of another model (naming the joint and ID); a refused ``rate_hz``.
             UserError: a refused ``--rate``.
-            BackendError: the port cannot be opened, or a servo stops answering during start-up.
+            BackendError: the port cannot be opened, or a servo does not answer during start-up (naming the joint
+                and ID; every transaction is tried :data:`~.servo.STARTUP_ATTEMPTS` times).
         """
         bus = self._bus
         latency = adapter_latency(bus.port, bus.latency_ms)
@@ -474,16 +475,19 @@ class DynamixelBackend:
         port, ph, bus = self._port, self._ph, self._bus
         assert port is not None
         number, result = 0, COMM_SUCCESS
-        for _ in range(STARTUP_ATTEMPTS):
+        for attempt in range(STARTUP_ATTEMPTS):
+            if attempt:
+                self._io().settle()
             port.is_using = False
             number, result, _ = ph.ping(port, joint.servo_id)
             if result == COMM_SUCCESS:
                 break
         if result != COMM_SUCCESS:
-            raise SetupError(f"no servo answers at ID {joint.servo_id} on {bus.port} ({bus.baudrate} bps, "
-                             f"protocol {bus.protocol}): {sdk_words(result_text(ph, result))}; "
-                             f"check the power, the wiring, the ID and the baud rate (`servotween scan --port "
-                             f"{bus.port}` lists the servos that answer)", joint=joint.name)
+            raise BackendError(f"joint {joint.name!r}: no servo answers at ID {joint.servo_id} on {bus.port} "
+                               f"({bus.baudrate} bps, protocol {bus.protocol}): {sdk_words(result_text(ph, result))}; "
+                               f"check the power, the wiring, the ID and the baud rate (`servotween scan --port "
+                               f"{bus.port}` lists the servos that answer)", joint=joint.name,
+                               servo_id=joint.servo_id)
         found = tables.model_by_number(number, bus.protocol)
         if expected is not None and expected.number != number:
             what = found.name if found is not None else f"model number {number}"

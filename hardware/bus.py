@@ -311,19 +311,41 @@ class PositionReader:
 
 
 def read_register(port: UrlPortHandler, ph, sid: int, address: int, size: int) -> tuple[int | None, int, str]:
-    """One READ: (unsigned value or None, the status error byte, the SDK's words for a failure)."""
+    """One READ: (unsigned value or None, the status error byte, the SDK's words for a failure). Only this READ's
+    reply is a value: a status packet from ``sid`` of another length (the status of an earlier WRITE, say, whose
+    bytes the SDK's READ would take for data) is a failure."""
     port.is_using = False
-    data, result, error = ph.readTxRx(port, sid, address, size)
-    if result != COMM_SUCCESS or len(data) != size:
-        return None, error, result_text(ph, result)
-    return le_unsigned(data, 0, size), error, ""
+    result = ph.readTx(port, sid, address, size)
+    if result != COMM_SUCCESS:
+        return None, 0, result_text(ph, result)
+    return _reply(port, ph, sid, size)
 
 
 def write_register(port: UrlPortHandler, ph, sid: int, address: int, size: int, value: int) -> tuple[bool, int, str]:
-    """One WRITE with its status packet: (it arrived, the status error byte, the SDK's words for a failure)."""
+    """One WRITE with its status packet: (it arrived, the status error byte, the SDK's words for a failure). Only
+    a status packet from ``sid`` without data counts (not a late reply to an earlier READ)."""
     port.is_using = False
     data = list((int(value) & ((1 << (8 * size)) - 1)).to_bytes(size, "little"))
-    result, error = ph.writeTxRx(port, sid, address, size, data)
+    result = ph.writeTxOnly(port, sid, address, size, data)
     if result != COMM_SUCCESS:
-        return False, error, result_text(ph, result)
-    return True, error, ""
+        return False, 0, result_text(ph, result)
+    port.setPacketTimeout(_P2_STATUS_OVERHEAD if int(ph.getProtocolVersion()) == 2 else _P1_STATUS_OVERHEAD)
+    _, error, failure = _reply(port, ph, sid, 0)
+    return not failure, error, failure
+
+
+def _reply(port: UrlPortHandler, ph, sid: int, size: int) -> tuple[int | None, int, str]:
+    """The status packet from ``sid`` carrying ``size`` data bytes, received within the timeout the request set
+    (packets from other IDs are skipped, as the SDK does): (its data as an unsigned value, or None; its error
+    byte; the SDK's words for a failure, "" when it arrived)."""
+    p2 = int(ph.getProtocolVersion()) == 2
+    while True:
+        packet, result = ph.rxPacket(port, False) if p2 else ph.rxPacket(port)
+        if result != COMM_SUCCESS:
+            return None, 0, result_text(ph, result)
+        if packet[4 if p2 else 2] == sid:
+            break
+    length, error = (packet[5] | (packet[6] << 8), packet[8]) if p2 else (packet[3], packet[4])
+    if length != size + (4 if p2 else 2):
+        return None, error, f"a status packet with {length - (4 if p2 else 2)} data bytes, not {size}"
+    return le_unsigned(packet, 9 if p2 else 5, size), error, ""

@@ -120,23 +120,25 @@ class ServoLink:
             port.slack_s = slack
 
     def settle(self) -> None:
-        """After a failed transaction: let a late reply arrive, then drop it (it would answer the next one)."""
+        """After a failed transaction (or one whose reply is not read): let a late reply arrive, then drop it, so
+        the next request's reply is its own (the SDK drops what had arrived before it sends a packet)."""
         time.sleep(self.port.slack_s)
         self.port.clearPort()
 
     def read(self, s: Servo, name: str) -> int:
-        """Read a register (unsigned), retrying; BackendError naming the joint if the servo does not answer."""
+        """Read a register (unsigned), retrying; BackendError naming the joint if the servo does not answer (a
+        failed read is never a value)."""
         reg = s.reg(name)
         failure = ""
         for attempt in range(STARTUP_ATTEMPTS):
             if attempt:
                 self.settle()
             value, error, failure = read_register(self.port, self.ph, s.sid, reg.address, reg.size)
-            if value is not None and not (self.protocol == 2 and error & 0x7F):
+            if self.protocol == 2 and error & 0x7F:
+                failure = f"status error 0x{error:02X}"
+            elif value is not None:
                 self.last_good[s.index] = time.perf_counter()      # it answers
                 return value
-            if value is not None:
-                failure = f"status error 0x{error:02X}"
         raise BackendError(f"joint {s.joint.name!r} (ID {s.sid}): reading {name.replace('_', ' ')} failed: "
                            f"{sdk_words(failure)}", joint=s.joint.name, servo_id=s.sid)
 
@@ -148,13 +150,22 @@ class ServoLink:
             if attempt:
                 self.settle()
             ok, error, failure = write_register(self.port, self.ph, s.sid, reg.address, reg.size, value)
-            if ok and not (self.protocol == 2 and error & 0x7F):
+            if self.protocol == 2 and error & 0x7F:
+                failure = f"status error 0x{error:02X}"
+            elif ok:
                 self.last_good[s.index] = time.perf_counter()
                 return
-            if ok:
-                failure = f"status error 0x{error:02X}"
         raise BackendError(f"joint {s.joint.name!r} (ID {s.sid}): writing {name.replace('_', ' ')} = {value} failed: "
                            f"{sdk_words(failure)}", joint=s.joint.name, servo_id=s.sid)
+
+    def write_unanswered(self, s: Servo, name: str, value: int) -> None:
+        """Write a register of a servo whose Status Return Level was read below 2 (a WRITE then gets no status
+        packet), then let any reply come and drop it: the next request's reply is its own."""
+        reg = s.reg(name)
+        self.port.is_using = False
+        data = list((int(value) & ((1 << (8 * reg.size)) - 1)).to_bytes(reg.size, "little"))
+        self.ph.writeTxOnly(self.port, s.sid, reg.address, reg.size, data)
+        self.settle()
 
     def write_gains(self, s: Servo, gains: tuple[int, int, int]) -> None:
         """Write the Position P, I and D Gain (:data:`~.tables.GAIN_ITEMS`, confirmed) and keep them in
@@ -179,11 +190,8 @@ def configure(link: ServoLink, s: Servo, bus: BusSettings) -> None:
         BackendError: the servo stops answering, or keeps a Status Return Level below 2.
         SetupError: its EEPROM position limits leave no range.
     """
-    port, ph = link.port, link.ph
-    srl = s.reg("status_return_level")
-    if read_register(port, ph, s.sid, srl.address, 1)[0] != 2:
-        port.is_using = False                       # below level 2 a WRITE gets no status packet
-        ph.write1ByteTxOnly(port, s.sid, srl.address, 2)
+    if link.read(s, "status_return_level") < 2:       # below 2 a WRITE gets no status packet
+        link.write_unanswered(s, "status_return_level", 2)
         level = link.read(s, "status_return_level")
         if level != 2:
             raise BackendError(f"joint {s.joint.name!r} (ID {s.sid}): Status Return Level stays {level}, not 2",

@@ -141,14 +141,15 @@ def test_per_joint_torque_and_close_disarms_the_watchdog(lockstep):
         b.read_state()
 
 
-def test_a_missing_servo_names_the_joint_and_id(lockstep):
+def test_a_missing_servo_is_a_communication_failure_naming_the_joint_and_id(lockstep):
     joints = [ServoJoint(name, i + 1, "XM430-W350") for i, name in enumerate(ARM)]
     joints[4] = ServoJoint("wrist_roll", 9, "XM430-W350")
     b = backend(lockstep.port, joints)
-    with pytest.raises(SetupError) as e:
+    with pytest.raises(BackendError) as e:
         b.open()
     b.close()
-    assert e.value.joint == "wrist_roll" and "ID 9" in e.value.message and "scan" in e.value.message
+    assert (e.value.joint, e.value.servo_id) == ("wrist_roll", 9)
+    assert str(e.value).startswith("joint 'wrist_roll': no servo answers at ID 9 on ") and "scan" in str(e.value)
 
 
 def test_a_wrong_model_names_the_joint_found_and_expected(lockstep):

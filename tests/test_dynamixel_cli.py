@@ -194,8 +194,18 @@ def test_an_overload_is_named_and_ends_the_run_with_exit_3(tmp_path, emu, wave, 
     assert err[-1].startswith("servotween: joint 'shoulder' (ID 2): overload (Hardware Error Status 0x20 on ID 2)")
 
 
+def test_a_servo_that_does_not_answer_is_exit_3_naming_the_joint_and_id(tmp_path, emu, wave, capsys):
+    robot = config(tmp_path, emu, edit=lambda d: d["joints"]["elbow"].update(id=9))
+    assert main(["play", str(wave), "--robot", str(robot)]) == 3
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len([e for e in err if not e.startswith("servotween: warning")]) == 1
+    assert err[-1].startswith(f"servotween: joint 'elbow': no servo answers at ID 9 on {emu.port} (1000000 bps, "
+                              "protocol 2): There is no status packet; check the power, the wiring, the ID and the "
+                              "baud rate (`servotween scan --port"), err
+    assert not any(s.torque_on for s in emu.bus.servos)
+
+
 @pytest.mark.parametrize("edit, where, message", [
-    (lambda d: d["joints"]["elbow"].update(id=9), "  elbow:", "no servo answers at ID 9 on "),
     (lambda d: d["joints"]["gripper"].update(model="XL430-W250"), "  gripper:",
      "ID 6 is a XM430-W350, not the XL430-W250 the config names"),
     (lambda d: d.update(rate_hz=120), "rate_hz:", "rate_hz: 120 Hz is more than the bus carries: 6 servos at "

@@ -151,8 +151,8 @@ class Backend(Protocol):
         """Connect (open the port, load the model) and learn the hardware's limits.
 
         Raises:
-            SetupError: the robot is not as the config says (a missing servo, a wrong model), naming the joint.
-            BackendError: the connection failed.
+            SetupError: the robot is not as the config says (a wrong model), naming the joint.
+            BackendError: the connection failed, or a part does not answer (a missing servo), naming the joint.
         """
         ...
 
