@@ -12,10 +12,14 @@ keeps per servo what came back, so one servo that stays silent costs only its ow
   over everything before it);
 - the servos still missing are asked again (:data:`MAX_ATTEMPTS` at most) by plain Sync Read, whose replies
   are each servo's own, when the time a retry takes if they answer fits before the caller's deadline; the
-  retry's reply timeout ends at that deadline. A servo that did not answer the tick before either is not
-  asked again in the tick. The first missing one is moved to the end: on a bus where
-  servos answer one after the other, a silent one would otherwise keep those after it silent too. So a
-  servo that falls silent costs only its own reading, in the tick it happens as in the ticks after.
+  retry's reply timeout ends at that deadline, and the first attempt's early enough for a retry to fit, halfway
+  through the time the two leave (on a pseudo-terminal or a network port, whose slack is 10 ms, a 100 Hz tick
+  would otherwise spend itself waiting for a servo that fell silent, and every servo after it in the chain
+  would be stale with it). A servo that
+  did not answer the tick before either is not asked again in the tick. The first missing one is moved to the
+  end: on a bus where servos answer one after the other, a silent one would otherwise keep those after it
+  silent too. So a servo that falls silent costs only its own reading, in the tick it happens as in the ticks
+  after.
 """
 
 from __future__ import annotations
@@ -121,19 +125,33 @@ class PositionReader:
                             for kind in "ui"]  # a Fast Sync Read's part per servo: unsigned, signed value
         self._sign_bit = 1 << (8 * size - 1)
 
-    def answer_s(self, n: int) -> float:
-        """Seconds one retry (a plain Sync Read; Protocol 1.0: a READ each) on ``n`` servos takes when they
-        answer: request, replies, return delays, the latency both ways and :data:`ANSWER_MARGIN_S`."""
+    def answer_s(self, n: int, fast: bool = False) -> float:
+        """Seconds one attempt (a plain Sync Read, or ``fast`` a Fast Sync Read; Protocol 1.0: a READ each) on
+        ``n`` servos takes when they answer: request, replies, return delays, the latency both ways and
+        :data:`ANSWER_MARGIN_S`."""
         byte, latency = self._port.byte_s, 2.0 * self._port.latency_s + ANSWER_MARGIN_S
         if self.protocol == 1:
             return n * ((8 + _P1_STATUS_OVERHEAD + self.size) * byte + self.return_delay_s + latency)
-        return (14 + n + self._reply_bytes(n, False)) * byte + self._reply_delay(n, False) + latency
+        return (14 + n + self._reply_bytes(n, fast)) * byte + self._reply_delay(n, fast) + latency
+
+    def _first_until(self, n: int, fast: bool, deadline: float) -> float | None:
+        """When the first attempt's reply timeout ends at the latest (perf_counter s): once its replies could be
+        in (:meth:`answer_s`) and half the time a retry of all ``n`` servos leaves before ``deadline`` has passed,
+        so that the retry still fits, as patient as the first attempt was (a silent servo then costs only its own
+        reading, also on a port whose slack is long). None (their own timeouts) on Protocol 1.0, whose READs each
+        wait for one servo only."""
+        if self.protocol == 1:
+            return None
+        now = time.perf_counter()
+        own = self.answer_s(n, fast)
+        return now + own + max(0.0, deadline - now - own - self.answer_s(n)) / 2
 
     def read(self, ids: Sequence[int], deadline: float, fast: bool | None = None, once: Collection[int] = ()
              ) -> tuple[dict[int, int], dict[int, int]]:
         """Read every servo in ``ids`` (in that order), retrying the missing ones by plain Sync Read while
         :meth:`answer_s` fits before ``deadline`` (``time.perf_counter()`` seconds; the first attempt is always
-        made, with the full reply timeout; a retry's ends at ``deadline``).
+        made, its reply timeout ending early enough for a retry (:meth:`_first_until`); a retry's ends at
+        ``deadline``).
 
         Args:
             fast: the first attempt by Fast Sync Read (where the reader has it); None: :attr:`fast`.
@@ -159,8 +177,9 @@ class PositionReader:
             return False
         ids = ids if isinstance(ids, list) else list(ids)
         n = len(ids)
+        until = self._first_until(n, self.fast, deadline)
         if self.fast:
-            packet, result = self._request_p2(ids, True)
+            packet, result = self._request_p2(ids, True, until)
             if result == COMM_SUCCESS and len(packet) == _P2_FAST_HEADER + (4 + self.size) * n and \
                     packet[4] == 0xFE:
                 part = 4 + self.size                    # ERR ID data CRC per servo, after the 8-byte header
@@ -171,7 +190,7 @@ class PositionReader:
             if len(got) < n and not self.failure:
                 self.failure = result_text(self._ph, COMM_RX_TIMEOUT)
         else:
-            got = self._read_p2(ids, False)
+            got = self._read_p2(ids, False, until)
             if len(got) == n and not any(got[sid][1] for sid in ids):
                 out[:] = [got[sid][0] for sid in ids]
                 if signed:
@@ -190,12 +209,13 @@ class PositionReader:
         for attempt in range(first, MAX_ATTEMPTS):
             if not pending:
                 break
-            until = None
             if attempt:
                 fast = False
                 if time.perf_counter() + self.answer_s(len(pending)) > deadline:
                     break
-                until = deadline
+                until: float | None = deadline
+            else:
+                until = self._first_until(len(pending), fast, deadline)
             got = self._read_p1(pending, until) if self.protocol == 1 else self._read_p2(pending, fast, until)
             for sid, (value, error) in got.items():
                 values[sid] = value

@@ -28,6 +28,8 @@ REBOOT = 0x08
 CLEAR = 0x10
 STATUS = 0x55
 SYNC_READ = 0x82
+CLEAR_MULTI_TURN = bytes((0x01, 0x44, 0x58, 0x4C, 0x22))
+"""CLEAR's parameters that reset the multi-turn position: P1 = 0x01, then the fixed key."""
 SYNC_WRITE = 0x83
 FAST_SYNC_READ = 0x8A
 BULK_READ = 0x92
@@ -105,13 +107,16 @@ def status(dxl_id: int, error: int, params: bytes = b"") -> bytes:
     return _packet2(dxl_id, bytes((STATUS, error)) + bytes(params))
 
 
-def fast_status(replies: Sequence[tuple[int, int, bytes]]) -> bytes:
+def fast_status(replies: Sequence[tuple[int, int, bytes]], length: int | None = None) -> bytes:
     """The one status packet of a Fast Sync/Bulk Read: ``(error, id, data)`` per servo in order.
 
     ``FF FF FD 00 FE LEN 55``, then per servo ``ERR ID data CRC``; not stuffed. Each servo's CRC covers every
     byte from the header through its own data, earlier CRCs included, so the last one is the packet's CRC.
+    ``length``: the LEN field when the packet stops short of it (the first servo states the length of every
+    servo's part; the chain ends at one that does not answer); None: the parts given.
     """
-    length = 1 + sum(4 + len(data) for _, _, data in replies)
+    if length is None:
+        length = 1 + sum(4 + len(data) for _, _, data in replies)
     packet = bytearray(HEADER2 + bytes((BROADCAST_ID,)) + struct.pack("<H", length) + bytes((STATUS,)))
     crc = crc16(packet)
     for error, dxl_id, data in replies:

@@ -30,7 +30,8 @@ class Register:
         address: first byte's address.
         size: 1, 2 or 4 bytes, little-endian.
         writable: False for read-only items.
-        eeprom: True for the EEPROM area (writable only while torque is off).
+        eeprom: True for the EEPROM area (writable only while torque is off, kept at power-off).
+        torque_off_only: writable only while torque is off although in RAM (the Indirect Addresses).
         signed: the value is two's complement.
         default: the initial value after power-on / factory reset, or None where the e-Manual gives none.
         low, high: the range a write must lie in (None: any value of the size).
@@ -41,6 +42,7 @@ class Register:
     size: int
     writable: bool = True
     eeprom: bool = False
+    torque_off_only: bool = False
     signed: bool = False
     default: int | None = None
     low: int | None = None
@@ -50,6 +52,11 @@ class Register:
     def end(self) -> int:
         """One past the last byte's address."""
         return self.address + self.size
+
+    @property
+    def locked_by_torque(self) -> bool:
+        """Writes are refused while torque is on (the EEPROM area, the Indirect Addresses)."""
+        return self.eeprom or self.torque_off_only
 
 
 @dataclass(frozen=True)
@@ -78,6 +85,8 @@ class ModelTable:
             (Protocol 1.0, where the alarms are in every status packet).
         firmware: the firmware version the emulator reports.
         baud_rates: Baud Rate register value → bits per second.
+        bulk_read: the firmware has BULK READ (every Protocol 2.0 model; on Protocol 1.0 only the MX series, not
+            the AX).
     """
 
     name: str
@@ -99,6 +108,7 @@ class ModelTable:
     hardware_errors: Mapping[int, str]
     firmware: int
     baud_rates: Mapping[int, int] = field(default_factory=dict)
+    bulk_read: bool = True
 
     @property
     def resolution(self) -> float:
@@ -126,6 +136,17 @@ class ModelTable:
         """Whether the model has a register called ``name``."""
         return name in self.registers
 
+    @property
+    def indirect(self) -> tuple[tuple[Register, Register], ...]:
+        """(Indirect Address n, Indirect Data n) for n = 1, 2, …: reading or writing Indirect Data n acts on the
+        byte whose address Indirect Address n holds (empty for a model without them)."""
+        pairs = []
+        n = 1
+        while f"indirect_address_{n}" in self.registers:
+            pairs.append((self.registers[f"indirect_address_{n}"], self.registers[f"indirect_data_{n}"]))
+            n += 1
+        return tuple(pairs)
+
     def error_names(self, bits: int) -> tuple[str, ...]:
         """Names of the set bits of a Hardware Error Status value (Protocol 1.0: of a status error byte)."""
         return tuple(name for bit, name in sorted(self.hardware_errors.items()) if bits & (1 << bit))
@@ -143,6 +164,29 @@ def _eeprom(*regs: Register) -> list[Register]:
     return [replace(r, eeprom=True) for r in regs]
 
 
+IndirectLayout = tuple[tuple[int, int, int], ...]
+"""Blocks of Indirect Addresses: (first Indirect Address's address, first Indirect Data's address, count)."""
+X430_INDIRECT: IndirectLayout = ((168, 224, 28), (578, 634, 28))
+"""X430/X540 and MX(2.0): Indirect Address 1–28 at 168–222 for Indirect Data 1–28 at 224–251, 29–56 at 578–632
+for 634–661 (Protocol 2.0 only above 255)."""
+X330_INDIRECT: IndirectLayout = ((168, 208, 20),)
+"""X330: Indirect Address 1–20 at 168–206 for Indirect Data 1–20 at 208–227."""
+
+
+def _indirect(layout: IndirectLayout) -> list[Register]:
+    """The Indirect Address and Data items of ``layout``: each address item (2 bytes, written only while torque is
+    off) starts at its own data item and may name any RAM address up to the last Indirect Data."""
+    top = max(data + count - 1 for _, data, count in layout)
+    regs, n = [], 1
+    for address, data, count in layout:
+        for k in range(count):
+            regs.append(replace(_r(f"indirect_address_{n}", address + 2 * k, 2, "RW", data + k, low=64, high=top),
+                                torque_off_only=True))
+            regs.append(_r(f"indirect_data_{n}", data + k, 1, "RW", 0))
+            n += 1
+    return regs
+
+
 def _table(regs: Iterable[Register]) -> Mapping[str, Register]:
     out = {r.name: r for r in regs}
     return MappingProxyType(dict(sorted(out.items(), key=lambda kv: kv[1].address)))
@@ -151,8 +195,11 @@ def _table(regs: Iterable[Register]) -> Mapping[str, Register]:
 def _x_series(number: int, *, velocity_limit: int, p_gain: int, current_limit: int | None,
               current_register: bool, max_voltage: int, min_voltage: int, temperature_limit: int,
               acceleration_limit: bool, shutdown: int, i_gain: int = 0, d_gain: int = 0,
-              velocity_i: int = 1920, velocity_p: int = 100, velocity_max: int = 1023) -> Mapping[str, Register]:
-    """The Protocol 2.0 X / MX(2.0) control table, items 0–147 (indirect addresses left out)."""
+              velocity_i: int = 1920, velocity_p: int = 100, velocity_max: int = 1023,
+              indirect: IndirectLayout = X430_INDIRECT, backup_ready: bool = True) -> Mapping[str, Register]:
+    """The Protocol 2.0 X / MX(2.0) control table: items 0–146, Backup Ready (147, where the firmware has the
+    Control Table Backup: X series from firmware 45, X330 from 46; it reads 0, no backup) and the Indirect
+    Addresses and Data of ``indirect``."""
     eeprom = [
         _r("model_number", 0, 2, "R", number),
         _r("model_information", 2, 4, "R", 0),
@@ -208,7 +255,10 @@ def _x_series(number: int, *, velocity_limit: int, p_gain: int, current_limit: i
         _r("position_trajectory", 140, 4, "R", 0, signed=True),
         _r("present_input_voltage", 144, 2, "R", None),
         _r("present_temperature", 146, 1, "R", None),
+        *_indirect(indirect),
     ]
+    if backup_ready:
+        ram.append(_r("backup_ready", 147, 1, "R", 0))
     if current_register:
         ram += [_r("goal_current", 102, 2, "RW", 0, signed=True, low=-(current_limit or 0), high=current_limit),
                 _r("present_current", 126, 2, "R", 0, signed=True)]
@@ -305,13 +355,14 @@ _MODELS = [
     _x_model("XL330-M288", 1200,
              _x_series(1200, velocity_limit=445, p_gain=400, current_limit=1750, current_register=True,
                        max_voltage=70, min_voltage=35, temperature_limit=70, acceleration_limit=False,
-                       shutdown=53, velocity_i=1600, velocity_p=180, velocity_max=2047),
+                       shutdown=53, velocity_i=1600, velocity_p=180, velocity_max=2047, indirect=X330_INDIRECT),
              current_unit=0.001, load_unit=None, stall_torque=0.52, stall_current=1.47, voltage=5.0,
              fast_fw=46, errors=XL330_HARDWARE_ERRORS, firmware=46),
     _x_model("XL330-M077", 1190,
              _x_series(1190, velocity_limit=1620, p_gain=400, i_gain=400, current_limit=1750,
                        current_register=True, max_voltage=70, min_voltage=35, temperature_limit=70,
-                       acceleration_limit=False, shutdown=53, velocity_i=400, velocity_p=40, velocity_max=2047),
+                       acceleration_limit=False, shutdown=53, velocity_i=400, velocity_p=40, velocity_max=2047,
+                       indirect=X330_INDIRECT),
              current_unit=0.001, load_unit=None, stall_torque=0.215, stall_current=1.47, voltage=5.0,
              fast_fw=46, errors=XL330_HARDWARE_ERRORS, firmware=46),
     _x_model("XL430-W250", 1060,
@@ -341,20 +392,20 @@ _MODELS = [
     _x_model("MX-28", 30,
              _x_series(30, velocity_limit=380, p_gain=850, current_limit=None, current_register=False,
                        max_voltage=160, min_voltage=95, temperature_limit=80, acceleration_limit=True,
-                       shutdown=52),
+                       shutdown=52, backup_ready=False),
              current_unit=None, load_unit=0.001, stall_torque=2.5, stall_current=1.4, voltage=12.0,
              fast_fw=None, errors=X_HARDWARE_ERRORS, firmware=43),
     _x_model("MX-64", 311,
              _x_series(311, velocity_limit=435, p_gain=850, current_limit=1941, current_register=True,
                        max_voltage=160, min_voltage=95, temperature_limit=80, acceleration_limit=True,
-                       shutdown=52),
+                       shutdown=52, backup_ready=False),
              current_unit=0.00336, load_unit=None, stall_torque=6.0, stall_current=4.1, voltage=12.0,
              fast_fw=None, errors=X_HARDWARE_ERRORS, firmware=43),
     ModelTable(name="AX-12A", number=12, protocol=1, registers=_ax_series(12),
                span=math.radians(300.0), centre=512, min_tick=0, max_tick=1023, velocity_unit=0.111 * RPM,
                current_unit=None, load_unit=0.001, stall_torque=1.5, stall_current=1.5, voltage=12.0,
                fast_sync_read_firmware=None, bus_watchdog=False, hardware_errors=AX_ERRORS, firmware=24,
-               baud_rates=AX_BAUD_RATES),
+               baud_rates=AX_BAUD_RATES, bulk_read=False),
 ]
 
 MODELS: Mapping[str, ModelTable] = MappingProxyType({m.name: m for m in _MODELS})

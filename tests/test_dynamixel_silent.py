@@ -94,3 +94,52 @@ def test_a_silent_servo_is_the_only_stale_joint_and_the_others_stop_smoothly(tmp
         accel = np.abs(np.diff(velocity)) - (v_err[1:] + v_err[:-1]) / dt[1:] - a_max * 2 * TIME_ROUND / dt[1:]
         assert accel.max() <= a_max, joint
     assert t[-1] - t[first] < 1.5                                   # a stop, not the rest of the animation
+
+
+def test_over_a_pty_at_100_hz_the_first_servo_asked_falling_silent_is_the_only_stale_joint_in_that_tick():
+    # the bundled arm's rate on a pseudo-terminal, whose reply slack is 10 ms: the first servo of the chain
+    # falling silent cuts every reply; waiting the whole timeout for it would leave no time to ask the others
+    # again, and every joint would be stale in that tick
+    from servotween.hardware.backend import DynamixelBackend
+    from servotween.hardware.protocol import FAST_SYNC_READ
+    from servotween.hardware.settings import BusSettings, ServoJoint
+
+    from _dxl import listen
+
+    onsets, later = [], []
+    with Emulator(arm_servos()) as emu:
+        favour_thread(emu)
+        heard = listen(emu)
+        b = DynamixelBackend([ServoJoint(name, i + 1) for i, name in enumerate(ARM)],
+                             BusSettings(emu.port, no_reply_s=10.0), 100.0)
+        b.open()
+        try:
+            b.write_goals(b.read_state().position)
+            b.set_torque(True)
+            start = time.perf_counter()
+
+            def tick(k: int) -> np.ndarray:
+                state = b.read_state()
+                b.write_goals(state.position)
+                time.sleep(max(0.0, start + k * 0.01 - time.perf_counter()))
+                return np.zeros(len(ARM), bool) if state.stale is None else state.stale
+
+            k = 0
+            for _ in range(4):
+                for _ in range(10):                               # every servo answers: Fast Sync Read again
+                    k += 1
+                    tick(k)
+                first = [h for h in heard if h.instruction == FAST_SYNC_READ][-1].params[4]
+                emu.faults.silence(first, emu.now(), 0.15)
+                for n in range(15):
+                    k += 1
+                    stale = tick(k)
+                    (onsets if n == 0 else later).append((first, stale))
+                time.sleep(0.02)
+        finally:
+            b.close()
+    alone = [stale.tolist() == [i + 1 == sid for i in range(len(ARM))] for sid, stale in onsets]
+    # (a tick of a machine too busy to run the emulator at all may fail every joint: one onset in two may)
+    assert sum(alone) >= 2, onsets
+    others = [np.delete(stale, sid - 1).any() for sid, stale in later]
+    assert np.mean(others) < 0.2, later

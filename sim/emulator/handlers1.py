@@ -1,4 +1,5 @@
-"""Protocol 1.0 instructions (AX-12A): PING, READ, WRITE, REG_WRITE, ACTION, RESET, SYNC WRITE, BULK READ.
+"""Protocol 1.0 instructions (AX-12A): PING, READ, WRITE, REG_WRITE, ACTION, RESET, SYNC WRITE; BULK READ for the
+models that have it (the MX series; not the AX, which ignores it like any instruction it does not know).
 
 Status packets carry the servo's alarm bits (voltage, overheating, overload) and the instruction's own
 error bits: 0x02 angle limit (a goal outside the CW/CCW limits), 0x08 range, 0x10 checksum, 0x40 instruction.
@@ -105,7 +106,7 @@ def handle(bus: "Bus", pkt: p.Packet) -> list[Reply]:
         for k in range(1, len(params) - 2, 3):
             length, dxl_id, address = struct.unpack("BBB", params[k:k + 3])
             servo = bus.servo(dxl_id)
-            if servo is None or servo.status_return_level < 1:
+            if servo is None or servo.status_return_level < 1 or not servo.table.bulk_read:
                 break
             data = servo.read(address, length)
             out.append(_status(servo, 0, data) if data is not None else _status(servo, p.ERR1_RANGE))

@@ -3,8 +3,9 @@
 Choices where the e-Manual is silent: in a (Fast) Sync or Bulk Read the servos answer in the order of the
 request, each after the one before it; a listed servo that does not answer (absent, silent, rebooting, or
 Status Return Level 0, or a model without Fast Sync Read asked for one) ends the chain, so the servos after it
-stay quiet too. A packet with a bad CRC
-is answered with a CRC Error status by the servo it names (never for broadcast).
+stay quiet too. A fast read's one status packet then stops short: its header (sent by the first servo) gives
+the length of every part asked for, as on hardware, so a host waits for the rest until its timeout. A packet
+with a bad CRC is answered with a CRC Error status by the servo it names (never for broadcast).
 """
 
 from __future__ import annotations
@@ -156,10 +157,22 @@ def _factory_reset(bus: "Bus", pkt: p.Packet, targets: list["Servo"]) -> list[Re
 
 
 def _clear(bus: "Bus", pkt: p.Packet, targets: list["Servo"]) -> list[Reply]:
+    """CLEAR: with P1 = 0x01 and the fixed key 0x44 0x58 0x4C 0x22, the multi-turn position is cleared (Result
+    Fail while the servo moves); other parameters are refused (Data Length Error for a count other than 5, Data
+    Range Error otherwise: the emulator's choice, the e-Manual names none)."""
     out = []
     for servo in targets:
-        moving = servo.regs.get("moving") if servo.regs.table.has("moving") else 0
-        out += _ack(servo, p.ERR_RESULT_FAIL if moving else 0, pkt.id != p.BROADCAST_ID)
+        if len(pkt.params) != len(p.CLEAR_MULTI_TURN):
+            error = p.ERR_DATA_LENGTH
+        elif pkt.params != p.CLEAR_MULTI_TURN:
+            error = p.ERR_DATA_RANGE
+        elif servo.regs.table.has("moving") and servo.regs.get("moving"):
+            error = p.ERR_RESULT_FAIL
+        else:
+            servo.clear_turns()
+            bus.apply(servo)
+            error = 0
+        out += _ack(servo, error, pkt.id != p.BROADCAST_ID)
     return out
 
 
@@ -193,7 +206,8 @@ def _chain(bus: "Bus", items: list[tuple[int, int, int]], fast: bool) -> list[Re
         return []
     if not fast:
         return [Reply(s, p.status(s.id, e, d), s.return_delay) for s, e, d in answers]
-    whole = p.fast_status([(e, s.id, d) for s, e, d in answers])
+    length = 1 + sum(4 + n for _, _, n in items)    # the first servo states every part's length
+    whole = p.fast_status([(e, s.id, d) for s, e, d in answers], length)
     out, start = [], 0
     for k, (servo, _, data) in enumerate(answers):
         end = start + (8 if k == 0 else 0) + 4 + len(data)

@@ -1,4 +1,8 @@
-"""One servo's control table as bytes, with the access rules of the firmware."""
+"""One servo's control table as bytes, with the access rules of the firmware.
+
+Indirect Data n is an alias: reading or writing it reads or writes the byte at the address its Indirect Address n
+holds (by default its own), with the access rules of the item there (read-only, EEPROM, range); an item of
+several bytes is written through Indirect Data only as a whole, in one packet, as when written directly."""
 
 from __future__ import annotations
 
@@ -32,6 +36,15 @@ class RegisterFile:
         for reg in table.registers.values():
             for a in range(reg.address, reg.end):
                 self._by_byte[a] = reg
+        self._pointer: dict[int, int] = {data.address: address.address for address, data in table.indirect}
+        """Indirect Data byte → the address of its Indirect Address item."""
+        self._aliased: list[tuple[int, int]] = []
+        """The Indirect Data blocks [start, end) (a range that misses them is read and written as it is)."""
+        for a in sorted(self._pointer):
+            if self._aliased and self._aliased[-1][1] == a:
+                self._aliased[-1] = (self._aliased[-1][0], a + 1)
+            else:
+                self._aliased.append((a, a + 1))
         self.reset(eeprom=True)
 
     def reset(self, eeprom: bool, keep: tuple[str, ...] = ()) -> None:
@@ -67,10 +80,41 @@ class RegisterFile:
         return lambda value: pack(mem, at, int(value) & mask)
 
     def read(self, address: int, length: int) -> bytes | None:
-        """``length`` bytes from ``address``; None if the range leaves the table."""
+        """``length`` bytes from ``address`` (an Indirect Data byte: the byte it points at); None if the range
+        leaves the table."""
         if address < 0 or length < 0 or address + length > self.size:
             return None
-        return bytes(self.mem[address:address + length])
+        targets = self._targets(address, length)
+        if targets is None:
+            return bytes(self.mem[address:address + length])
+        return bytes(self.mem[t] for t in targets)
+
+    def _targets(self, address: int, length: int) -> list[int] | None:
+        """The address each byte of ``[address, address + length)`` acts on (an Indirect Data byte: the one its
+        Indirect Address holds; others: their own), or None when the range holds no Indirect Data."""
+        end = address + length
+        if not any(start < end and address < stop for start, stop in self._aliased):
+            return None
+        mem, pointer = self.mem, self._pointer
+        out = []
+        for a in range(address, end):
+            at = pointer.get(a)
+            out.append(a if at is None else mem[at] | (mem[at + 1] << 8))
+        return out
+
+    def _covered(self, targets: list[int]) -> list[Register] | str:
+        """The items the bytes at ``targets`` cover, each whole (else :data:`LENGTH`), in order of address, or
+        :data:`ACCESS` when none is an item (undefined or outside addresses)."""
+        found: dict[str, Register] = {}
+        wanted = set(targets)
+        for a in targets:
+            reg = self._by_byte[a] if 0 <= a < self.size else None
+            if reg is None or reg.name in found:
+                continue
+            if not all(b in wanted for b in range(reg.address, reg.end)):
+                return LENGTH
+            found[reg.name] = reg
+        return sorted(found.values(), key=lambda r: r.address) if found else ACCESS
 
     def items(self, address: int, length: int) -> list[Register] | str:
         """The items a write of ``length`` bytes at ``address`` covers, or why it is refused
@@ -78,29 +122,25 @@ class RegisterFile:
         if length <= 0 or address < 0 or address + length > self.size:
             return ACCESS
         reg = self._by_byte[address]
-        if reg is not None and reg.address == address and reg.size == length:
+        if reg is not None and reg.address == address and reg.size == length and address not in self._pointer:
             return [reg]                                   # the common case: one whole item
-        found: list[Register] = []
-        for a in range(address, address + length):
-            reg = self._by_byte[a]
-            if reg is None:
-                continue
-            if reg.address < address or reg.end > address + length:
-                return LENGTH
-            if not found or found[-1] is not reg:
-                found.append(reg)
-        return found if found else ACCESS
+        targets = self._targets(address, length)
+        return self._covered(list(range(address, address + length)) if targets is None else targets)
 
     def check(self, address: int, data: bytes, torque_on: bool) -> list[tuple[Register, int]] | str:
         """Decoded ``(item, value)`` pairs of a write, or why the firmware refuses it (nothing is stored)."""
         regs = self.items(address, len(data))
         if isinstance(regs, str):
             return regs
+        targets = self._targets(address, len(data))
+        written = None if targets is None else dict(zip(targets, data))
         out = []
         for reg in regs:
-            if not reg.writable or (reg.eeprom and torque_on):
+            if not reg.writable or (reg.locked_by_torque and torque_on):
                 return ACCESS
-            raw = int.from_bytes(data[reg.address - address:reg.end - address], "little")
+            chunk = data[reg.address - address:reg.end - address] if written is None else bytes(
+                written[a] for a in range(reg.address, reg.end))
+            raw = int.from_bytes(chunk, "little")
             value = decode_signed(raw, reg.size) if reg.signed else raw
             if (reg.low is not None and value < reg.low) or (reg.high is not None and value > reg.high):
                 return RANGE
@@ -108,7 +148,9 @@ class RegisterFile:
         return out
 
     def store(self, address: int, data: bytes) -> None:
-        """Write ``data`` at ``address`` (after :meth:`check`); bytes of undefined addresses are dropped."""
-        for k, b in enumerate(data):
-            if self._by_byte[address + k] is not None:
-                self.mem[address + k] = b
+        """Write ``data`` at ``address`` (after :meth:`check`), through the Indirect Data it covers; bytes of
+        undefined addresses are dropped."""
+        targets = self._targets(address, len(data))
+        for a, b in zip(range(address, address + len(data)) if targets is None else targets, data):
+            if 0 <= a < self.size and self._by_byte[a] is not None:
+                self.mem[a] = b

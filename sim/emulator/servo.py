@@ -24,7 +24,7 @@ from __future__ import annotations
 
 import math
 
-from servotween.hardware.tables import GAIN_ITEMS, ModelTable, OVERLOAD_BIT, angle_from_ticks, ticks_from_angle
+from servotween.hardware.tables import GAIN_ITEMS, ModelTable, OVERLOAD_BIT
 
 from . import registers as rf
 from servotween.sim.gains import ServoGains
@@ -159,10 +159,8 @@ class Servo:
     # -- conversions -----------------------------------------------------------------------------------
 
     def _ticks(self, angle: float) -> int:
-        return ticks_from_angle(angle, self.table, self.spec.offset, self.spec.direction)
-
-    def _angle(self, ticks: int) -> float:
-        return angle_from_ticks(ticks, self.table, self.spec.offset, self.spec.direction)
+        """The position value of a joint angle (rad), in the servo's present turn count (see :meth:`clear_turns`)."""
+        return int(round(self._c + self._k * angle))
 
     # -- life cycle ------------------------------------------------------------------------------------
 
@@ -207,6 +205,19 @@ class Servo:
     def heard(self, now: float) -> None:
         """An instruction packet reached this servo (feeds the Bus Watchdog)."""
         self.last_heard = now
+
+    def clear_turns(self) -> None:
+        """CLEAR of the multi-turn information: Present Position becomes the absolute position within one turn
+        (0 … one turn's ticks − 1); Goal Position and Position Trajectory move with it by whole turns (the
+        emulator's choice where the e-Manual is silent: the servo holds where it is)."""
+        turn = self.table.max_tick - self.table.min_tick + 1
+        shift = turn * (self.regs.get("present_position") // turn)
+        if not shift:
+            return
+        self._c -= shift
+        for name in ("present_position", "goal_position", "position_trajectory"):
+            if self.table.has(name):
+                self.regs.set(name, self.regs.get(name) - shift)
 
     def raise_error(self, bit: int) -> None:
         """Set a hardware error bit; if the Shutdown item selects it, latch: torque off."""
