@@ -63,14 +63,17 @@ class FoundServo:
 def scan(port: str, baudrates: Sequence[int], protocols: Sequence[int] = (2, 1), *,
          ids: Iterable[int] | None = None, latency_ms: float | None = None,
          ping_slack_s: float = P1_PING_SLACK_S,
-         on_found: Callable[[FoundServo], None] | None = None) -> list[FoundServo]:
-    """Every servo on ``port`` that answers at one of ``baudrates`` in one of ``protocols``.
+         on_found: Callable[[FoundServo], None] | None = None,
+         on_try: Callable[[int, int], None] | None = None) -> list[FoundServo]:
+    """Every servo on ``port`` that answers at one of ``baudrates`` in one of ``protocols``, tried in the order
+    given (baud rate by baud rate, each in every protocol).
 
     Args:
         ids: Protocol 1.0: the IDs to ping (default :data:`P1_IDS`); Protocol 2.0 always broadcasts.
         latency_ms: the adapter's latency when it cannot be read (see :func:`~.port.adapter_latency`).
         ping_slack_s: Protocol 1.0: the reply slack of each ID's PING (see :data:`P1_PING_SLACK_S`).
         on_found: called with each servo as it is found.
+        on_try: called with (baud rate, protocol) before each is tried.
 
     Raises:
         BackendError: the port cannot be opened or fails.
@@ -89,6 +92,8 @@ def scan(port: str, baudrates: Sequence[int], protocols: Sequence[int] = (2, 1),
             if handler.getBaudRate() != baud:
                 handler.setBaudRate(baud)
             for protocol in protocols:
+                if on_try is not None:
+                    on_try(baud, protocol)
                 ph = PacketHandler(float(protocol))
                 step = _scan_p2(handler, ph, baud) if protocol == 2 else _scan_p1(handler, ph, baud, ids, ping_slack_s)
                 for servo, verdict in step:

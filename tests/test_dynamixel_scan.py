@@ -35,3 +35,25 @@ def test_lost_replies_never_list_a_servo_twice_nor_at_a_rate_its_baud_rate_item_
     assert set(counts) <= {1, 2, 3} and all(n == 1 for n in counts.values()), found
     for f in found:
         assert f.baudrate == 1_000_000 or not f.baud_confirmed, f
+
+
+def test_scan_with_a_robot_config_tries_its_baud_rate_first_and_says_what_it_tries(tmp_path, capsys):
+    from _dxl import dxl_config
+
+    with Emulator(arm_servos()[:2], realtime=False, baud=57600) as emu:
+        robot = dxl_config(tmp_path, emu.port, baudrate=57600)           # its port, too: no --port needed
+        assert main(["scan", "--robot", str(robot), "--baud", "1000000", "57600", "--protocol", "2"]) == 0
+    captured = capsys.readouterr()
+    assert captured.err.splitlines() == [f"servotween: scanning {emu.port} at 57600 bit/s, protocol 2 (1 of 2)",
+                                         f"servotween: scanning {emu.port} at 1000000 bit/s, protocol 2 (2 of 2)"]
+    assert [line.split() for line in captured.out.splitlines()] == [
+        ["ID", "model", "firmware", "baud", "protocol"],
+        ["1", "XM430-W350", "46", "57600", "2"], ["2", "XM430-W350", "46", "57600", "2"]]
+
+
+def test_scan_needs_a_port_from_the_command_line_or_the_config(tmp_path, capsys):
+    robot = tmp_path / "r.yaml"
+    robot.write_text("name: r\nbackend: sim\nsim: {model: builtin}\njoints:\n  base: {id: 1}\n")
+    assert main(["scan", "--robot", str(robot)]) == 2
+    assert capsys.readouterr().err == ("servotween: scan: give --port, or a --robot config whose dynamixel.port "
+                                       "names one\n")

@@ -110,12 +110,13 @@ def make_backend(config: RobotConfig, options: Options | None = None) -> Backend
         return BACKENDS[backend_name(config, options)](config, options or Options())
 
 
-def scan_bus(port: str, baudrates: Sequence[int], protocols: Sequence[int],
-             on_found: Callable[[FoundServo], None] | None = None) -> list[FoundServo]:
+def scan_bus(port: str, baudrates: Sequence[int], protocols: Sequence[int], *, latency_ms: float | None = None,
+             on_found: Callable[[FoundServo], None] | None = None,
+             on_try: Callable[[int, int], None] | None = None) -> list[FoundServo]:
     """Every Dynamixel servo answering on ``port`` (see :func:`servotween.hardware.scan.scan`)."""
     from servotween.hardware.scan import scan
 
-    return scan(port, baudrates, protocols, on_found=on_found)
+    return scan(port, baudrates, protocols, latency_ms=latency_ms, on_found=on_found, on_try=on_try)
 
 
 def make_twin(config: RobotConfig) -> Twin | None:
