@@ -15,11 +15,10 @@ keeps per servo what came back, so one servo that stays silent costs only its ow
   retry's reply timeout ends at that deadline, and the first attempt's early enough for a retry to fit, halfway
   through the time the two leave (on a pseudo-terminal or a network port, whose slack is 10 ms, a 100 Hz tick
   would otherwise spend itself waiting for a servo that fell silent, and every servo after it in the chain
-  would be stale with it). A servo that
-  did not answer the tick before either is not asked again in the tick. The first missing one is moved to the
-  end: on a bus where servos answer one after the other, a silent one would otherwise keep those after it
-  silent too. So a servo that falls silent costs only its own reading, in the tick it happens as in the ticks
-  after.
+  would be stale with it). A servo that did not answer the tick before either is not asked again in the tick.
+  The first missing one is moved to the end: on a bus where servos answer one after the other, a silent one
+  would otherwise keep those after it silent too. So a servo that falls silent costs only its own reading, in
+  the tick it happens as in the ticks after.
 """
 
 from __future__ import annotations

@@ -28,13 +28,13 @@ REBOOT = 0x08
 CLEAR = 0x10
 STATUS = 0x55
 SYNC_READ = 0x82
-CLEAR_MULTI_TURN = bytes((0x01, 0x44, 0x58, 0x4C, 0x22))
-"""CLEAR's parameters that reset the multi-turn position: P1 = 0x01, then the fixed key."""
 SYNC_WRITE = 0x83
 FAST_SYNC_READ = 0x8A
 BULK_READ = 0x92
 BULK_WRITE = 0x93
 FAST_BULK_READ = 0x9A
+CLEAR_MULTI_TURN = bytes((0x01, 0x44, 0x58, 0x4C, 0x22))
+"""CLEAR's parameters that reset the multi-turn position: P1 = 0x01, then the fixed key (e-Manual)."""
 
 HEADER2 = b"\xff\xff\xfd\x00"
 HEADER1 = b"\xff\xff"

@@ -2,9 +2,9 @@
 
 Without ``--baud`` every baud rate a robot config may name is tried, without ``--protocol`` both protocols
 (Protocol 2.0 by one broadcast PING per rate, Protocol 1.0 by pinging each ID); with ``--robot`` its
-``dynamixel`` section's baud rate and protocol are tried first (and its port when ``--port`` is not given). Each rate
-and protocol tried is one progress line on stderr. One row per servo found, on stdout: ID, model, firmware, baud
-rate, protocol; a baud rate the servo's own Baud Rate item could not confirm ends in ``?`` (see
+``dynamixel`` section's baud rate and protocol are tried first (and its port when ``--port`` is not given).
+Each rate and protocol tried is one progress line on stderr. One row per servo found, on stdout: ID, model,
+firmware, baud rate, protocol; a baud rate the servo's own Baud Rate item could not confirm ends in ``?`` (see
 :mod:`servotween.hardware.scan`). Exit 3 when no servo answers.
 """
 
