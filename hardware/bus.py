@@ -12,10 +12,13 @@ keeps per servo what came back, so one servo that stays silent costs only its ow
   over everything before it);
 - the servos still missing are asked again (:data:`MAX_ATTEMPTS` at most) by plain Sync Read, whose replies
   are each servo's own, when the time a retry takes if they answer fits before the caller's deadline; the
-  retry's reply timeout ends at that deadline. A servo that did not answer the tick before either is not
-  asked again in the tick. The first missing one is moved to the end: on a bus where
-  servos answer one after the other, a silent one would otherwise keep those after it silent too. So a
-  servo that falls silent costs only its own reading, in the tick it happens as in the ticks after.
+  retry's reply timeout ends at that deadline, and the first attempt's early enough for a retry to fit, halfway
+  through the time the two leave (on a pseudo-terminal or a network port, whose slack is 10 ms, a 100 Hz tick
+  would otherwise spend itself waiting for a servo that fell silent, and every servo after it in the chain
+  would be stale with it). A servo that did not answer the tick before either is not asked again in the tick.
+  The first missing one is moved to the end: on a bus where servos answer one after the other, a silent one
+  would otherwise keep those after it silent too. So a servo that falls silent costs only its own reading, in
+  the tick it happens as in the ticks after.
 """
 
 from __future__ import annotations
@@ -121,19 +124,33 @@ class PositionReader:
                             for kind in "ui"]  # a Fast Sync Read's part per servo: unsigned, signed value
         self._sign_bit = 1 << (8 * size - 1)
 
-    def answer_s(self, n: int) -> float:
-        """Seconds one retry (a plain Sync Read; Protocol 1.0: a READ each) on ``n`` servos takes when they
-        answer: request, replies, return delays, the latency both ways and :data:`ANSWER_MARGIN_S`."""
+    def answer_s(self, n: int, fast: bool = False) -> float:
+        """Seconds one attempt (a plain Sync Read, or ``fast`` a Fast Sync Read; Protocol 1.0: a READ each) on
+        ``n`` servos takes when they answer: request, replies, return delays, the latency both ways and
+        :data:`ANSWER_MARGIN_S`."""
         byte, latency = self._port.byte_s, 2.0 * self._port.latency_s + ANSWER_MARGIN_S
         if self.protocol == 1:
             return n * ((8 + _P1_STATUS_OVERHEAD + self.size) * byte + self.return_delay_s + latency)
-        return (14 + n + self._reply_bytes(n, False)) * byte + self._reply_delay(n, False) + latency
+        return (14 + n + self._reply_bytes(n, fast)) * byte + self._reply_delay(n, fast) + latency
+
+    def _first_until(self, n: int, fast: bool, deadline: float) -> float | None:
+        """When the first attempt's reply timeout ends at the latest (perf_counter s): once its replies could be
+        in (:meth:`answer_s`) and half the time a retry of all ``n`` servos leaves before ``deadline`` has passed,
+        so that the retry still fits, as patient as the first attempt was (a silent servo then costs only its own
+        reading, also on a port whose slack is long). None (their own timeouts) on Protocol 1.0, whose READs each
+        wait for one servo only."""
+        if self.protocol == 1:
+            return None
+        now = time.perf_counter()
+        own = self.answer_s(n, fast)
+        return now + own + max(0.0, deadline - now - own - self.answer_s(n)) / 2
 
     def read(self, ids: Sequence[int], deadline: float, fast: bool | None = None, once: Collection[int] = ()
              ) -> tuple[dict[int, int], dict[int, int]]:
         """Read every servo in ``ids`` (in that order), retrying the missing ones by plain Sync Read while
         :meth:`answer_s` fits before ``deadline`` (``time.perf_counter()`` seconds; the first attempt is always
-        made, with the full reply timeout; a retry's ends at ``deadline``).
+        made, its reply timeout ending early enough for a retry (:meth:`_first_until`); a retry's ends at
+        ``deadline``).
 
         Args:
             fast: the first attempt by Fast Sync Read (where the reader has it); None: :attr:`fast`.
@@ -159,8 +176,9 @@ class PositionReader:
             return False
         ids = ids if isinstance(ids, list) else list(ids)
         n = len(ids)
+        until = self._first_until(n, self.fast, deadline)
         if self.fast:
-            packet, result = self._request_p2(ids, True)
+            packet, result = self._request_p2(ids, True, until)
             if result == COMM_SUCCESS and len(packet) == _P2_FAST_HEADER + (4 + self.size) * n and \
                     packet[4] == 0xFE:
                 part = 4 + self.size                    # ERR ID data CRC per servo, after the 8-byte header
@@ -171,7 +189,7 @@ class PositionReader:
             if len(got) < n and not self.failure:
                 self.failure = result_text(self._ph, COMM_RX_TIMEOUT)
         else:
-            got = self._read_p2(ids, False)
+            got = self._read_p2(ids, False, until)
             if len(got) == n and not any(got[sid][1] for sid in ids):
                 out[:] = [got[sid][0] for sid in ids]
                 if signed:
@@ -190,12 +208,13 @@ class PositionReader:
         for attempt in range(first, MAX_ATTEMPTS):
             if not pending:
                 break
-            until = None
             if attempt:
                 fast = False
                 if time.perf_counter() + self.answer_s(len(pending)) > deadline:
                     break
-                until = deadline
+                until: float | None = deadline
+            else:
+                until = self._first_until(len(pending), fast, deadline)
             got = self._read_p1(pending, until) if self.protocol == 1 else self._read_p2(pending, fast, until)
             for sid, (value, error) in got.items():
                 values[sid] = value
@@ -311,19 +330,41 @@ class PositionReader:
 
 
 def read_register(port: UrlPortHandler, ph, sid: int, address: int, size: int) -> tuple[int | None, int, str]:
-    """One READ: (unsigned value or None, the status error byte, the SDK's words for a failure)."""
+    """One READ: (unsigned value or None, the status error byte, the SDK's words for a failure). Only this READ's
+    reply is a value: a status packet from ``sid`` of another length (the status of an earlier WRITE, say, whose
+    bytes the SDK's READ would take for data) is a failure."""
     port.is_using = False
-    data, result, error = ph.readTxRx(port, sid, address, size)
-    if result != COMM_SUCCESS or len(data) != size:
-        return None, error, result_text(ph, result)
-    return le_unsigned(data, 0, size), error, ""
+    result = ph.readTx(port, sid, address, size)
+    if result != COMM_SUCCESS:
+        return None, 0, result_text(ph, result)
+    return _reply(port, ph, sid, size)
 
 
 def write_register(port: UrlPortHandler, ph, sid: int, address: int, size: int, value: int) -> tuple[bool, int, str]:
-    """One WRITE with its status packet: (it arrived, the status error byte, the SDK's words for a failure)."""
+    """One WRITE with its status packet: (it arrived, the status error byte, the SDK's words for a failure). Only
+    a status packet from ``sid`` without data counts (not a late reply to an earlier READ)."""
     port.is_using = False
     data = list((int(value) & ((1 << (8 * size)) - 1)).to_bytes(size, "little"))
-    result, error = ph.writeTxRx(port, sid, address, size, data)
+    result = ph.writeTxOnly(port, sid, address, size, data)
     if result != COMM_SUCCESS:
-        return False, error, result_text(ph, result)
-    return True, error, ""
+        return False, 0, result_text(ph, result)
+    port.setPacketTimeout(_P2_STATUS_OVERHEAD if int(ph.getProtocolVersion()) == 2 else _P1_STATUS_OVERHEAD)
+    _, error, failure = _reply(port, ph, sid, 0)
+    return not failure, error, failure
+
+
+def _reply(port: UrlPortHandler, ph, sid: int, size: int) -> tuple[int | None, int, str]:
+    """The status packet from ``sid`` carrying ``size`` data bytes, received within the timeout the request set
+    (packets from other IDs are skipped, as the SDK does): (its data as an unsigned value, or None; its error
+    byte; the SDK's words for a failure, "" when it arrived)."""
+    p2 = int(ph.getProtocolVersion()) == 2
+    while True:
+        packet, result = ph.rxPacket(port, False) if p2 else ph.rxPacket(port)
+        if result != COMM_SUCCESS:
+            return None, 0, result_text(ph, result)
+        if packet[4 if p2 else 2] == sid:
+            break
+    length, error = (packet[5] | (packet[6] << 8), packet[8]) if p2 else (packet[3], packet[4])
+    if length != size + (4 if p2 else 2):
+        return None, error, f"a status packet with {length - (4 if p2 else 2)} data bytes, not {size}"
+    return le_unsigned(packet, 9 if p2 else 5, size), error, ""
