@@ -257,8 +257,9 @@ class MujocoBackend:
 
     def required_effort(self, position: np.ndarray, velocity: np.ndarray, acceleration: np.ndarray) -> np.ndarray:
         """Torque (N·m) or force (N) each driven joint needs to follow a trajectory (inverse dynamics), shape
-        (k, n) like the SI inputs; undriven joints are held at rest where they are now. The simulation's own
-        state is not touched."""
+        (k, n) like the SI inputs; undriven joints are held at rest where they are now; contacts, equality
+        constraints and joint ranges are left out (see :func:`~.drives.inverse_dynamics`). The simulation's
+        own state is not touched."""
         return inverse_dynamics(self.model, self.data.qpos.copy(), self._drives, position, velocity, acceleration)
 
     def effort_limits(self) -> np.ndarray:

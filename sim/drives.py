@@ -167,14 +167,28 @@ def effort_limits(m: mujoco.MjModel, drives: Sequence[Drive]) -> np.ndarray:
     return lim
 
 
+LEFT_OUT = (mujoco.mjtDisableBit.mjDSBL_CONTACT | mujoco.mjtDisableBit.mjDSBL_EQUALITY
+            | mujoco.mjtDisableBit.mjDSBL_LIMIT)
+"""The constraints :func:`inverse_dynamics` disables (``MjModel.opt.disableflags``) for its pass: contacts,
+equality constraints, joint and tendon ranges. The model's flags are restored afterwards."""
+
+
 def inverse_dynamics(m: mujoco.MjModel, rest: np.ndarray, drives: Sequence[Drive], position: np.ndarray,
                      velocity: np.ndarray, acceleration: np.ndarray) -> np.ndarray:
-    """Torque (N·m) or force (N) each drive needs to follow a trajectory, shape (k, n).
+    """Torque (N·m) or force (N) each drive needs to move the robot's own chain along a trajectory, shape (k, n).
 
-    Gravity, inertia, Coriolis and the joints' damping and armature are included; undriven joints are held
-    at rest at ``rest`` (a full ``qpos``). Joint-range constraints are left out: beyond a joint's range the
-    limit's spring would be counted as torque the drive needs (a pose beyond the range is a position
-    problem, reported as such).
+    Counted: the inertia of everything the joints carry (armature included), gravity, Coriolis and
+    centrifugal forces, and the joints' own passive forces (damping, springs, friction loss). Undriven joints
+    are held at rest at ``rest`` (a full ``qpos``): a body mounted on the robot's links is carried, other
+    kinematic trees (a second arm, a free object) do not load the robot's joints.
+
+    Left out (:data:`LEFT_OUT`), as MuJoCo constraints whose force a prescribed motion does not define:
+    contacts (with a table, an object, another arm or the robot's own links: a pose that touches something
+    turns MuJoCo's soft contacts into arbitrary forces, 10¹⁴ N·m for a turntable 0.1 mm into its mount; what
+    pushing an object costs is not counted, and a gripper resting on the table counts as holding itself up),
+    equality constraints (they would couple a joint held at rest to a driven one: a mimic jaw, a weld to a
+    mocap body), and joint and tendon ranges (beyond a range the limit's spring would be counted; a pose
+    beyond a range is a position problem, reported as such).
 
     Args:
         position, velocity, acceleration: shape (k, n), SI, one row per sample time.
@@ -186,7 +200,7 @@ def inverse_dynamics(m: mujoco.MjModel, rest: np.ndarray, drives: Sequence[Drive
     position = np.asarray(position, dtype=float)
     out = np.empty_like(position)
     flags = m.opt.disableflags
-    m.opt.disableflags = flags | mujoco.mjtDisableBit.mjDSBL_LIMIT
+    m.opt.disableflags = flags | LEFT_OUT
     try:
         for k in range(out.shape[0]):
             d.qpos[qpos] = position[k]

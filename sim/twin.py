@@ -64,7 +64,13 @@ class Twin:
         return self._start.copy()
 
     def required_effort(self, position: np.ndarray, velocity: np.ndarray, acceleration: np.ndarray) -> np.ndarray:
-        """Torque (N·m) or force (N) per joint to follow a trajectory; arrays of shape (k, n), SI."""
+        """Torque (N·m) or force (N) per joint to follow a trajectory; arrays of shape (k, n), SI.
+
+        What the robot's actuators must provide to move its own chain: inertia, gravity, Coriolis and the
+        joints' passive forces, undriven joints held at their start pose. The scene's contacts (a table, an
+        object, a second arm, the robot's own links), its equality constraints and joint ranges are left out:
+        see :func:`~servotween.sim.drives.inverse_dynamics` for what and why.
+        """
         return inverse_dynamics(self.model, self._rest, self._drives, position, velocity, acceleration)
 
     def holding_effort(self, position: np.ndarray) -> np.ndarray:
