@@ -50,6 +50,23 @@ def lines(ax, prefix: str) -> list:
     return [ln for ln in ax.get_lines() if (ln.get_gid() or "").startswith(prefix)]
 
 
+def assert_labels_readable(fig) -> None:
+    """Every axis label inside the figure, clear of the column to its left and of its own tick labels, and
+    no offset text (``+10``, ``1e-4``) above an axis: checked on the drawn figure's text extents."""
+    fig.canvas.draw()
+    renderer = fig.canvas.get_renderer()
+    for axes in rows_of(fig).values():
+        for c, ax in enumerate(axes):
+            assert ax.yaxis.get_offset_text().get_text() == ""
+            label = ax.yaxis.label.get_window_extent(renderer)
+            low, high = ax.get_ylim()
+            ticks = [t.label1.get_window_extent(renderer) for t in ax.yaxis.get_major_ticks()
+                     if low <= t.get_loc() <= high]               # the ones drawn
+            left_edge = axes[c - 1].get_window_extent(renderer).x1 if c else fig.bbox.x0
+            assert label.x0 >= left_edge, (ax.get_ylabel(), label.x0, left_edge)
+            assert all(label.x1 <= t.x0 for t in ticks), ax.get_ylabel()
+
+
 def run(capsys, *argv) -> tuple[int, str, str]:
     code = main([str(a) for a in argv])
     out, err = capsys.readouterr()
@@ -77,6 +94,7 @@ def test_every_example_on_its_robot(name, tmp_path, capsys):
         pos, vel, torque = rows[r]                                # position | velocity | torque
         assert pos.get_ylabel().split("\n")[0] == joint
         assert lines(vel, "method:") and lines(torque, "torque")
+    assert_labels_readable(fig)
     # Keys where the file puts them, in the robot's degrees (pick.json is written in radians).
     to_deg = 180 / math.pi if anim.units == "rad" else 1.0
     for tr in anim.tracks():
@@ -317,3 +335,32 @@ def test_what_playback_adds_is_drawn_as_check_reports_it(tmp_path, capsys):
     assert any("in the loop join after 2.00 s: beyond max 170" in x for x in texts), texts
     code, _, _ = run(capsys, "preview", anim, "-o", tmp_path / "j.png", "--robot", robot, "--loop", "2")
     assert code == 0 and (tmp_path / "j.png").stat().st_size > 0
+
+
+STILL = """name: still
+keyframes:
+  - {t: 0.0, pose: {base: 0, wrist_roll: 0, gripper: 20, shoulder: 10}}
+  - {t: 1.5, pose: {base: 45, wrist_roll: 0, gripper: 20, shoulder: 10.0000005}, ease: in_out}
+  - {t: 3.0, pose: {base: 0, wrist_roll: 0, gripper: 20, shoulder: 10}}
+"""
+
+
+def test_a_joint_that_does_not_move_gets_a_fixed_span_and_readable_labels(tmp_path):
+    # wrist_roll, gripper and shoulder (5e-7 deg: rounding, not motion) stand still while the base waves;
+    # the base's motion puts ~1e-4 N·m on the wrist: drawn near zero, not filling its row.
+    anim = tmp_path / "still.yaml"
+    anim.write_text(STILL)
+    fig = preview_figure(anim, ROBOTS / "arm.yaml")
+    rows = rows_of(fig)
+    names = [ax.get_ylabel().split("\n")[0] for ax, *_ in rows.values()]
+    assert names == ["base", "wrist_roll", "gripper", "shoulder"]
+    for r, value in ((1, 0.0), (2, 20.0), (3, 10.00000025)):
+        position, velocity, torque = rows[r]
+        assert position.get_ylim() == pytest.approx((value - 1.0, value + 1.0), abs=1e-6)
+        assert velocity.get_ylim() == pytest.approx((-1.0, 1.0))
+        low, high = torque.get_ylim()
+        needed = lines(torque, "torque")[0].get_ydata()
+        assert high - low >= 0.2 * 4.1 and low < needed.min() <= needed.max() < high
+    base = rows[0][0]
+    assert base.get_ylim()[1] - base.get_ylim()[0] == pytest.approx(45 * 1.16)    # a moving joint: padded
+    assert_labels_readable(fig)

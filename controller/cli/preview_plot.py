@@ -31,7 +31,7 @@ ROW_HEIGHT = 1.8
 """Inches per joint row."""
 TOP, BOTTOM, LEGEND_ROW = 0.66, 0.5, 0.22
 """Inches above the rows (title, column titles), below them (time axis) and per line of the legend."""
-LEFT, RIGHT, COLUMN_GAP, ROW_GAP = 0.8, 0.15, 0.72, 0.12
+LEFT, RIGHT, COLUMN_GAP, ROW_GAP = 0.95, 0.15, 0.72, 0.12
 """Inches left of the first column (joint names), right of the last, between columns and between rows."""
 WIDTH = {2: 12.0, 3: 16.0}
 """Figure width (inches) for 2 columns (position, velocity) or 3 (and torque)."""
@@ -56,6 +56,12 @@ DEFAULT_EASE_CURVE = "min_jerk"
 NEAR_LIMIT = 0.35
 """A limit within this share of the data's range beyond it is brought into view; farther ones are
 named in the corner instead, so the curve keeps the height of its row."""
+FLAT = 1e-6
+"""Data that varies by less than this (display units) is still: its axis spans ±1 unit around it (±0.01
+for metres), not the rounding noise of its samples."""
+TORQUE_SPAN = 0.1
+"""A torque axis spans at least this share of the actuator's range (−limit … limit): a joint that barely
+moves needs ~10⁻⁴ N·m from the others' motion, drawn near zero rather than filling its row."""
 
 
 @dataclass(frozen=True)
@@ -267,8 +273,8 @@ def _row(axes: Sequence[Axes], row: Row, colours: dict, torque: bool) -> None:
             pos_ax.plot(p.t, p.position, color=PLAYED_COLOUR, lw=1.4, ls=":", zorder=3, gid=f"played:{p.kind}")
             _beyond(pos_ax, p.t, p.position, lo, hi)
             data.append(p.position)
-    _fit(pos_ax, data + [np.array([k.value for k in row.keys])], (lo, hi) if row.limits is not None else None,
-         row.unit)
+    still = _fit(pos_ax, data + [np.array([k.value for k in row.keys])],
+                 (lo, hi) if row.limits is not None else None, row.unit)
     _keys(pos_ax, row.keys)
 
     v = row.velocity_limit
@@ -286,7 +292,7 @@ def _row(axes: Sequence[Axes], row: Row, colours: dict, torque: bool) -> None:
         if v is not None:
             _beyond(vel_ax, p.t, p.velocity, -v, v)
         vel_data.append(p.velocity)
-    _fit(vel_ax, vel_data, (-v, v) if v is not None else None, f"{row.unit}/s")
+    _fit(vel_ax, vel_data, (-v, v) if v is not None else None, f"{row.unit}/s", still=still)   # its rounding
 
     if torque:
         tq_ax = axes[2]
@@ -295,7 +301,8 @@ def _row(axes: Sequence[Axes], row: Row, colours: dict, torque: bool) -> None:
             tq_ax.plot(row.torque_t, row.torque, color="#444444", lw=1.3, zorder=2, gid="torque")
             lim = row.torque_limit if row.torque_limit is not None else math.inf
             _beyond(tq_ax, row.torque_t, row.torque, -lim, lim)
-            _fit(tq_ax, [row.torque], (-lim, lim) if math.isfinite(lim) else None, row.torque_unit)
+            _fit(tq_ax, [row.torque], (-lim, lim) if math.isfinite(lim) else None, row.torque_unit,
+                 least=2 * TORQUE_SPAN * lim if math.isfinite(lim) else 0.0)
         else:
             tq_ax.text(0.5, 0.5, "not animated", transform=tq_ax.transAxes, ha="center", va="center",
                        fontsize=8, color="gray")
@@ -364,17 +371,23 @@ def _crossing(t: np.ndarray, y: np.ndarray, i: int, bound: float) -> float:
     return float(t[i] + w * (t[i + 1] - t[i]))
 
 
-def _fit(ax: Axes, data: Sequence[np.ndarray], limits: tuple[float, float] | None, unit: str) -> None:
-    """Y range: the data, padded; a limit close to the data is brought into view (and what lies beyond it
-    shaded), a far one is only named."""
+def _fit(ax: Axes, data: Sequence[np.ndarray], limits: tuple[float, float] | None, unit: str,
+         least: float = 0.0, still: bool = False) -> bool:
+    """Y range: the data, padded, over at least ``least``, or ±1 unit around it when it is ``still`` or
+    varies by less than :data:`FLAT`; a limit close to the data is brought into view (and what lies beyond
+    it shaded), a far one is only named. Returns whether the data was drawn as still."""
     values = np.concatenate([np.asarray(d, dtype=float).ravel() for d in data])
     values = values[np.isfinite(values)]
-    lo, hi = (float(values.min()), float(values.max())) if values.size else (-1.0, 1.0)
+    lo, hi = (float(values.min()), float(values.max())) if values.size else (0.0, 0.0)
+    still = still or hi - lo < FLAT
+    if still:
+        least = max(least, 0.02 if unit in ("m", "m/s") else 2.0)
+    if hi - lo < least:
+        mid = 0.5 * (lo + hi)
+        lo, hi = mid - 0.5 * least, mid + 0.5 * least
     span = hi - lo
-    if span <= 1e-12 * max(1.0, abs(hi)):
-        span = max(abs(hi) * 0.2, 1.0 if unit not in ("m", "m/s") else 0.01)
-        lo, hi = lo - span / 2, hi + span / 2
-    view_lo, view_hi = lo - 0.08 * span, hi + 0.08 * span
+    pad = 0.0 if still else 0.08 * span
+    view_lo, view_hi = lo - pad, hi + pad
     hidden = []
     if limits is not None:
         for bound in limits:
@@ -395,6 +408,7 @@ def _fit(ax: Axes, data: Sequence[np.ndarray], limits: tuple[float, float] | Non
         ax.text(0.994, 0.965, f"{text} {unit}", transform=ax.transAxes, ha="right", va="top", fontsize=7,
                 color="#a44" if not hidden else "#777777", zorder=7,
                 bbox={"boxstyle": "square,pad=0.1", "fc": "white", "ec": "none", "alpha": 0.7})
+    return still
 
 
 def _marks(axes: Sequence[Axes], row: Row, torque: bool, size: tuple[float, float]) -> None:
