@@ -36,11 +36,17 @@ def one_line(err: str) -> str:
     return lines[0]
 
 
+GL_VARIABLES = ("MUJOCO_GL", "PYOPENGL_PLATFORM")
+"""Which OpenGL platform a process renders on. The caller may export them, and importing MuJoCo in this
+process with ``MUJOCO_GL=egl`` sets ``PYOPENGL_PLATFORM=egl`` here: a child inherits neither."""
+
+
 def cli(*argv, env: dict[str, str] | None = None, cwd: Path | None = None) -> subprocess.CompletedProcess:
-    """The console script in a fresh process (MuJoCo reads MUJOCO_GL once, at its first import)."""
+    """The console script in a fresh process (MuJoCo reads MUJOCO_GL once, at its first import), its GL
+    platform only what ``env`` sets."""
+    inherited = {k: v for k, v in os.environ.items() if k not in GL_VARIABLES}
     return subprocess.run([sys.executable, "-m", "servotween.controller.cli", *map(str, argv)],
-                          capture_output=True, text=True, timeout=120, cwd=cwd,
-                          env={**os.environ, **(env or {})})
+                          capture_output=True, text=True, timeout=120, cwd=cwd, env={**inherited, **(env or {})})
 
 
 # -- --version and bare usage ---------------------------------------------------------------------------

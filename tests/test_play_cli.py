@@ -203,8 +203,12 @@ def test_keys_drive_the_player_like_a_media_player():
     assert not p.paused and p.target_speed == pytest.approx(1.25) and flag.requested and not flag.aborted
 
 
-def test_a_terminal_gets_a_progress_bar_and_a_summary_table():
+def test_a_terminal_gets_a_progress_bar_and_a_summary_table(monkeypatch):
     import io
+
+    # rich takes the width from COLUMNS, else from the terminal this process runs in: a 100-column one here
+    monkeypatch.setenv("COLUMNS", "100")
+    monkeypatch.setenv("LINES", "30")
 
     from servotween.controller.engine.stats import RunStats, print_summary
     from servotween.controller.cli.terminal import RichDisplay, make_display
