@@ -292,7 +292,7 @@ def _row(axes: Sequence[Axes], row: Row, colours: dict, torque: bool) -> None:
         if v is not None:
             _beyond(vel_ax, p.t, p.velocity, -v, v)
         vel_data.append(p.velocity)
-    _fit(vel_ax, vel_data, (-v, v) if v is not None else None, f"{row.unit}/s", still=still)   # its rounding
+    _fit(vel_ax, vel_data, (-v, v) if v is not None else None, f"{row.unit}/s", still=still)   # a still joint: rounding
 
     if torque:
         tq_ax = axes[2]
