@@ -25,7 +25,7 @@ from .ppoly import PPoly
 BOUNDARIES = ("natural", "clamped", "not-a-knot", "periodic")
 
 
-def cubic_spline(x, y, boundary: str = "natural", end_slopes=None) -> PPoly:
+def cubic_spline(x, y, boundary: str = "natural", end_slopes=None, rest=(False, False)) -> PPoly:
     """Interpolating C2 cubic spline.
 
     Args:
@@ -37,6 +37,10 @@ def cubic_spline(x, y, boundary: str = "natural", end_slopes=None) -> PPoly:
             the ends).
         end_slopes: for ``clamped`` only: (start, end) slopes in value per second, each a number or shape
             (D,); default (0, 0).
+        rest: (start, end): the curve is at rest at its first / last key: that end's boundary becomes
+            clamped with slope 0 (scipy's ``bc_type`` (1, 0.0) there), the other keeps ``boundary``. A
+            periodic spline at rest at either end is clamped with slope 0 at both (its end slopes must
+            match); only its curvature may then differ across the ends.
 
     Returns:
         a degree-3 PPoly with n − 1 segments.
@@ -52,20 +56,35 @@ def cubic_spline(x, y, boundary: str = "natural", end_slopes=None) -> PPoly:
         _check_periodic(y)
     if x.size == 1:
         return constant(x[0], y[0])
-    m = spline_slopes(x, y, boundary, end_slopes)
+    m = spline_slopes(x, y, boundary, end_slopes, rest)
     return PPoly.trusted(hermite_coefficients(x, y, m, m), x, y[-1].copy())
 
 
-def spline_slopes(x: np.ndarray, y: np.ndarray, boundary: str = "natural", end_slopes=None) -> np.ndarray:
-    """Knot slopes of the C2 spline. x: validated, shape (n,), n >= 2; y: shape (n, D). Returns (n, D)."""
+def spline_slopes(x: np.ndarray, y: np.ndarray, boundary: str = "natural", end_slopes=None,
+                  rest=(False, False)) -> np.ndarray:
+    """Knot slopes of the C2 spline. x: validated, shape (n,), n >= 2; y: shape (n, D); ``rest`` as for
+    :func:`cubic_spline`. Returns (n, D)."""
     n, D = y.shape
     h = np.diff(x)
     d = np.diff(y, axis=0) / h[:, None]
+    s0, s1 = _end_slopes(end_slopes, D)
+    rest0, rest1 = bool(rest[0]), bool(rest[1])
     if boundary == "periodic":
-        return _periodic_slopes(h, d, n)
-    if boundary == "not-a-knot" and n <= 3:
-        if n == 2:                        # a straight line
-            return np.repeat(d, 2, axis=0)
+        if not (rest0 or rest1):
+            return _periodic_slopes(h, d, n)
+        rest0 = rest1 = True
+    start = "clamped" if rest0 else boundary
+    end = "clamped" if rest1 else boundary
+    if rest0:
+        s0 = np.zeros(D)
+    if rest1:
+        s1 = np.zeros(D)
+    if n == 2:                            # not-a-knot through two keys: the chord's slope (as scipy)
+        if start == "not-a-knot":
+            start, s0 = "clamped", d[0]
+        if end == "not-a-knot":
+            end, s1 = "clamped", d[0]
+    if n == 3 and start == end == "not-a-knot":
         q = (d[1] - d[0]) / (h[0] + h[1])  # the parabola through the three keys
         return np.stack([d[0] - q * h[0], d[0] + q * h[0], d[0] + q * (x[2] - x[0] + h[1])])
     a = np.zeros(n)
@@ -76,36 +95,41 @@ def spline_slopes(x: np.ndarray, y: np.ndarray, boundary: str = "natural", end_s
     b[1:-1] = 2 * (h[:-1] + h[1:])
     c[1:-1] = h[:-1]
     r[1:-1] = 3 * (h[1:, None] * d[:-1] + h[:-1, None] * d[1:])
-    if boundary == "natural":
+    # The end rows, scipy's: natural 2·s0 + s1 = 3δ0, clamped s0 = given (mirrored at the end).
+    if start == "natural":
         b[0], c[0], r[0] = 2.0, 1.0, 3 * d[0]
+    elif start == "clamped":
+        b[0], c[0], r[0] = 1.0, 0.0, s0
+    if end == "natural":
         a[-1], b[-1], r[-1] = 1.0, 2.0, 3 * d[-1]
-        return solve_tridiagonal(a, b, c, r)
-    if boundary == "clamped":
-        s0, s1 = _end_slopes(end_slopes, D)
-        b[0], r[0] = 1.0, s0
-        b[-1], r[-1] = 1.0, s1
-        if n == 2:
-            return r
-        r[1] -= a[1] * s0
-        r[-2] -= c[-2] * s1
-        s = np.empty((n, D))
-        s[0], s[-1] = s0, s1
-        s[1:-1] = solve_tridiagonal(a[1:-1], b[1:-1], c[1:-1], r[1:-1])
-        return s
-    # not-a-knot, n >= 4: scipy's end rows h1·s0 + (h0 + h1)·s1 = r0 (and the mirror) are not diagonally
-    # dominant; subtract each from its neighbour row, solve for s1..s_{n−2}, then recover the end slopes.
-    H0, H1 = x[2] - x[0], x[-1] - x[-3]
-    r0 = ((h[0] + 2 * H0) * h[1] * d[0] + h[0] ** 2 * d[1]) / H0
-    rl = (h[-1] ** 2 * d[-2] + (2 * H1 + h[-1]) * h[-2] * d[-1]) / H1
-    b[1], r[1] = H0, r[1] - r0           # row 1 − row 0: (h0 + h1)·s1 + h0·s2
-    b[-2], r[-2] = H1, r[-2] - rl        # row n−2 − row n−1: h_{n−2}·s_{n−3} + H1·s_{n−2}
+    elif end == "clamped":
+        a[-1], b[-1], r[-1] = 0.0, 1.0, s1
+    # A not-a-knot end row (scipy's h1·s0 + (h0 + h1)·s1 = r0, and the mirror) is not diagonally dominant:
+    # subtract it from its neighbour row, solve without it, then recover that end's slope.
+    lo, hi = 0, n
+    if start == "not-a-knot":
+        H0 = x[2] - x[0]
+        r0 = ((h[0] + 2 * H0) * h[1] * d[0] + h[0] ** 2 * d[1]) / H0
+        b[1], r[1] = H0, r[1] - r0       # row 1 − row 0: (h0 + h1)·s1 + h0·s2
+        lo = 1
+    if end == "not-a-knot":
+        H1 = x[-1] - x[-3]
+        rl = (h[-1] ** 2 * d[-2] + (2 * H1 + h[-1]) * h[-2] * d[-1]) / H1
+        b[-2], r[-2] = H1, r[-2] - rl    # row n−2 − row n−1: h_{n−2}·s_{n−3} + H1·s_{n−2}
+        hi = n - 1
     s = np.empty((n, D))
-    ai, bi, ci = a[1:-1].copy(), b[1:-1], c[1:-1].copy()
+    ai, ci = a[lo:hi].copy(), c[lo:hi].copy()
     ai[0] = 0.0
     ci[-1] = 0.0
-    s[1:-1] = solve_tridiagonal(ai, bi, ci, r[1:-1])
-    s[0] = (r0 - H0 * s[1]) / h[1]
-    s[-1] = (rl - H1 * s[-2]) / h[-2]
+    s[lo:hi] = solve_tridiagonal(ai, b[lo:hi], ci, r[lo:hi])
+    if start == "not-a-knot":
+        s[0] = (r0 - H0 * s[1]) / h[1]
+    elif start == "clamped":
+        s[0] = s0                         # exactly the given slope, not the solver's rounding of it
+    if end == "not-a-knot":
+        s[-1] = (rl - H1 * s[-2]) / h[-2]
+    elif end == "clamped":
+        s[-1] = s1
     return s
 
 

@@ -2,6 +2,13 @@
 
 The controller resolves a track's method names here and calls :func:`build`; every method returns a
 PPoly whose breakpoints include the key times (a one-key track is a constant, see ``basic.constant``).
+
+A track may be asked to be at rest at its first and/or last key (:func:`build`'s ``rest``), each method in
+its own terms (:attr:`Method.rest`): the Hermite methods whose end slopes are zero by definition
+(``catmull_rom``, ``cardinal``, ``kochanek_bartels``) and ``step`` already are; ``pchip`` and ``hermite`` take
+slope 0 there; ``cubic_spline`` clamps that end (slope 0); ``linear`` and ``polynomial``, which have no end
+slope to choose, ease their end segment as an ``in`` (last key) or ``out`` (first key) ease with the
+default curve does (:func:`~servotween.interp.easing.apply_ease`).
 """
 
 from __future__ import annotations
@@ -10,8 +17,13 @@ from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
 from types import MappingProxyType
 
+from typing import Literal
+
+import numpy as np
+
 from .basic import linear, step
 from .cubic_spline import cubic_spline
+from .easing import apply_ease
 from .errors import InterpolationError
 from .polynomial import polynomial
 from .ppoly import PPoly
@@ -29,6 +41,9 @@ class Method:
         whole_track: True when the method must cover a joint's whole track (``cubic_spline``,
             ``polynomial``); False when it may be chosen per segment.
         takes_slopes: True when explicit per-key slopes (``tangent``) are used.
+        rest: how the track is made to be at rest at an end key (module docstring): ``own`` (its velocity
+            there is always 0), ``constructor`` (the constructor takes ``rest=(start, end)``) or ``ease``
+            (:func:`build` eases the end segment).
     """
 
     name: str
@@ -36,6 +51,7 @@ class Method:
     options: Mapping[str, object] = field(default_factory=dict)
     whole_track: bool = False
     takes_slopes: bool = False
+    rest: Literal["own", "constructor", "ease"] = "own"
 
 
 def _registry(*methods: Method) -> Mapping[str, Method]:
@@ -44,14 +60,14 @@ def _registry(*methods: Method) -> Mapping[str, Method]:
 
 METHODS: Mapping[str, Method] = _registry(
     Method("step", step),
-    Method("linear", linear),
-    Method("polynomial", polynomial, {"solver": "barycentric"}, whole_track=True),
-    Method("cubic_spline", cubic_spline, {"boundary": "natural"}, whole_track=True),
-    Method("hermite", hermite_track, takes_slopes=True),
+    Method("linear", linear, rest="ease"),
+    Method("polynomial", polynomial, {"solver": "barycentric"}, whole_track=True, rest="ease"),
+    Method("cubic_spline", cubic_spline, {"boundary": "natural"}, whole_track=True, rest="constructor"),
+    Method("hermite", hermite_track, takes_slopes=True, rest="constructor"),
     Method("catmull_rom", catmull_rom),
     Method("cardinal", cardinal, {"tension": 0.0}),
     Method("kochanek_bartels", kochanek_bartels, {"tension": 0.0, "continuity": 0.0, "bias": 0.0}),
-    Method("pchip", pchip),
+    Method("pchip", pchip, rest="constructor"),
 )
 
 
@@ -64,7 +80,7 @@ def get_method(name: str) -> Method:
             f"unknown interpolation method {name!r}; valid: {', '.join(METHODS)}") from None
 
 
-def build(method: str, x, y, *, slopes=None, **options) -> PPoly:
+def build(method: str, x, y, *, slopes=None, rest=(False, False), **options) -> PPoly:
     """Build a track with a registered method.
 
     Args:
@@ -73,6 +89,8 @@ def build(method: str, x, y, *, slopes=None, **options) -> PPoly:
         y: key values, shape (n,) or (n, D).
         slopes: ``hermite`` only: value per second, shape like ``y``, NaN where a key takes its
             Catmull-Rom slope.
+        rest: (start, end): the track leaves its first key / arrives at its last key at rest (zero
+            velocity), by the method's own rule (module docstring).
         **options: the method's options (see ``METHODS[method].options``); missing ones take defaults.
 
     Returns:
@@ -87,5 +105,14 @@ def build(method: str, x, y, *, slopes=None, **options) -> PPoly:
     if slopes is not None:
         if not m.takes_slopes:
             raise InterpolationError(f"explicit slopes (tangent) only apply to 'hermite', not {m.name!r}")
-        return m.constructor(x, y, slopes=slopes, **options)
-    return m.constructor(x, y, **options)
+        options = {**options, "slopes": slopes}
+    start, end = bool(rest[0]), bool(rest[1])
+    if m.rest == "constructor" and (start or end):
+        options = {**options, "rest": (start, end)}
+    curve = m.constructor(x, y, **options)
+    if m.rest == "ease" and (start or end):
+        n = np.size(x)
+        arrive, leave = np.zeros(n, bool), np.zeros(n, bool)
+        arrive[-1], leave[0] = end, start
+        curve = apply_ease(curve, arrive, leave, times=x)
+    return curve

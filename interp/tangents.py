@@ -167,27 +167,30 @@ def kochanek_bartels(x, y, tension=0.0, continuity=0.0, bias=0.0) -> PPoly:
     return cubic_hermite(x, y, m_out, m_in)
 
 
-def pchip(x, y) -> PPoly:
+def pchip(x, y, rest=(False, False)) -> PPoly:
     """Monotone cubic (PCHIP) track, the same values as scipy's PchipInterpolator; C1.
 
     Each segment stays within the range of its two keys, so the track never leaves the key range.
 
     Args:
         x: key times (s), shape (n,), n >= 1; y: key values, shape (n,) or (n, D).
+        rest: (start, end): slope 0 at the first / last key instead of the one-sided end rule (the end
+            segment stays monotone: a zero slope is within the monotone region).
     """
     x, y = _keys(x, y)
     if x.size == 1:
         return constant(x[0], y[0])
-    return cubic_hermite(x, y, pchip_slopes(x, y))
+    return cubic_hermite(x, y, at_rest(pchip_slopes(x, y), rest))
 
 
-def hermite_track(x, y, slopes=None) -> PPoly:
+def hermite_track(x, y, slopes=None, rest=(False, False)) -> PPoly:
     """Cubic Hermite track with explicit slopes per key; a NaN (or missing) slope takes the Catmull-Rom one.
 
     Args:
         x: key times (s), shape (n,), n >= 1; y: key values, shape (n,) or (n, D).
         slopes: value per second, shape like ``y`` (or (n,) broadcast over channels), NaN where the key
             has no tangent; None means every key takes its Catmull-Rom slope.
+        rest: (start, end): slope 0 at the first / last key, whatever ``slopes`` says there.
     """
     x, y = _keys(x, y)
     if x.size == 1:
@@ -202,4 +205,15 @@ def hermite_track(x, y, slopes=None) -> PPoly:
         if np.any(np.isinf(s)):
             raise InterpolationError("slopes must be finite numbers or NaN (NaN: take the Catmull-Rom slope)")
         m = np.where(np.isnan(s), m, s)
-    return cubic_hermite(x, y, m)
+    return cubic_hermite(x, y, at_rest(m, rest))
+
+
+def at_rest(m: np.ndarray, rest) -> np.ndarray:
+    """Slopes ``m`` (n, D) with the first and/or last key's set to 0 as ``rest`` = (start, end) says (the
+    array itself, changed in place)."""
+    start, end = rest
+    if start:
+        m[0] = 0.0
+    if end:
+        m[-1] = 0.0
+    return m

@@ -42,7 +42,7 @@ def test_spec_example_loads():
     assert anim.track_joints == ("base", "shoulder", "elbow")
     k0, k1, k2 = anim.keyframes
     assert (k0.t, k0.pose, k0.line) == (0.0, {"base": 0, "shoulder": 10, "elbow": -20}, 6)
-    assert k1.pose == {"base": 45} and k1.ease == Ease("in_out", DEFAULT_EASE_CURVE)
+    assert k1.pose == {"base": 45} and k1.ease == {"base": Ease("in_out", DEFAULT_EASE_CURVE)}
     assert k2.interpolation == {"elbow": MethodSpec("linear")} and k2.tangent == {"shoulder": 0.0}
     (head,) = anim.rotations
     assert head.name == "head" and head.order == "ZYX" and head.interpolation == "slerp"
@@ -313,8 +313,37 @@ def test_bad_pose(tmp_path, pose, fragment):
 def test_ease_forms(tmp_path):
     anim = load_animation(write(tmp_path, KEYS.replace("pose: {a: 0, b: 1}", "pose: {a: 0, b: 1}\n    ease: out")
                                 + "    ease: {type: in, curve: sine}\n"))
-    assert anim.keyframes[0].ease == Ease("out", "min_jerk")
-    assert anim.keyframes[1].ease == Ease("in", "sine") and anim.keyframes[1].ease.line == 7
+    assert anim.keyframes[0].ease == {"a": Ease("out", "min_jerk"), "b": Ease("out", "min_jerk")}
+    assert anim.keyframes[1].ease == {"a": Ease("in", "sine"), "b": Ease("in", "sine")}
+    assert anim.keyframes[1].ease["a"].line == 7
+
+
+def test_per_joint_ease(tmp_path):
+    anim = load_animation(write(tmp_path, KEYS + "    ease: {a: in_out, b: {type: out, curve: quad}}\n"))
+    ease = anim.keyframes[1].ease
+    assert ease == {"a": Ease("in_out", "min_jerk"), "b": Ease("out", "quad")}
+    assert (ease["a"].line, ease["a"].column) == (6, 15)
+    a, b = anim.tracks()
+    assert a.eases == (None, Ease("in_out", "min_jerk")) and b.eases == (None, Ease("out", "quad"))
+    only = load_animation(write(tmp_path, KEYS + "    ease: {b: in}\n"))
+    assert only.keyframes[1].ease == {"b": Ease("in", "min_jerk")}
+    assert only.tracks()[0].eases == (None, None)
+
+
+@pytest.mark.parametrize("ease, fragment", [
+    ("{a: in, c: out}", "keyframes[1].ease.c: 'c' is neither a joint this key poses (a, b) nor a field of an "
+                        "ease (type, curve); a key's ease per joint"),
+    ("{typ: in_out}", "'typ' is neither a joint this key poses (a, b) nor a field of an ease (type, curve) "
+                      "(did you mean 'type'?)"),
+    ("{type: in, a: out}", "keyframes[1].ease.a: an ease is either one for the key ({type: ..., curve: ...}) or "
+                           "one per joint ({joint: ease, ...}), not both: 'a' is a joint, type a field of an ease"),
+    ("{a: inn}", "keyframes[1].ease.a: unknown ease type 'inn' (did you mean 'in'?)"),
+    ("{a: {type: in, curve: cubix}}", "keyframes[1].ease.a.curve: unknown ease curve 'cubix'"),
+    ("{}", "keyframes[1].ease: expected one of in, out, in_out, a mapping {type: ..., curve: ...} or a "
+           "mapping joint -> ease, got an empty mapping"),
+])
+def test_bad_per_joint_ease(tmp_path, ease, fragment):
+    fails(tmp_path, KEYS + f"    ease: {ease}\n", 6, fragment)
 
 
 @pytest.mark.parametrize("ease, fragment", [

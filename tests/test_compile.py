@@ -6,7 +6,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from scipy.interpolate import PchipInterpolator
+from scipy.interpolate import CubicHermiteSpline, PchipInterpolator
 from scipy.spatial.transform import Rotation
 
 from servotween.controller.document.animation import load_animation
@@ -61,7 +61,13 @@ keyframes:
 """)
     t = np.linspace(0, 3, 301)
     a = PchipInterpolator([0, 0.7, 2.5, 3.0], [0, 10, 4, -2])(t)
-    b = PchipInterpolator([0, 1.1, 2.5], [5, -3, 8])(np.minimum(t, 2.5))
+    # b's last key (2.5 s) comes before the animation's end, so b arrives there at rest: scipy's PCHIP
+    # slopes with the last one 0
+    xb, yb = [0, 1.1, 2.5], [5, -3, 8]
+    slopes = PchipInterpolator(xb, yb).derivative()(xb)
+    assert slopes[-1] != 0
+    slopes[-1] = 0.0
+    b = CubicHermiteSpline(xb, yb, slopes)(np.minimum(t, 2.5))
     np.testing.assert_allclose(motion.pose(t), np.column_stack([a, b]), atol=1e-12)
 
 

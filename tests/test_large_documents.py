@@ -192,7 +192,7 @@ def test_mixed_keys_read_as_before(tmp_path, legacy):
     (kind, fast), (_, old) = both(legacy, load_animation, path)
     assert kind == "ok"
     same_animation(fast, old)
-    assert fast.keyframes[10].ease.line == rec.line(10)
+    assert fast.keyframes[10].ease["base"].line == rec.line(10)
 
 
 def test_without_libyaml_the_pure_parser_gives_the_same(tmp_path, monkeypatch):

@@ -10,6 +10,9 @@ in seconds, tangents in units per second. Rules beyond the file format's outline
 
 - the default method, when the file sets none, is :data:`DEFAULT_METHOD` (``pchip``: never overshoots);
 - an ``ease`` written as a bare type (``ease: in_out``) uses :data:`DEFAULT_EASE_CURVE` (``min_jerk``);
+- a key's ``ease`` is one ease for every joint the key poses, or a mapping joint -> ease (only joints that
+  the key poses); a mapping whose keys are ``type``/``curve`` is one ease, so no joint can be eased per
+  joint under the name ``type`` or ``curve``;
 - key times are in [0, :data:`MAX_TIME`] s;
 - a key's ``interpolation`` or ``tangent`` may only name joints that the key poses (they apply to the
   segment that starts at that key of that joint's track); a key's ``interpolation: {method: ...}``
@@ -124,7 +127,8 @@ class Keyframe:
     Attributes:
         t: time (s), >= 0, greater than the previous key's.
         pose: joint -> value (file units); at least one joint, values finite.
-        ease: slow-in/slow-out at this key, or None.
+        ease: joint -> slow-in/slow-out at this key (only joints in ``pose``; one ease written for the key
+            is expanded to every joint of ``pose``); empty when the key has no ease.
         interpolation: joint -> method of the segment of that joint's track that starts here (only joints
             in ``pose``; a bare method on the key is expanded to every joint of ``pose``).
         tangent: joint -> slope (units/s) at this key for ``hermite`` (only joints in ``pose``).
@@ -134,7 +138,7 @@ class Keyframe:
 
     t: float
     pose: Mapping[str, float]
-    ease: Ease | None = None
+    ease: Mapping[str, Ease] = field(default_factory=dict)
     interpolation: Mapping[str, MethodSpec] = field(default_factory=dict)
     tangent: Mapping[str, float] = field(default_factory=dict)
     line: int | None = field(default=None, compare=False)
@@ -147,7 +151,7 @@ class Keyframe:
         """``Keyframe(t, pose, None, {}, {}, line, column, pose_marks)`` without the dataclass's per-field
         setattr (a third of the time of reading a long recorded file): the same object, field for field."""
         key = object.__new__(cls)
-        key.__dict__.update({"t": t, "pose": pose, "ease": None, "interpolation": {}, "tangent": {}, "line": line,
+        key.__dict__.update({"t": t, "pose": pose, "ease": {}, "interpolation": {}, "tangent": {}, "line": line,
                              "column": column, "pose_marks": pose_marks})
         return key
 
@@ -270,8 +274,14 @@ class Animation:
     @property
     def duration(self) -> float:
         """Time of the last key of any track or channel (s)."""
-        times = [k.t for k in self.keyframes] + [k.t for r in self.rotations for k in r.keys]
-        return max(times)
+        return self.span[1]
+
+    @property
+    def span(self) -> tuple[float, float]:
+        """(first, last) key time of any track or channel (s): where the animation starts and ends."""
+        ends = [t for keys in (self.keyframes, *(r.keys for r in self.rotations)) if keys
+                for t in (keys[0].t, keys[-1].t)]
+        return min(ends), max(ends)
 
 
 def _tracks(anim: Animation) -> tuple[Track, ...]:
@@ -287,7 +297,7 @@ def _tracks(anim: Animation) -> tuple[Track, ...]:
         columns = dict(zip(joints, zip(*map(itemgetter(*joints), poses))))
     with_methods = any(map(attrgetter("interpolation"), every))
     with_tangents = any(map(attrgetter("tangent"), every))
-    with_eases = any(k.ease is not None for k in every)
+    with_eases = any(map(attrgetter("ease"), every))
     out = []
     for joint in joints:
         method = anim.method(joint)
@@ -306,7 +316,7 @@ def _tracks(anim: Animation) -> tuple[Track, ...]:
             segments=(tuple(k.interpolation.get(joint, method) for k in keys[:-1]) if with_methods
                       else (method,) * max(n - 1, 0)),
             tangents=tuple(k.tangent.get(joint) for k in keys) if with_tangents else (None,) * n,
-            eases=tuple(map(attrgetter("ease"), keys)) if with_eases else (None,) * n,
+            eases=tuple(k.ease.get(joint) for k in keys) if with_eases else (None,) * n,
             keys=keys,
         ))
     return tuple(out)
@@ -611,16 +621,53 @@ def parse_method(f: Field, on_key: bool = False) -> MethodSpec:
     return MethodSpec(name, options, f.line, f.column)
 
 
+EASE_FIELDS = ("type", "curve")
+
+
 def parse_ease(f: Field) -> Ease:
     """``in`` | ``out`` | ``in_out``, or ``{type: ..., curve: ...}`` (curve default :data:`DEFAULT_EASE_CURVE`)."""
     if isinstance(f.value, dict):
-        entries = f.mapping(("type", "curve"), required=("type",))
+        entries = f.mapping(EASE_FIELDS, required=("type",))
         kind = entries["type"].choice(EASE_TYPES, "ease type")
         curve = entries["curve"].choice(EASE_CURVES, "ease curve") if "curve" in entries else DEFAULT_EASE_CURVE
         return Ease(cast(EaseType, kind), curve, f.line, f.column)
     if isinstance(f.value, str):
         return Ease(cast(EaseType, f.choice(EASE_TYPES, "ease type")), DEFAULT_EASE_CURVE, f.line, f.column)
     raise f.expected(f"one of {', '.join(EASE_TYPES)} or a mapping {{type: ..., curve: ...}}")
+
+
+def parse_key_ease(f: Field, pose: Mapping[str, float]) -> dict[str, Ease]:
+    """A keyframe's ``ease``: one ease (:func:`parse_ease`) for every joint of ``pose``, or a mapping
+    joint -> ease for some of them.
+
+    A mapping is one ease when its keys are among ``type`` and ``curve``, per joint when none is; a mapping
+    that mixes them, or names a joint the key does not pose, is an error at that key with the closest name.
+    """
+    if not isinstance(f.value, dict):
+        one = parse_ease(f)
+        return {j: one for j in pose}
+    if not f.value:
+        raise f.error(f"expected one of {', '.join(EASE_TYPES)}, a mapping {{type: ..., curve: ...}} or a "
+                      "mapping joint -> ease, got an empty mapping")
+    if any(k in EASE_FIELDS for k in f.value):        # one ease: {type: ..., curve: ...}
+        entries = f.mapping()
+        posed = [k for k in f.value if k not in EASE_FIELDS and k in pose]
+        if posed:
+            raise entries[posed[0]].error(
+                f"an ease is either one for the key ({{type: ..., curve: ...}}) or one per joint ({{joint: ease, "
+                f"...}}), not both: {posed[0]!r} is a joint, {', '.join(k for k in f.value if k in EASE_FIELDS)} "
+                "a field of an ease", at_key=True)
+        one = parse_ease(f)
+        return {j: one for j in pose}
+    entries = f.mapping()
+    eases = {}
+    for joint, ef in entries.items():
+        if joint not in pose:
+            raise ef.error(f"{joint!r} is neither a joint this key poses ({', '.join(pose)}) nor a field of an "
+                           f"ease ({', '.join(EASE_FIELDS)}){suggest(joint, [*pose, *EASE_FIELDS])}; a key's "
+                           "ease per joint names joints of its pose", at_key=True)
+        eases[joint] = parse_ease(ef)
+    return eases
 
 
 def _parse_joints(f: Field) -> tuple[dict[str, Field], dict[str, tuple[MethodSpec, Field]]]:
@@ -673,7 +720,7 @@ def _parse_key(kf: Field, previous: Keyframe | None, previous_field: Field | Non
     if not pose_fields:
         raise entries["pose"].expected("a mapping joint -> value with at least one joint")
     pose = {j: pf.number() for j, pf in pose_fields.items()}
-    ease = parse_ease(entries["ease"]) if "ease" in entries else None
+    ease = parse_key_ease(entries["ease"], pose) if "ease" in entries else {}
 
     interpolation: dict[str, MethodSpec] = {}
     method_fields: dict[str, Field] = {}

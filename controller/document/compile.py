@@ -4,6 +4,11 @@ Per track: build the track's own method over all its keys; a key's local overrid
 that starts at that key by the same segment of the overriding method (built over the same keys, so its
 slopes see the neighbours); eases then retime the eased segments. All tracks are stacked onto the union
 of their key times, so a control tick evaluates every joint with one search and one dot product.
+
+A track (or rotation channel) that holds before its first key because that key comes after the animation's
+start, or after its last key because that key comes before the animation's end, is built at rest at that
+key (:func:`held_ends`; ``interp.methods.build``'s ``rest``), so a held channel never jumps in velocity; a
+track that spans the whole animation keeps its method's own end slopes (playback eases in and out there).
 """
 
 from __future__ import annotations
@@ -36,6 +41,14 @@ def compile_animation(anim: Animation) -> Motion:
         return _compile(anim)
 
 
+def held_ends(anim: Animation, times) -> tuple[bool, bool]:
+    """(before, after): whether a track or channel keyed at ``times`` (increasing, s) holds before its first
+    key (that key comes after the animation's first key) and after its last key (it comes before the
+    animation's last key); the track is built at rest at such a key."""
+    start, end = anim.span
+    return bool(times[0] > start), bool(times[-1] < end)
+
+
 def _compile(anim: Animation) -> Motion:
     notes = [f"{anim.source}:{line}: joint {j!r} is listed but never keyed: it is not animated (the robot "
              "holds it where it is)" for j, line in anim.unkeyed.items()]
@@ -45,6 +58,7 @@ def _compile(anim: Animation) -> Motion:
         if spec is not None:
             notes.append(f"{anim.source}:{spec.line or tr.keys[-1].line}: joint {tr.joint!r}: interpolation at "
                          f"its last key (t = {tr.times[-1]:g} s) has no effect: no segment starts there")
+        notes += _held_tangent_notes(anim, tr)
     arrays: dict[int, np.ndarray] = {}  # id(tuple of times) -> array: tracks keyed by the same keys share one
     curves: list[PPoly] = []
     columns: list[int] = []
@@ -63,6 +77,20 @@ def _compile(anim: Animation) -> Motion:
                     key_times, name=anim.name)
     motion.warnings = notes
     return motion
+
+
+def _held_tangent_notes(anim: Animation, tr: Track) -> list[str]:
+    """A note for each explicit tangent at a held end key: the track is at rest there instead."""
+    if len(tr.times) < 2 or tr.method.name != "hermite":
+        return []
+    out = []
+    for held, k, side in zip(held_ends(anim, tr.times), (0, -1), ("leaves", "arrives at")):
+        if held and tr.tangents[k] not in (None, 0.0):
+            key = tr.keys[k]
+            out.append(f"{anim.source}:{key.line}: joint {tr.joint!r}: tangent at t = {tr.times[k]:g} s has no "
+                       f"effect: the track holds {'before' if k == 0 else 'after'} this key, so it {side} it "
+                       "at rest")
+    return out
 
 
 def _plain_groups(tracks: tuple[Track, ...]) -> list[list[Track]]:
@@ -92,7 +120,7 @@ def _build_together(anim: Animation, group: list[Track], arrays: dict[int, np.nd
     with warnings.catch_warnings(record=True) as caught, np.errstate(all="ignore"):
         warnings.simplefilter("always")
         try:
-            curve = build(spec.name, x, y, **spec.options)
+            curve = build(spec.name, x, y, rest=held_ends(anim, x), **spec.options)
         except InterpolationError:
             return None
     if caught or not np.all(np.isfinite(curve.c)):
@@ -126,7 +154,7 @@ def _build(anim: Animation, tr: Track, spec: MethodSpec, notes: list[str], array
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always")
         try:
-            curve = build(spec.name, x, y, slopes=slopes, **spec.options)
+            curve = build(spec.name, x, y, slopes=slopes, rest=held_ends(anim, x), **spec.options)
         except InterpolationError as e:
             line, column = (spec.line, spec.column) if spec.line is not None else (tr.keys[0].line, None)
             raise UserError(f"joint {tr.joint!r}, method {spec.name}: {e}", **_where(anim, line, column)) from None
@@ -189,6 +217,10 @@ def _compile_rotation(anim: Animation, r: Rotation) -> RotationDrive:
     eases = [k.ease for k in r.keys]
     arrive = np.array([e is not None and e.type in ("in", "in_out") for e in eases])
     leave = np.array([e is not None and e.type in ("out", "in_out") for e in eases])
+    if len(r.keys) > 1:
+        before, after = held_ends(anim, [k.t for k in r.keys])
+        leave[0] |= before
+        arrive[-1] |= after
     try:
         curve = RotationCurve([k.t for k in r.keys], np.array(quats), method=r.interpolation, arrive=arrive,
                               leave=leave, ease_curves=[e.curve if e is not None else None for e in eases])
