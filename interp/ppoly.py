@@ -238,13 +238,21 @@ class PPoly:
             times shape (m − 1,) and right-minus-left limits shape (m − 1, D); zero where continuous
             (up to rounding).
         """
+        t, left, right = self.sides(nu)
+        return t, right - left
+
+    def sides(self, nu: int = 0) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """The ``nu``-th derivative just before and just after each interior breakpoint.
+
+        Returns:
+            times shape (m − 1,), left limits and right limits, each shape (m − 1, D).
+        """
         q = self.derivative(nu)
         h = np.diff(q.x)[:-1]                           # lengths of the segments left of each interior break
         left = q.c[0, :-1, :].copy()
         for j in range(1, q.c.shape[0]):
             left = left * h[:, None] + q.c[j, :-1, :]
-        right = q.c[-1, 1:, :]
-        return q.x[1:-1].copy(), right - left
+        return q.x[1:-1].copy(), left, q.c[-1, 1:, :].copy()
 
     # ------------------------------------------------------------------------------------- extrema
     def extrema(self, t0: float | None = None, t1: float | None = None) -> Extrema:

@@ -91,7 +91,7 @@ def test_clamp_plays_it_through_the_filter_with_checks_lines_as_warnings(tmp_pat
     fast = write(tmp_path, "fast.yaml", FAST)
     code, _, err = run(capsys, "play", fast, "--fast", "--clamp")
     assert code == 0
-    assert f"servotween: warning: {fast}: joint 'elbow': velocity reaches -253.6 deg/s" in err
+    assert f"servotween: warning: {fast}:6: joint 'elbow': velocity reaches -253.6 deg/s" in err   # the key at 0.7 s
     assert "playing it through the safety filter (--clamp)" in err
 
 

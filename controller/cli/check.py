@@ -11,12 +11,18 @@ motion at the playback speed, the ease-in of a motion that starts moving, the ea
 moving when it is played a finite number of times, and with ``--loop`` other than 1 the join from its last
 key back to its first. Times are the animation's own (its key times), and say so.
 
-``--fix -o FILE`` writes the animation retimed (:func:`retime`, the math in
+Each violation's line starts ``FILE:LINE:`` with the line of the key where the violating segment starts
+(for a jump, the key it jumps at; for the loop join, the last key), as every other message of servotween
+names its line. A jump in velocity at a key names the ease that removes it
+(:mod:`~servotween.controller.document.key_ease`).
+
+``--fix -o FILE`` writes the animation eased where a velocity jumps at a key (the ease each such key needs,
+added to the key's text) and retimed (:func:`retime`, the math in
 :mod:`~servotween.controller.engine.retime`): only the segments between keys that exceed a velocity,
 acceleration or torque limit are stretched, round after round until it passes; the file's text is edited in
-place (only its ``t:`` values change). What retiming cannot fix: a position beyond a limit (the poses
-themselves), a jump at a key (a step or a linear corner is infinite at any speed), the loop join, and a
-torque the actuator cannot give even at rest.
+place (an ``ease`` per such key, then the ``t:`` values). What it cannot fix: a position beyond a limit (the
+poses themselves), a jump in position (a step is infinite at any speed), the loop join, and a torque the
+actuator cannot give even at rest.
 """
 
 from __future__ import annotations
@@ -28,14 +34,16 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from servotween.controller.document.animation import Animation, load_animation
+from servotween.controller.document.animation import Animation, load_animation, parse_animation_text
 from servotween.controller.document.compile import compile_animation
 from servotween.controller.document.config import RobotConfig, load_robot_config
+from servotween.controller.document.key_ease import Corner, KeyEase, key_eases
 from servotween.controller.document.motion import Motion
+from servotween.controller.document.source import read_text
 from servotween.controller.document.timing import key_times, with_key_times
-from servotween.controller.document.writer import write_retimed, written_time
+from servotween.controller.document.writer import KeyPath, rewrite_eases, rewrite_times, written_time
 from servotween.controller.engine.backend import JointSpec
-from servotween.controller.engine.feasibility import (Violation, limit_violations, playback_violations,
+from servotween.controller.engine.feasibility import (Violation, corners, limit_violations, playback_violations,
                                                      torque_violations)
 from servotween.controller.engine.limits import JointLimits
 from servotween.controller.engine.retime import MAX_ROUNDS, MAX_STRETCH, segment_needs, stretched
@@ -62,6 +70,7 @@ class Feasibility:
         violations: every limit exceeded (the motion's own, then what playback adds), SI.
         plan: the player's ease-in, ease-out and loop join for this motion, speed and loop count.
         torque_checked: whether torque was checked (the config names an MJCF twin).
+        corners: every jump in velocity at a key (the violations name the largest per joint).
     """
 
     anim: Animation
@@ -75,6 +84,7 @@ class Feasibility:
     violations: list[Violation]
     speed: float = 1.0
     loops: int = 1
+    corners: tuple[Corner, ...] = ()
 
     @property
     def names(self) -> list[str]:
@@ -88,11 +98,29 @@ class Feasibility:
     def torque_checked(self) -> bool:
         return self.twin is not None
 
-    def lines(self) -> list[str]:
-        """One line per violation, in the config's units, times in animation time."""
+    @property
+    def eases(self) -> dict[KeyPath, KeyEase]:
+        """The ease each key where a velocity jumps needs (what ``--fix`` writes), by where the key is."""
+        return key_eases(self.anim, self.corners)
+
+    def located(self) -> list[tuple[int | None, str]]:
+        """Per violation: the line of the key where its segment starts (None if unknown) and what it is, in
+        the config's units, times in animation time."""
         to_units, unit = unit_factors([s.kind for s in self.specs], self.config.units)
         names = self.names
-        return [describe(v, to_units[names.index(v.joint)], unit[names.index(v.joint)]) for v in self.violations]
+        eases = self.eases if any(v.jump is not None for v in self.violations) else {}
+        by_line = {e.line: e for e in eases.values()}
+        out = []
+        for v in self.violations:
+            key = self.anim.key_of(v.joint, self.anim.span[1] if v.phase == "loop join" else v.time)
+            line = None if key is None else key.line
+            ease = by_line.get(line) if v.jump is not None and v.quantity == "acceleration" else None
+            out.append((line, describe(v, to_units[names.index(v.joint)], unit[names.index(v.joint)], ease)))
+        return out
+
+    def lines(self) -> list[str]:
+        """One line per violation, ``FILE:LINE: joint ...`` (see :meth:`located`)."""
+        return [f"{self.anim.source}{'' if line is None else f':{line}'}: {text}" for line, text in self.located()]
 
     def summary(self) -> str:
         """``ok on arm (…)`` or ``3 limit violations on arm (…)``."""
@@ -144,7 +172,8 @@ def assess(anim: Animation, motion: Motion, config: RobotConfig, *, loops: int =
     bound = motion.bind(names, scale, hold)
     plan = plan_playback(bound, limits.velocity / speed, limits.acceleration / speed ** 2, loops=loops)
     found += playback_violations(bound, plan, names, limits, effort, effort_limit, speed=speed)
-    return Feasibility(anim, motion, config, specs, limits, scale, twin, plan, found, speed, loops)
+    return Feasibility(anim, motion, config, specs, limits, scale, twin, plan, found, speed, loops,
+                       tuple(corners(motion, names, scale, limits)))
 
 
 def run(args: argparse.Namespace) -> int:
@@ -175,7 +204,7 @@ def run(args: argparse.Namespace) -> int:
     speed = getattr(args, "speed", None) or 1.0
     found = assess(anim, motion, config, loops=loops, speed=speed)
     for line in found.lines():
-        print(f"{args.animation}: {line}")
+        print(line)
     print(f"{args.animation}: {found.summary()}")
     if fix and output:
         return fix_file(args.animation, found, output, getattr(args, "force", False))
@@ -266,32 +295,46 @@ def _static_torque(found: Feasibility, fixable: list[Violation]) -> str:
 
 
 def fix_file(path: str, found: Feasibility, output: str, force: bool) -> int:
-    """``check --fix``: write the retimed animation to ``output``; the exit code (0: it passes)."""
+    """``check --fix``: write the animation eased where a velocity jumps at a key and retimed to ``output``;
+    the exit code (0: it passes)."""
     positions = [v for v in found.violations if v.quantity == "position"]
     if positions:
         print(f"{path}: not retimed: {_count(len(positions), 'position limit')} exceeded, which no retiming "
               f"can fix (the poses themselves are beyond the limits); edit the poses")
         return EXIT_VIOLATIONS
+    text = read_text(path)
+    eases = found.eases
+    eased = ""
+    if eases:
+        text = rewrite_eases(text, path, {p: e.value for p, e in eases.items()})
+        anim = parse_animation_text(text, path)
+        found = assess(anim, compile_animation(anim), found.config, loops=found.loops, speed=found.speed,
+                       twin=found.twin)
+        eased = (f"eased at {_count(len(eases), 'key')} ("
+                 + "; ".join(f"line {e.line}: {e.entry}" for e in eases.values()) + ")")
     result = retime(found)
     if result.failure is not None:
-        print(f"{path}: not retimed: {result.failure}")
+        print(f"{path}: not {'eased and ' if eases else ''}retimed: {result.failure}")
         return EXIT_VIOLATIONS
-    text = write_retimed(path, result.times)
+    text = rewrite_times(text, path, result.times)
     with open_output(output, force, "animation") as f:
         f.write(text)
-    if found.ok:
+    if found.ok and not eases:
         print(f"{output}: written unchanged: {path} is already within the limits")
         return EXIT_OK
-    print(f"{output}: written: {path} retimed, {result.describe()}")
+    done = [eased] if eases else []
+    if result.stretched or not eases:
+        done.append(f"retimed, {result.describe()}")
+    print(f"{output}: written: {path} {' and '.join(done)}")
     written = load_animation(output)                 # what the file now says, checked as a user would
     rest = assess(written, compile_animation(written), found.config, loops=found.loops, speed=found.speed,
                   twin=found.twin)
     for line in rest.lines():
-        print(f"{output}: {line}")
+        print(line)
     print(f"{output}: {rest.summary()}")
     if not rest.ok:
-        print(f"{output}: what is left is not a matter of timing (a jump at a key or the loop join); "
-              f"only --clamp plays it", file=sys.stderr)
+        print(f"{output}: what is left is not a matter of timing or easing (a jump in position at a key, or the "
+              f"loop join); only --clamp plays it", file=sys.stderr)
     return EXIT_OK if rest.ok else EXIT_VIOLATIONS
 
 
@@ -308,16 +351,18 @@ def when(v: Violation, digits: int = 3) -> str:
     return f"at t = {t} ({TIME_BASE}{', ' + v.phase if v.phase else ''})"
 
 
-def describe(v: Violation, to_units: float, unit: str) -> str:
-    """One line, in the config's units: what exceeds which limit, where."""
+def describe(v: Violation, to_units: float, unit: str, ease: KeyEase | None = None) -> str:
+    """One line, in the config's units: what exceeds which limit, where; for a jump in velocity, the ease on
+    the key that removes it."""
     suffix = {"position": unit, "velocity": f"{unit}/s", "acceleration": f"{unit}/s²",
               "torque": "N·m" if unit != "m" else "N"}[v.quantity]
     k = 1.0 if v.quantity == "torque" else to_units
     if v.jump is not None:
         what = {"velocity": "position", "acceleration": "velocity"}[v.quantity]
         per = {"velocity": unit, "acceleration": f"{unit}/s"}[v.quantity]
-        return (f"joint {v.joint!r}: {what} jumps by {v.jump * k:.4g} {per} {when(v)} "
-                f"(infinite {v.quantity}; only the safety filter can play it: --clamp)")
+        fix = (f"`{ease.entry}` on this key removes it (check --fix writes it), or only the safety filter can "
+               "play it: --clamp" if ease is not None else "only the safety filter can play it: --clamp")
+        return f"joint {v.joint!r}: {what} jumps by {v.jump * k:.4g} {per} {when(v)} (infinite {v.quantity}; {fix})"
     side = "max" if v.value > v.limit else "min"
     value, limit = _distinct(v.value * k, v.limit * k)
     return (f"joint {v.joint!r}: {v.quantity} reaches {value} {suffix} {when(v)}, beyond {side} {limit} {suffix}")

@@ -189,12 +189,12 @@ def _feasible(args, path: str, found: Feasibility):
         return current.anim, current.motion
     if clamp:
         for line in current.lines():
-            print(f"servotween: warning: {path}: {line}", file=sys.stderr)
+            print(f"servotween: warning: {line}", file=sys.stderr)
         print(f"servotween: warning: {path}: {current.summary()}; playing it through the safety filter (--clamp)",
               file=sys.stderr)
         return current.anim, current.motion
     for line in current.lines():
-        print(f"{path}: {line}", file=sys.stderr)
+        print(line, file=sys.stderr)
     print(f"{path}: {current.summary()}", file=sys.stderr)
     print(f"servotween: {path}: not played: {_flags(current, retime, retimed)}", file=sys.stderr)
     return None
@@ -209,7 +209,7 @@ def _flags(found: Feasibility, tried_retime: bool, retimed) -> str:
             return f"--retime plays it slowed where needed ({result.describe()}); {clamp}"
         return f"{clamp} (retiming cannot: {result.failure})"
     kinds = sorted({"a position beyond a limit" if v.quantity == "position" else
-                    "a jump at a key" if v.jump is not None else
+                    "a jump at a key (check --fix -o FILE eases a jump in velocity)" if v.jump is not None else
                     "the loop join" if v.phase == "loop join" else "what is left after retiming"
                     for v in found.violations if not v.retimable or tried_retime})
     return f"{clamp} (retiming cannot fix {' or '.join(kinds)})"
@@ -240,9 +240,8 @@ def _start_live(args, anim_path, config, backend, player, safety, lead, specs, h
             result = retime(found)
             if result.failure is None and result.feasibility.ok:
                 return result.feasibility.anim, result.feasibility.motion
-        lines = found.lines()
-        raise UserError(f"{lines[0] if lines else found.summary()} ({found.summary()}; --retime or --clamp "
-                        "would play it)", str(anim.source))
+        line, text = found.located()[0] if found.violations else (None, found.summary())
+        raise UserError(f"{text} ({found.summary()}; --retime or --clamp would play it)", str(anim.source), line)
 
     return start_live(anim_path, config, player=player, safety=safety, backend=backend, check=check,
                       limits_of=lambda c, shift: shifted_limits(c, specs, shift),

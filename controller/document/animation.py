@@ -25,6 +25,7 @@ in seconds, tangents in units per second. Rules beyond the file format's outline
 
 from __future__ import annotations
 
+import bisect
 import math
 from dataclasses import dataclass, field
 from itertools import chain
@@ -38,7 +39,8 @@ import servotween.interp as curve
 
 from servotween.controller.terms import UNITS, Units
 
-from .source import Field, MarkedDict, describe, gc_paused, is_name, load_document, suggest, unknown
+from .source import (Field, MarkedDict, describe, gc_paused, is_name, load_document, parse_document, suggest,
+                     unknown)
 
 
 DEFAULT_METHOD = "pchip"
@@ -271,6 +273,22 @@ class Animation:
             cached = self.__dict__["_tracks"] = _tracks(self)
         return cached
 
+    def key_of(self, joint: str, t: float) -> Keyframe | RotationKey | None:
+        """The key of ``joint``'s track (or of the rotation channel that drives it) at or last before time
+        ``t``, the first key when ``t`` is earlier: where the segment that holds ``t`` starts (the last key
+        at and after the track's end). None for a joint the animation does not key."""
+        index = self.__dict__.get("_keys_of")
+        if index is None:
+            index = {tr.joint: (tr.times, tr.keys) for tr in self.tracks()}
+            for r in self.rotations:
+                times = tuple(k.t for k in r.keys)
+                index.update((j, (times, r.keys)) for j in r.joints)
+            self.__dict__["_keys_of"] = index
+        if joint not in index:
+            return None
+        times, keys = index[joint]
+        return keys[max(bisect.bisect_right(times, t) - 1, 0)]
+
     @property
     def duration(self) -> float:
         """Time of the last key of any track or channel (s)."""
@@ -349,6 +367,12 @@ def load_animation(path: str | Path) -> Animation:
     """
     with gc_paused():  # the document and the keys: one pause, at most one collection after
         return parse_animation(load_document(path), Path(path))
+
+
+def parse_animation_text(text: str, path: str | Path) -> Animation:
+    """:func:`load_animation` for the text of an animation file ``path`` (an edit not yet written)."""
+    with gc_paused():
+        return parse_animation(parse_document(text, str(path)), Path(path))
 
 
 _TOP = ("name", "units", "interpolation", "joints", "keyframes", "rotations")

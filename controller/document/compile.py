@@ -73,8 +73,8 @@ def _compile(anim: Animation) -> Motion:
             columns.append(anim.joints.index(tr.joint))
     drives = [_compile_rotation(anim, r) for r in anim.rotations]
     key_times = [k.t for k in anim.keyframes] + [k.t for r in anim.rotations for k in r.keys]
-    motion = Motion(anim.joints, anim.units, stack(curves) if curves else None, columns, drives,
-                    key_times, name=anim.name)
+    motion = Motion(anim.joints, anim.units, _ending_at(stack(curves), anim.span[1]) if curves else None,
+                    columns, drives, key_times, name=anim.name)
     motion.warnings = notes
     return motion
 
@@ -91,6 +91,15 @@ def _held_tangent_notes(anim: Animation, tr: Track) -> list[str]:
                        f"effect: the track holds {'before' if k == 0 else 'after'} this key, so it {side} it "
                        "at rest")
     return out
+
+
+def _ending_at(tracks: PPoly, end: float) -> PPoly:
+    """The stacked tracks without a step track's one-ulp hold piece after the animation's last key (its
+    constants become the curve's end value), so that every channel's velocity and acceleration at the last
+    key are the ones it arrives with, as playback's ease-out and loop join need them."""
+    if tracks.x.size > 2 and tracks.x[-2] == end:
+        return PPoly(tracks.c[:, :-1], tracks.x[:-1], tracks.c[-1, -1, :])
+    return tracks
 
 
 def _plain_groups(tracks: tuple[Track, ...]) -> list[list[Track]]:

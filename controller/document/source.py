@@ -768,8 +768,12 @@ def load_document(path: str | Path) -> Field:
         UserError: the file is missing, unreadable, not UTF-8 text, empty, or not valid YAML/JSON,
             or a mapping has a duplicate key.
     """
-    name = str(path)
-    value = parse_text(read_text(path), name)
+    return parse_document(read_text(path), str(path))
+
+
+def parse_document(text: str, name: str) -> Field:
+    """:func:`load_document` for a document's text, named ``name`` (its file; ``.json`` selects JSON)."""
+    value = parse_text(text, name)
     mark = value.mark if isinstance(value, (MarkedDict, MarkedList)) else Mark(name, 1, 1)
     return Field(value, mark)
 

@@ -1,9 +1,12 @@
-"""Writing an animation file back with new key times, as a round-trip edit of the original text.
+"""Writing an animation file back with new key times or eases, as a round-trip edit of the original text.
 
-Only the ``t:`` values change: each key's time is replaced where the file writes it (the position the
-loader marks), so methods, eases, tangents, comments, quoting, flow or block style and blank lines stay as
+Only what changes is edited: each key's time is replaced where the file writes it (the position the loader
+marks), and an ease is added to a key as one entry next to its ``t`` (a new line under ``t:`` in block
+style, ``, ease: ...`` after its value in flow style and JSON) or replaces the key's ``ease`` value where it
+is written. Methods, other eases, tangents, comments, quoting, flow or block style and blank lines stay as
 the user wrote them, in YAML and in JSON alike. A time the file does not write as a plain number at its key
-(a YAML alias or tag) cannot be edited in place and is an error naming its line.
+(a YAML alias or tag), or an ease that cannot be replaced without losing a comment, cannot be edited in
+place and is an error naming its line.
 """
 
 from __future__ import annotations
@@ -14,7 +17,7 @@ from pathlib import Path
 from typing import Iterator, Mapping
 
 
-from .source import Field, Mark, MarkedDict, MarkedList, parse_text, read_text
+from .source import Field, Mark, MarkedDict, MarkedList, parse_text
 
 _NUMBER = re.compile(r"[-+]?(?:\d[\d_]*(?:\.[\d_]*)?|\.\d[\d_]*)(?:[eE][-+]?\d+)?")
 
@@ -32,34 +35,44 @@ def written_time(t: float) -> float:
     return float(format_time(t))
 
 
-def key_time_marks(text: str, name: str) -> Iterator[tuple[float, Mark]]:
-    """Every key's time in a document and where its value is written: ``keyframes[i].t`` in order, then
-    ``rotations.<name>.keys[i].t`` channel by channel."""
+KeyPath = tuple
+"""Where a key is in an animation document: ``("keyframes", i)`` or ``("rotations", channel, i)``."""
+
+
+def key_mappings(text: str, name: str) -> Iterator[tuple[KeyPath, MarkedDict]]:
+    """Every key of a document that has a ``t``, as written (with positions): ``keyframes[i]`` in order,
+    then ``rotations.<channel>.keys[i]`` channel by channel."""
     root = parse_text(text, name)
     if not isinstance(root, MarkedDict):
         return
     frames = root.get("keyframes")
     if isinstance(frames, MarkedList):
-        yield from _times(frames, name)
+        yield from _marked_items(frames, ("keyframes",))
     rotations = root.get("rotations")
     if isinstance(rotations, MarkedDict):
-        for channel in rotations.values():
-            if isinstance(channel, MarkedDict) and isinstance(channel.get("keys"), MarkedList):
-                yield from _times(channel["keys"], name)
+        for channel, value in rotations.items():
+            if isinstance(value, MarkedDict) and isinstance(value.get("keys"), MarkedList):
+                yield from _marked_items(value["keys"], ("rotations", channel))
 
 
-def _times(items: MarkedList, name: str) -> Iterator[tuple[float, Mark]]:
+def _marked_items(items: MarkedList, path: KeyPath) -> Iterator[tuple[KeyPath, MarkedDict]]:
     for i, item in enumerate(items):
         if isinstance(item, dict) and "t" in item:
-            value = item["t"]
             # a JSON list's items are plain mappings, their positions read when asked (see source)
             marked = item if isinstance(item, MarkedDict) else items.twin(i)
-            if not isinstance(marked, MarkedDict):
-                continue
-            mark = marked.value_mark("t")
-            if isinstance(value, bool) or not isinstance(value, (int, float)):
-                raise Field(value, mark, "t").expected("a number")
-            yield float(value), mark
+            if isinstance(marked, MarkedDict):
+                yield path + (i,), marked
+
+
+def key_time_marks(text: str, name: str) -> Iterator[tuple[float, Mark]]:
+    """Every key's time in a document and where its value is written: ``keyframes[i].t`` in order, then
+    ``rotations.<name>.keys[i].t`` channel by channel."""
+    for _, key in key_mappings(text, name):
+        value = key["t"]
+        mark = key.value_mark("t")
+        if isinstance(value, bool) or not isinstance(value, (int, float)):
+            raise Field(value, mark, "t").expected("a number")
+        yield float(value), mark
 
 
 def rewrite_times(text: str, name: str, times: Mapping[float, float]) -> str:
@@ -90,6 +103,123 @@ def rewrite_times(text: str, name: str, times: Mapping[float, float]) -> str:
     return out
 
 
+def rewrite_eases(text: str, name: str, eases: Mapping[KeyPath, str]) -> str:
+    """``text`` with the ease of each key in ``eases`` set to the value written there.
+
+    Args:
+        text: the animation file's text.
+        name: its file name (``.json`` selects JSON; used in messages).
+        eases: where a key is (:data:`KeyPath`) -> its new ``ease`` value as the file's syntax writes it
+            (``in_out``, ``{elbow: in}``; in JSON ``"in_out"``, ``{"elbow": "in"}``).
+
+    A key without an ``ease`` gets one entry next to its ``t`` (a new line under ``t:``, indented like it, in a
+    block mapping; ``, ease: ...`` right after the ``t`` value in a flow mapping); a key with one has that
+    value replaced (a block-style value by the flow value on the ``ease:`` line).
+
+    Raises:
+        UserError: the key's ``t`` is not written as a plain number, or its ease value cannot be replaced
+            without losing a comment inside it.
+    """
+    line_starts = _line_starts(text)
+    json = name.lower().endswith(".json")
+    edits: list[tuple[int, int, str]] = []
+
+    def offset(mark: Mark) -> int:
+        return line_starts[mark.line - 1] + mark.column - 1
+
+    for path, key in key_mappings(text, name):
+        if path not in eases:
+            continue
+        value = eases[path]
+        if "ease" in key:
+            start = offset(key.value_mark("ease"))
+            colon = text.rindex(":", 0, start)
+            end, block = _value_end(text, start, offset(key.key_mark("ease")), key.value_mark("ease"))
+            edits.append((colon + 1 if block else start, end, f" {value}" if block else value))
+            continue
+        t = key.value_mark("t")
+        match = _NUMBER.match(text, offset(t))
+        if match is None:
+            raise t.error("cannot add an ease next to this key's time (it is not written as a plain number "
+                          "here); write it as a number and retry")
+        entry = f'"ease": {value}' if json else f"ease: {value}"
+        if text[offset(key.mark)] == "{":                 # a flow mapping (every JSON object)
+            edits.append((match.end(), match.end(), f", {entry}"))
+        else:                                            # a block mapping: a line of its own under t
+            eol = _line_end(text, match.end())
+            newline = "\r\n" if text.startswith("\r\n", eol) else "\n"
+            indent = " " * (key.key_mark("t").column - 1)
+            edits.append((eol, eol, f"{newline}{indent}{entry}"))
+    out = text
+    for start, end, new in sorted(edits, reverse=True):
+        out = out[:start] + new + out[end:]
+    return out
+
+
+_SCALAR = re.compile(r"""'(?:[^']|'')*'|"(?:[^"\\]|\\.)*"|[^\s,{}\[\]#]+""")
+
+
+def _value_end(text: str, start: int, key_start: int, mark: Mark) -> tuple[int, bool]:
+    """Where the value that starts at ``start`` (its position ``mark``) ends, and whether it is written on the
+    lines below its key (which starts at ``key_start``): then it ends with the last of the lines indented at
+    least as far as it."""
+    if text[start] in "{[":
+        return _flow_end(text, start, mark), False
+    if _line_end(text, key_start) < start:
+        end = _line_end(text, start)
+        i = _next_line(text, end)
+        while i < len(text):
+            stop = _line_end(text, i)
+            line = text[i:stop]
+            if line.strip():
+                if len(line) - len(line.lstrip(" ")) < mark.column - 1:
+                    break
+                end = stop
+            i = _next_line(text, stop)
+        if "#" in text[start:end]:
+            raise mark.error("cannot rewrite this ease in place (a comment is written inside it); write it on "
+                             "one line, e.g. ease: {type: in_out, curve: sine}, and retry")
+        return end, True
+    match = _SCALAR.match(text, start)
+    if match is None:
+        raise mark.error("cannot rewrite this ease in place; write it as a plain value and retry")
+    return match.end(), False
+
+
+def _flow_end(text: str, start: int, mark: Mark) -> int:
+    """The end (one past the closing bracket) of the flow collection that opens at ``start``."""
+    depth, i = 0, start
+    while i < len(text):
+        c = text[i]
+        if c in "'\"":
+            match = _SCALAR.match(text, i)
+            i = match.end() if match is not None else i + 1
+            continue
+        if c == "#" and text[i - 1] in " \t":
+            raise mark.error("cannot rewrite this ease in place (a comment is written inside it)")
+        if c in "{[":
+            depth += 1
+        elif c in "}]":
+            depth -= 1
+            if depth == 0:
+                return i + 1
+        i += 1
+    raise mark.error("cannot rewrite this ease in place (its brackets do not close)")
+
+
+def _line_end(text: str, i: int) -> int:
+    """Index of the line break that ends the line holding index ``i`` (len(text) on the last line)."""
+    ends = [j for j in (text.find("\n", i), text.find("\r", i)) if j >= 0]
+    return min(ends) if ends else len(text)
+
+
+def _next_line(text: str, eol: int) -> int:
+    """Index of the first character of the line after the break at ``eol``."""
+    if text.startswith("\r\n", eol):
+        return eol + 2
+    return eol + 1
+
+
 def _line_starts(text: str) -> list[int]:
     """Index of each line's first character, counting line breaks as YAML does (the loader's marks):
     ``\r\n``, ``\r``, ``\n``, NEL, LS and PS."""
@@ -106,8 +236,3 @@ def _value(token: str) -> float | None:
         return float(token.replace("_", ""))
     except ValueError:
         return None
-
-
-def write_retimed(source: str | Path, times: Mapping[float, float]) -> str:
-    """The text of the animation file ``source`` with its key times mapped through ``times``."""
-    return rewrite_times(read_text(source), str(source), times)

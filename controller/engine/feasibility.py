@@ -21,6 +21,7 @@ import numpy as np
 
 from .limits import JointLimits
 from .transition import PlaybackPlan, Warp
+from servotween.controller.document.key_ease import Corner
 from servotween.controller.document.motion import BoundMotion, Motion
 
 SAMPLE_DT = 0.002
@@ -61,6 +62,28 @@ class Violation:
         return self.quantity != "position" and self.jump is None and self.phase != "loop join"
 
 
+def corners(motion: Motion, joints: Sequence[str], scale: np.ndarray, limits: JointLimits) -> list[Corner]:
+    """Every jump in velocity at a key of ``motion`` (SI): each one that :func:`limit_violations` reports as
+    an infinite acceleration (it reports only the largest per joint), in time order per joint.
+
+    Args: as :func:`limit_violations`.
+    """
+    index = {name: i for i, name in enumerate(joints)}
+    out: list[Corner] = []
+    tracks = motion.tracks
+    if tracks is not None:
+        for c, col in enumerate(motion.track_columns):
+            name = motion.joints[col]
+            t, before, after, big = _key_jumps(tracks.select([c]).scaled(scale[index[name]]), 2)
+            out += [Corner(name, float(t[k]), float(before[k]), float(after[k])) for k in np.flatnonzero(big)]
+    for drive in motion.rotations:
+        inner, before, after, big = _rotation_jumps(motion, drive, index, scale, limits)
+        for c, col in enumerate(drive.columns):
+            out += [Corner(motion.joints[col], float(inner[k]), float(before[k, c]), float(after[k, c]))
+                    for k in np.flatnonzero(big[:, c])]
+    return out
+
+
 def limit_violations(motion: Motion, joints: Sequence[str], scale: np.ndarray,
                      limits: JointLimits, speed: float = 1.0) -> list[Violation]:
     """Every position, velocity and acceleration limit the motion exceeds (the worst per joint and kind).
@@ -99,27 +122,39 @@ def limit_violations(motion: Motion, joints: Sequence[str], scale: np.ndarray,
     return out
 
 
-def _rotation_violations(motion, drive, index, scale, limits) -> list[Violation]:
-    """A rotation channel's joints, sampled; slerp's corners at interior keys are reported as velocity jumps
-    (at the first and last key playback eases in and out, so the motion starts and ends at rest there)."""
+def _rotation_jumps(motion, drive, index, scale, limits) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """A rotation channel's corners at its interior keys (slerp's; at the first and last key the channel is at
+    rest or playback eases in and out): the keys' times (k,), the joints' velocities before and after each
+    (k, 3), SI per second, and which are jumps (k, 3): beyond 10⁻³ of the joint's velocity limit."""
     keys = drive.curve.x
     inner = keys[1:-1] if keys.size > 2 else keys[:0]
     eps = 1e-6
     before = drive.angles(inner - eps) if inner.size else np.zeros((0, 3))
     at = drive.angles(inner) if inner.size else np.zeros((0, 3))
     after = drive.angles(inner + eps) if inner.size else np.zeros((0, 3))
-    jumps = (after - at) / eps - (at - before) / eps          # (k, 3), rad/s
-    t = sample_times(motion.span, avoid=keys)
+    rows = [index[motion.joints[col]] for col in drive.columns]
+    to_si = scale[rows] * motion.angle_scale                  # rad -> file units -> SI
+    v_before, v_after = (at - before) / eps * to_si, (after - at) / eps * to_si
+    big = np.abs(v_after - v_before) > 1e-3 * limits.velocity[rows]
+    return inner, v_before, v_after, big
+
+
+def _rotation_violations(motion, drive, index, scale, limits) -> list[Violation]:
+    """A rotation channel's joints, sampled; slerp's corners at interior keys are reported as velocity jumps
+    (the largest per joint)."""
+    inner, before, after, big = _rotation_jumps(motion, drive, index, scale, limits)
+    jumps = after - before
+    t = sample_times(motion.span, avoid=drive.curve.x)
     out = []
     for c, col in enumerate(drive.columns):
         name = motion.joints[col]
         r = index[name]
         bounds = _bounds(limits, r)
-        k = int(np.argmax(np.abs(jumps[:, c]))) if inner.size else 0
-        jump = float(jumps[k, c]) * scale[r] * motion.angle_scale if inner.size else 0.0   # rad -> file -> SI
-        jumped = abs(jump) > 1e-3 * limits.velocity[r]
+        jumped = bool(big[:, c].any())
+        k = int(np.argmax(np.abs(jumps[:, c]))) if jumped else 0
         for nu, quantity in enumerate(QUANTITIES[:3]):
             if quantity == "acceleration" and jumped:
+                jump = float(jumps[k, c])
                 out.append(Violation(name, quantity, float(np.copysign(np.inf, jump)), float("nan"),
                                      float(inner[k]), jump=jump))
                 continue
@@ -244,17 +279,28 @@ def _bounds(limits: JointLimits, r: int) -> dict[str, tuple[float, float]]:
     return {"position": (limits.lower[r], limits.upper[r]), "velocity": (-v, v), "acceleration": (-a, a)}
 
 
-def _worst_jump(curve, nu: int, name: str, quantity: str) -> Violation | None:
-    """A jump of the (nu − 1)-th derivative at a key makes the nu-th infinite (nu >= 1)."""
-    if nu == 0 or curve.n_segments < 2:
-        return None
-    t, jump = curve.jumps(nu - 1)
+def _key_jumps(curve, nu: int) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """The one-channel curve's (nu − 1)-th derivative before and after each interior breakpoint, shape (m − 1,)
+    each with the times, and which are jumps (beyond 10⁻⁹ of its largest value at a breakpoint, at least 1):
+    each makes the nu-th derivative infinite (nu >= 1)."""
+    if curve.n_segments < 2:
+        empty = np.zeros(0)
+        return empty, empty, empty, np.zeros(0, bool)
+    t, left, right = curve.sides(nu - 1)
     scale_ = max(1.0, float(np.max(np.abs(curve.derivative(nu - 1).c[-1]))))
-    big = np.abs(jump[:, 0]) > 1e-9 * scale_
+    return t, left[:, 0], right[:, 0], np.abs(right[:, 0] - left[:, 0]) > 1e-9 * scale_
+
+
+def _worst_jump(curve, nu: int, name: str, quantity: str) -> Violation | None:
+    """A jump of the (nu − 1)-th derivative at a key makes the nu-th infinite (nu >= 1): the largest."""
+    if nu == 0:
+        return None
+    t, left, right, big = _key_jumps(curve, nu)
     if not big.any():
         return None
-    k = int(np.argmax(np.abs(jump[:, 0]) * big))
-    j = float(jump[k, 0])
+    jump = right - left
+    k = int(np.argmax(np.abs(jump) * big))
+    j = float(jump[k])
     return Violation(name, quantity, float(np.copysign(np.inf, j)), float("nan"), float(t[k]), jump=j)
 
 
