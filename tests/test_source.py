@@ -70,8 +70,16 @@ def test_mapping_values_not_allowed(tmp_path):
 
 def test_tab_indentation_is_a_syntax_error(tmp_path):
     e = error_of(write(tmp_path, "a:\n\tb: 1\n"))
-    assert e.line == 2 and "'\\t'" in e.message
-    assert e.message.endswith("expected spaces: YAML does not allow tabs for indentation")
+    assert e.line == 2
+    assert e.message == ("YAML indentation error: line 2 is indented with a tab, and YAML indents with spaces only: "
+                         "indent `b:` with spaces, deeper than `a:` on line 1 (column 1)")
+
+
+def test_a_tab_on_the_first_line(tmp_path):
+    e = error_of(write(tmp_path, "\ta: 1\n"))
+    assert (e.line, e.column) == (1, 1)
+    assert e.message == ("YAML indentation error: line 1 is indented with a tab, and YAML indents with spaces "
+                         "only: indent `a:` with spaces")
 
 
 def test_duplicate_key_names_both_lines(tmp_path):

@@ -48,6 +48,8 @@ import yaml
 
 from servotween.controller.errors import UserError
 
+from .indentation import indentation_hint
+
 
 @dataclass(frozen=True)
 class Mark:
@@ -306,6 +308,21 @@ def unknown(kind: str, word: Any, choices: Sequence[str]) -> str:
     return f"unknown {kind} {describe(word)}{suggest(word, choices)}; expected one of: {', '.join(choices)}"
 
 
+def _under_previous(entries: dict[str, Field], child: Field) -> str:
+    """For an unknown key right after a key with no value, written on a line of its own: the hint that it
+    may belong under that key (indented too little), else ''."""
+    if not entries:
+        return ""
+    name, previous = list(entries.items())[-1]
+    if previous.value is not None:
+        return ""
+    above, mark = previous.key_mark, child.key_mark
+    if mark.line <= above.line or mark.column != above.column:
+        return ""
+    return (f"; if it belongs to {name!r} (line {above.line}, which has no value), "
+            f"indent it under that key (past column {above.column})")
+
+
 _PLAIN_KEY = re.compile(r"[^\s.\[\]'\"]+")
 
 
@@ -412,6 +429,7 @@ class Field:
                 raise child.error(f"expected a name as key, got {describe(key)}{hint}", at_key=True)
             if allowed is not None and key not in allowed:
                 message = unknown("field" if self.path else "top-level field", key, list(allowed))
+                message += _under_previous(out, child)
                 raise child.key_mark.error(f"{self.path}: {message}" if self.path else message)
             out[key] = child
         for key in required:
@@ -643,6 +661,11 @@ def _parse_yaml(text: str, name: str, use_libyaml: bool = True) -> Any:
         return _build_yaml(_Loader, text, name)
     except yaml.MarkedYAMLError as e:
         mark = e.problem_mark or e.context_mark
+        hint = None if mark is None or isinstance(e, yaml.constructor.ConstructorError) else \
+            indentation_hint(text, mark.line + 1)
+        if hint is not None:
+            line, column, message = hint
+            raise UserError(f"YAML indentation error: {message}", name, line, column) from None
         what = _one_line(e.problem) or _one_line(e.context)
         if e.problem and e.context:
             what += f" ({_one_line(e.context)})"
