@@ -65,11 +65,12 @@ def _read(number: int, raw: str) -> _Line | None:
         value = rest[match.end():].strip()
         block = _BLOCK_SCALAR.match(value) is not None
         nodes.append(_Node("key", column, match.group(1), number, not value or value.startswith("#") or block))
-    return _Line(number, indent, tuple(nodes), stripped, _depth(rest[match.end():] if match else rest), block)
+    return _Line(number, indent, tuple(nodes), stripped, max(_depth(rest[match.end():] if match else rest), 0),
+                 block)
 
 
 def _depth(text: str) -> int:
-    """Flow brackets a line opens and does not close (quotes and comments skipped)."""
+    """Flow brackets a line opens less those it closes (quotes and comments skipped)."""
     depth, quote = 0, ""
     for i, c in enumerate(text):
         if quote:
@@ -82,7 +83,7 @@ def _depth(text: str) -> int:
             depth += 1
         elif c in "}]":
             depth -= 1
-    return max(depth, 0)
+    return depth
 
 
 def _structure(lines: list[str], upto: int) -> tuple[list[_Node], _Line | None, int | None, bool]:
@@ -102,6 +103,9 @@ def _structure(lines: list[str], upto: int) -> tuple[list[_Node], _Line | None, 
         if scalar_column and len(line.indent) + 1 > scalar_column:   # a block scalar's text
             continue
         scalar_column = 0
+        if (last is not None and last.nodes and not last.nodes[-1].opens and last.depth == 0
+                and len(line.indent) + 1 > last.nodes[-1].column):
+            continue                                      # a plain scalar's next line
         for node in line.nodes:
             root = node.column if root is None else root
             _place(stack, node)
@@ -159,7 +163,18 @@ def _misplaced(here: _Line, stack: list[_Node], last: _Line | None, root: int | 
     """The message for the first node of line ``here`` when it does not fit the open nodes ``stack``, else
     None."""
     node = here.nodes[0]
-    opened = [n for n in stack if n.column <= node.column]
+    if node.kind == "key":
+        for i in range(len(stack) - 1, -1, -1):           # a key at the column of a list's '-'
+            item = stack[i]
+            if item.kind == "item" and item.column == node.column:
+                owner = stack[i - 1] if i else None
+                if owner is None or owner.kind != "key" or owner.column != node.column:
+                    return _key_at_item(node, item, stack)
+                break
+    opened = list(stack)
+    while opened and (opened[-1].column > node.column or (opened[-1].column == node.column
+                                                          and opened[-1].kind == "item" and node.kind == "key")):
+        opened.pop()
     closed = len(opened) < len(stack)
     top = opened[-1] if opened else None
     if top is None:
@@ -176,8 +191,6 @@ def _misplaced(here: _Line, stack: list[_Node], last: _Line | None, root: int | 
             return None                                   # a sibling
         if node.kind == "item" and top.opens:
             return None                                   # a list as the value of the key above, at its column
-        if node.kind == "key" and top.kind == "item":
-            return _key_at_item(node, top, stack)
     elif not closed and top.opens and last is not None and top is last.nodes[-1]:
         return None                                       # the first line of the value of the node above
     same = [n for n in stack if n.kind == node.kind and n.column != node.column]
