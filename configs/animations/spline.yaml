@@ -1,8 +1,9 @@
 # robot: arm
 # Global C2 cubic splines: smooth acceleration everywhere, but they overshoot keys (check it with
 # `servotween check`). The base loops seamlessly (periodic; its keys are symmetric in time, so it also
-# starts and ends at rest), the wrist starts and ends at rest (clamped), the shoulder's natural spline is
-# eased into its first key and out of its last.
+# starts and ends at rest), the wrist starts and ends at rest (clamped), the shoulder, keyed from 0.4 s to
+# 3.6 s, holds before and after: its natural spline is clamped at rest at those keys (as every held end key
+# is), and their eases make its end segments minimum-jerk.
 name: spline
 interpolation: {method: cubic_spline, boundary: natural}
 joints:

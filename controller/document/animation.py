@@ -297,8 +297,9 @@ class Animation:
     @property
     def span(self) -> tuple[float, float]:
         """(first, last) key time of any track or channel (s): where the animation starts and ends."""
-        ends = [t for keys in (self.keyframes, *(r.keys for r in self.rotations)) if keys
-                for t in (keys[0].t, keys[-1].t)]
+        lists: list[tuple[Keyframe, ...] | tuple[RotationKey, ...]] = [self.keyframes]
+        lists += [r.keys for r in self.rotations]
+        ends = [t for keys in lists if keys for t in (keys[0].t, keys[-1].t)]
         return min(ends), max(ends)
 
 
