@@ -202,13 +202,17 @@ def test_a_step_track_does_not_hide_the_velocity_a_motion_ends_with(tmp_path):
     """The step's one-ulp hold piece after the last key made every joint read 0 velocity there, so no
     ease-out was planned for a joint still moving at the last key."""
     anim, motion = motion_of(tmp_path, """
-joints: {g: {interpolation: step}, a: {interpolation: linear}}
+joints: {gripper: {interpolation: step}, base: {interpolation: linear}}
 keyframes:
-  - {t: 0, pose: {g: 0, a: 0}}
-  - {t: 2, pose: {g: 1, a: 10}}
+  - {t: 0, pose: {gripper: 0, base: 0}}
+  - {t: 2, pose: {gripper: 10, base: 10}}
 """)
     assert motion.tracks.span == (0.0, 2.0)
-    assert motion.velocity(2.0)[1] == pytest.approx(5.0) and motion.pose(2.0)[0] == 1.0
+    assert motion.velocity(2.0)[1] == pytest.approx(5.0) and motion.pose(2.0)[0] == 10.0
+    found = assess(anim, motion, load_robot_config(ARM))
+    assert found.plan.ease_out is not None                   # base still moves at the last key: eased out
+    (step,) = [v for v in found.violations if v.jump is not None]   # the gripper's step at its last key
+    assert (step.joint, step.quantity, step.time) == ("gripper", "velocity", 2.0)
 
 
 # ------------------------------------------------------------------------------------ properties

@@ -173,7 +173,7 @@ def assess(anim: Animation, motion: Motion, config: RobotConfig, *, loops: int =
     plan = plan_playback(bound, limits.velocity / speed, limits.acceleration / speed ** 2, loops=loops)
     found += playback_violations(bound, plan, names, limits, effort, effort_limit, speed=speed)
     return Feasibility(anim, motion, config, specs, limits, scale, twin, plan, found, speed, loops,
-                       tuple(corners(motion, names, scale, limits)))
+                       tuple(corners(motion, names, scale, limits, speed)))
 
 
 def run(args: argparse.Namespace) -> int:

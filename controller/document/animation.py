@@ -150,7 +150,7 @@ class Keyframe:
     @classmethod
     def plain(cls, t: float, pose: dict[str, float], line: int | None, column: int | None,
               pose_marks: Mapping[str, tuple[int, int]]) -> Keyframe:
-        """``Keyframe(t, pose, None, {}, {}, line, column, pose_marks)`` without the dataclass's per-field
+        """``Keyframe(t, pose, {}, {}, {}, line, column, pose_marks)`` without the dataclass's per-field
         setattr (a third of the time of reading a long recorded file): the same object, field for field."""
         key = object.__new__(cls)
         key.__dict__.update({"t": t, "pose": pose, "ease": {}, "interpolation": {}, "tangent": {}, "line": line,

@@ -62,12 +62,16 @@ class Violation:
         return self.quantity != "position" and self.jump is None and self.phase != "loop join"
 
 
-def corners(motion: Motion, joints: Sequence[str], scale: np.ndarray, limits: JointLimits) -> list[Corner]:
-    """Every jump in velocity at a key of ``motion`` (SI): each one that :func:`limit_violations` reports as
-    an infinite acceleration (it reports only the largest per joint), in time order per joint.
+def corners(motion: Motion, joints: Sequence[str], scale: np.ndarray, limits: JointLimits,
+            speed: float = 1.0) -> list[Corner]:
+    """Every jump in velocity at a key of ``motion`` (SI, in the animation's time): each one that
+    :func:`limit_violations` reports as an infinite acceleration (it reports only the largest per joint), in
+    time order per joint.
 
     Args: as :func:`limit_violations`.
     """
+    if speed != 1.0:
+        limits = _at_speed(limits, speed)
     index = {name: i for i, name in enumerate(joints)}
     out: list[Corner] = []
     tracks = motion.tracks
@@ -280,15 +284,17 @@ def _bounds(limits: JointLimits, r: int) -> dict[str, tuple[float, float]]:
 
 
 def _key_jumps(curve, nu: int) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-    """The one-channel curve's (nu − 1)-th derivative before and after each interior breakpoint, shape (m − 1,)
-    each with the times, and which are jumps (beyond 10⁻⁹ of its largest value at a breakpoint, at least 1):
-    each makes the nu-th derivative infinite (nu >= 1)."""
-    if curve.n_segments < 2:
-        empty = np.zeros(0)
-        return empty, empty, empty, np.zeros(0, bool)
+    """The one-channel curve's (nu − 1)-th derivative before and after each interior breakpoint (for the
+    position, nu = 1, also at the last one: the value the curve holds from there, a step's last key), shape
+    (k,) each with the times, and which are jumps (beyond 10⁻⁹ of its largest value at a breakpoint, at least
+    1): each makes the nu-th derivative infinite (nu >= 1)."""
     t, left, right = curve.sides(nu - 1)
+    before, after = left[:, 0], right[:, 0]
+    if nu == 1:
+        reach = np.polyval(curve.c[:, -1, 0], curve.x[-1] - curve.x[-2])   # the last segment, at its end
+        t, before, after = np.append(t, curve.x[-1]), np.append(before, reach), np.append(after, curve.end[0])
     scale_ = max(1.0, float(np.max(np.abs(curve.derivative(nu - 1).c[-1]))))
-    return t, left[:, 0], right[:, 0], np.abs(right[:, 0] - left[:, 0]) > 1e-9 * scale_
+    return t, before, after, np.abs(after - before) > 1e-9 * scale_
 
 
 def _worst_jump(curve, nu: int, name: str, quantity: str) -> Violation | None:
