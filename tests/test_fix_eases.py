@@ -34,7 +34,7 @@ keyframes:
     interpolation: {gripper: step}
   - {t: 3, pose: {base: 0, elbow: 40}}
   - t: 4.5
-    pose: {base: 0, elbow: 0, gripper: 0}
+    pose: {base: 0, elbow: 0, gripper: 30}
 """
 
 
