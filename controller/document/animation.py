@@ -35,6 +35,7 @@ import servotween.interp as curve
 
 from servotween.controller.terms import UNITS, Units
 
+from .bundled import bundled_robots, find_robot, shown
 from .source import Field, MarkedDict, describe, gc_paused, is_name, load_document, suggest, unknown
 
 
@@ -198,6 +199,22 @@ class Rotation:
 
 
 @dataclass(frozen=True)
+class RobotRef:
+    """``robot:``: the robot an animation is written for, played and checked on when no ``--robot`` is given.
+
+    Attributes:
+        text: as written: a bundled robot's name (``head``) or a robot config's path relative to the file.
+        path: the robot config it names (a file wins over a bundled name, as for ``--robot``).
+        line, column: where it is written.
+    """
+
+    text: str
+    path: Path
+    line: int | None = field(default=None, compare=False)
+    column: int | None = field(default=None, compare=False)
+
+
+@dataclass(frozen=True)
 class Track:
     """One joint's keys gathered from the keyframes, with the method of each segment resolved.
 
@@ -238,6 +255,7 @@ class Animation:
         source: the file it was read from.
         unkeyed: joints the ``joints:`` list names but no key sets -> the line that lists them; they are
             not animated (the robot holds them) and not in ``joints``.
+        robot: the robot the file names (``robot:``), or None.
     """
 
     name: str
@@ -249,6 +267,12 @@ class Animation:
     rotations: tuple[Rotation, ...]
     source: Path
     unkeyed: Mapping[str, int | None] = field(default_factory=dict)
+    robot: RobotRef | None = None
+
+    @property
+    def file(self) -> str:
+        """The file as messages name it: the path as given, or ``demo.yaml (bundled)`` for a bundled example."""
+        return shown(self.source)
 
     def method(self, joint: str) -> MethodSpec:
         """The default method of ``joint``'s track: its own, else the file's."""
@@ -341,7 +365,7 @@ def load_animation(path: str | Path) -> Animation:
         return parse_animation(load_document(path), Path(path))
 
 
-_TOP = ("name", "units", "interpolation", "joints", "keyframes", "rotations")
+_TOP = ("name", "robot", "units", "interpolation", "joints", "keyframes", "rotations")
 _KEY = ("t", "pose", "ease", "interpolation", "tangent")
 _ROTATION = ("joints", "order", "interpolation", "keys")
 _ROTATION_KEY = ("t", "quat", "euler", "ease")
@@ -351,6 +375,7 @@ def parse_animation(root: Field, source: Path) -> Animation:
     """Validate a loaded document (see :func:`controller.source.load_document`) as an animation."""
     top = root.mapping(_TOP)
     name = top["name"].string() if "name" in top else source.stem
+    robot = _parse_robot(top["robot"], source) if "robot" in top else None
     units = top["units"].choice(UNITS, "units") if "units" in top else "deg"
     default = parse_method(top["interpolation"]) if "interpolation" in top else MethodSpec(DEFAULT_METHOD,
                                                                                           _defaults(DEFAULT_METHOD))
@@ -382,11 +407,27 @@ def parse_animation(root: Field, source: Path) -> Animation:
     anim = Animation(name=name, units=units, interpolation=default, joints=tuple(order),
                      joint_interpolation={j: spec for j, (spec, _) in joint_methods.items()},
                      keyframes=tuple(keys), rotations=rotations, source=source,
-                     unkeyed={j: listed[j].line for j in unkeyed} if listed is not None else {})
+                     unkeyed={j: listed[j].line for j in unkeyed} if listed is not None else {}, robot=robot)
     if columns is not None:
         anim.__dict__["_columns"] = columns   # private: what _tracks gathers, already gathered
     _check_tracks(anim, top["keyframes"] if keys else None, method_fields)
     return anim
+
+
+def _parse_robot(f: Field, source: Path) -> RobotRef:
+    """``robot:``: a bundled robot's name or a robot config's path relative to the animation file."""
+    if not isinstance(f.value, str) or not f.value.strip():
+        raise f.expected("a bundled robot's name or a robot config file's path (relative to this file)")
+    text = f.value
+    found = find_robot(text, source.parent)
+    if found is None:
+        names = bundled_robots()
+        if Path(text).suffix or "/" in text or "\\" in text:          # written as a path
+            raise f.error(f"no such file: {text} (a path is relative to this file's folder); expected a robot "
+                          f"config file or a bundled robot: {', '.join(names)}")
+        raise f.error(f"{text!r}: no such file next to this animation, and not a bundled robot"
+                      f"{suggest(text, names)}; bundled robots: {', '.join(names)}")
+    return RobotRef(text, found, f.line, f.column)
 
 
 def _parse_keyframes(f: Field | None, min_length: int, listed: Mapping[str, Field] | None,

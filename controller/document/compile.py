@@ -37,13 +37,13 @@ def compile_animation(anim: Animation) -> Motion:
 
 
 def _compile(anim: Animation) -> Motion:
-    notes = [f"{anim.source}:{line}: joint {j!r} is listed but never keyed: it is not animated (the robot "
+    notes = [f"{anim.file}:{line}: joint {j!r} is listed but never keyed: it is not animated (the robot "
              "holds it where it is)" for j, line in anim.unkeyed.items()]
     tracks = anim.tracks()
     for tr in tracks:  # a key's method applies to the segment that starts there; none starts at the last
         spec = tr.keys[-1].interpolation.get(tr.joint)
         if spec is not None:
-            notes.append(f"{anim.source}:{spec.line or tr.keys[-1].line}: joint {tr.joint!r}: interpolation at "
+            notes.append(f"{anim.file}:{spec.line or tr.keys[-1].line}: joint {tr.joint!r}: interpolation at "
                          f"its last key (t = {tr.times[-1]:g} s) has no effect: no segment starts there")
     arrays: dict[int, np.ndarray] = {}  # id(tuple of times) -> array: tracks keyed by the same keys share one
     curves: list[PPoly] = []
@@ -101,7 +101,7 @@ def _build_together(anim: Animation, group: list[Track], arrays: dict[int, np.nd
 
 
 def _where(anim: Animation, line: int | None, column: int | None = None) -> dict:
-    return {"file": str(anim.source), "line": line, "column": column}
+    return {"file": anim.file, "line": line, "column": column}
 
 
 def _times(tr: Track, arrays: dict[int, np.ndarray]) -> np.ndarray:
@@ -131,7 +131,7 @@ def _build(anim: Animation, tr: Track, spec: MethodSpec, notes: list[str], array
             line, column = (spec.line, spec.column) if spec.line is not None else (tr.keys[0].line, None)
             raise UserError(f"joint {tr.joint!r}, method {spec.name}: {e}", **_where(anim, line, column)) from None
     for w in caught:
-        where = f"{anim.source}:{spec.line or tr.keys[0].line}"
+        where = f"{anim.file}:{spec.line or tr.keys[0].line}"
         notes.append(f"{where}: joint {tr.joint!r}: {w.message}")
     return curve
 

@@ -27,6 +27,7 @@ from servotween.controller.terms import (DEFAULT_FAULT_POLICY, FAULT_POLICIES, F
                                          MAX_LEAD_ACCELERATION, MAX_LEAD_TIME, TORQUE_POLICIES, UNITS, FaultPolicy,
                                          LeadMode, TorquePolicy, Units)
 
+from .bundled import shown
 from .source import Field, load_document
 
 BackendName = Literal["sim", "dynamixel"]
@@ -233,6 +234,11 @@ class RobotConfig:
     playback: PlaybackSettings
     source: Path
     lines: Mapping[str, int] = field(default_factory=dict, compare=False)
+
+    @property
+    def file(self) -> str:
+        """The file as messages name it: the path as given, or ``arm.yaml (bundled)`` for a bundled config."""
+        return shown(self.source)
 
     @property
     def joint_names(self) -> tuple[str, ...]:

@@ -47,6 +47,7 @@ import numpy as np
 import yaml
 
 from servotween.controller.errors import UserError
+from .bundled import shown
 
 
 @dataclass(frozen=True)
@@ -617,14 +618,15 @@ def read_text(path: str | Path) -> str:
                         column) from None
 
 
-def parse_text(text: str, name: str) -> Any:
-    """Parse a YAML (or JSON, if ``name`` ends in .json) document into marked plain values.
+def parse_text(text: str, name: str, as_json: bool | None = None) -> Any:
+    """Parse a YAML (or JSON: ``as_json``, by default when ``name`` ends in .json) document into marked plain values;
+    ``name`` is how messages name the file.
 
     Raises:
         UserError: syntax errors (with position and YAML's/JSON's problem on one line), duplicate keys,
             unsupported tags, recursive aliases, an empty document, more than one document.
     """
-    if name.lower().endswith(".json"):
+    if name.lower().endswith(".json") if as_json is None else as_json:
         return _parse_json(text, name)
     return _parse_yaml(text, name)
 
@@ -768,8 +770,8 @@ def load_document(path: str | Path) -> Field:
         UserError: the file is missing, unreadable, not UTF-8 text, empty, or not valid YAML/JSON,
             or a mapping has a duplicate key.
     """
-    name = str(path)
-    value = parse_text(read_text(path), name)
+    name = shown(path)      # a bundled file is named `arm.yaml (bundled)`, not by its installed path
+    value = parse_text(read_text(path), name, as_json=str(path).lower().endswith(".json"))
     mark = value.mark if isinstance(value, (MarkedDict, MarkedList)) else Mark(name, 1, 1)
     return Field(value, mark)
 
