@@ -35,8 +35,9 @@ def one_line_error(err: str, *fragments: str) -> None:
 
 def test_bake_header_units_and_inclusive_end(capsys, tmp_path):
     out_file = tmp_path / "pick.csv"
-    code, _, _ = run(capsys, "bake", ANIMATIONS / "pick.json", "--rate", 50, "-o", out_file)
-    assert code == 0
+    code, out, err = run(capsys, "bake", ANIMATIONS / "pick.json", "--rate", 50, "-o", out_file)
+    assert code == 0 and err == ""
+    assert out == f"baked: {out_file} (201 rows)\n"                  # says where it wrote, as play does
     rows = list(csv.reader(out_file.open()))
     assert rows[0] == ["time", "base", "shoulder", "elbow", "gripper"]
     data = np.array(rows[1:], dtype=float)
@@ -102,7 +103,7 @@ def test_bake_never_overwrites_without_force(capsys, tmp_path):
 
 @pytest.mark.parametrize("path", sorted(ANIMATIONS.iterdir()), ids=lambda p: p.name)
 def test_check_accepts_every_example(capsys, path):
-    code, out, _ = run(capsys, "check", path)
+    code, out, _ = run(capsys, "check", path, "--robot", "none")     # the file alone
     assert code == 0 and ": ok:" in out
 
 

@@ -95,12 +95,14 @@ def test_enter_captures_keyframes_at_their_elapsed_times_and_the_others_hold(tmp
     assert "keyframe 2 at 3.1" in text and f"wrote {out}: 3 keyframes" in text
 
 
-def test_spacing_sets_the_key_times(tmp_path):
+def test_spacing_sets_the_key_times(tmp_path, capsys):
     out = tmp_path / "spaced.yaml"
     script = Script([(0.3, "capture"), (0.5, "capture"), (2.0, "capture"), (2.1, "quit")])
     assert record.run(record_args("-o", str(out), "--joints", "elbow", "--spacing", "0.75", "--fast"),
                       script, Hand()) == 0
     assert [k.t for k in load_animation(out).keyframes] == [0.0, 0.75, 1.5]
+    said = [line for line in capsys.readouterr().out.splitlines() if line.startswith("keyframe")]
+    assert said == ["keyframe 0 at 0.0 s", "keyframe 1 at 0.75 s", "keyframe 2 at 1.5 s"]   # each key's t: as written
 
 
 def test_continuous_recording_round_trip_check_and_play(tmp_path, capsys):
@@ -318,7 +320,7 @@ def test_a_stream_keeps_its_readings_times_and_keys_no_reading_whose_time_is_unc
         return 0.0005, 0.004
     clock = FakeClock(start=10.0)
     bus = _LateBus(clock, lateness)
-    rec = record.teach(bus, [0], 50.0, Script([(3.6, "quit")]), continuous_hz=25.0)
+    rec = record.teach(bus, [0], 50.0, Script([(3.6, "quit")]), sampling=record.Sampling(continuous_hz=25.0))
     t0 = bus.stamps[0] + lateness(0)[1] - bus.origin   # teach's start (move time): after the first reply
     stamps = np.array(bus.stamps[1:]) - bus.origin     # every tick's request, move time
     took = np.array([lateness(k) for k in range(1, bus.reads)])

@@ -74,6 +74,8 @@ def run(args: argparse.Namespace) -> int:
     if args.output:
         with open_output(args.output, args.force, "CSV") as f:
             write_csv(f, motion, args.rate)
+        rows = sample_count(motion.span, args.rate)
+        print(f"baked: {args.output} ({rows} row{'s' * (rows != 1)})")     # as play's `telemetry: t.csv (734 rows)`
     else:
         write_csv(sys.stdout, motion, args.rate)
     return EXIT_OK

@@ -38,7 +38,7 @@ from servotween.controller.output import claim_output, open_output
 from servotween.controller.terms import unit_factors
 
 from .backends import Options, config_errors, make_backend
-from .bundled import DEFAULT_ROBOT, bundled_path
+from .bundled import robot_of
 from .robot import joint_limits
 from .terminal import Keys
 
@@ -119,14 +119,28 @@ class Capture:
     unpowered: BackendError | None = None
 
 
+@dataclass(frozen=True)
+class Sampling:
+    """How a recording takes its keys: one per capture (keyframe mode: ``spacing`` s apart, else at their capture
+    times), or ``continuous_hz`` samples a second (continuous mode)."""
+
+    continuous_hz: float | None = None
+    spacing: float | None = None
+
+    def key_times(self, since_first: np.ndarray) -> np.ndarray:
+        """Keyframe mode: the key times (s) of captures taken ``since_first`` s after the first, shape (m,)."""
+        return self.spacing * np.arange(since_first.size) if self.spacing is not None else since_first
+
+
 def teach(backend: Backend, chosen: Sequence[int], rate_hz: float, source: InputSource, *,
-          continuous_hz: float | None = None, flag: StopFlag | None = None,
+          sampling: Sampling = Sampling(), flag: StopFlag | None = None,
           on_tick: Callable[[float], None] | None = None, say: Callable[[str], None] = print) -> Capture:
     """Relax the ``chosen`` joints of an open backend, hold the others, and record until :data:`QUIT`.
 
     Every control tick (``rate_hz``, on the backend's clock) reads the state and writes goals: the hold pose
     for held joints, the measured position for relaxed ones. Keyframe mode records the pose at each
-    :data:`CAPTURE`; continuous mode records it every 1/``continuous_hz`` s. A sample's time is the backend's
+    :data:`CAPTURE` (and says each key with its time as the file will hold it); continuous mode records it
+    every 1/``sampling.continuous_hz`` s. A sample's time is the backend's
     time of its reading (``RobotState.time``: when a bus read's request went out, the physics time of a
     simulation), not when the tick ran, and how long the reading took is kept with it (``spans``; after a
     reading that failed, from that one's request: a late reply to it may have answered this one).
@@ -144,7 +158,7 @@ def teach(backend: Backend, chosen: Sequence[int], rate_hz: float, source: Input
     backend.set_torque(False, relaxed)
     idx = np.asarray(relaxed, dtype=int)
     period = 1.0 / rate_hz
-    sample_every = None if continuous_hz is None else 1.0 / continuous_hz
+    sample_every = None if sampling.continuous_hz is None else 1.0 / sampling.continuous_hz
     times: list[float] = []
     spans: list[float] = []
     poses: list[np.ndarray] = []
@@ -188,7 +202,8 @@ def teach(backend: Backend, chosen: Sequence[int], rate_hz: float, source: Input
                     spans.append(span)
                     poses.append(state.position[idx].copy())
                     captured.append(t)
-                    say(f"keyframe {len(captured) - 1} at {t - captured[0]:.2f} s")
+                    written = sampling.key_times(np.asarray(captured) - captured[0])[-1]
+                    say(f"keyframe {len(captured) - 1} at {_number(written)} s")      # its t: in the file
             if on_tick is not None:
                 on_tick(t)
             if getattr(backend, "stop_requested", False):
@@ -225,9 +240,7 @@ def keyframes(rec: Capture, scale: np.ndarray, *, spacing: float | None = None,
     from servotween.interp.reduce import fewest_keys
 
     values = rec.poses * scale
-    t = rec.times - (rec.times[0] if rec.times.size else 0.0)
-    if spacing is not None:
-        t = spacing * np.arange(t.size)
+    t = Sampling(spacing=spacing).key_times(rec.times - (rec.times[0] if rec.times.size else 0.0))
     if tolerance is None or t.size <= 2:
         return t, values
     margin = 0.5 * 10.0 ** -DECIMALS
@@ -279,7 +292,7 @@ def add_arguments(s: argparse.ArgumentParser, positive: Callable[[str], float]) 
 def run(args: argparse.Namespace, source: InputSource | None = None,
         on_tick: Callable[[Backend, float], None] | None = None) -> int:
     """Record (see the module docstring); ``source`` and ``on_tick`` let a script drive it."""
-    robot_path = args.robot or str(bundled_path(DEFAULT_ROBOT))
+    robot_path = robot_of(args.robot)
     config = load_robot_config(robot_path)
     claim_output(args.output, args.force, "animation")
     chosen_names = _chosen(config, args.joints)
@@ -317,8 +330,8 @@ def run(args: argparse.Namespace, source: InputSource | None = None,
         with stop_on_signals(flag), Keys() as keys:
             src = source if source is not None else (_TerminalKeys(keys) if keys.active else _StdinLines())
             hook = (lambda t: on_tick(backend, t)) if on_tick is not None else None
-            rec = teach(backend, chosen, rate, src, continuous_hz=args.continuous, flag=flag, on_tick=hook,
-                        say=lambda line: print(line, flush=True))
+            rec = teach(backend, chosen, rate, src, sampling=Sampling(args.continuous, args.spacing), flag=flag,
+                        on_tick=hook, say=lambda line: print(line, flush=True))
     finally:
         backend.close()
     if not rec.finished:
