@@ -140,7 +140,7 @@ def test_unknown_rotation_joint_points_at_its_name_in_the_channel(capsys):
     text = one_line(err)
     line = next(i for i, t in enumerate((ANIMATIONS / "head_look.yaml").read_text().splitlines(), 1)
                 if "joints: [neck_yaw" in t)
-    assert f"head_look.yaml:{line}:14: rotations.gaze.joints[0]: robot 'arm' (bundled) has no joint " \
+    assert f"head_look.yaml (bundled):{line}:14: rotations.gaze.joints[0]: robot 'arm' (bundled) has no joint " \
            "'neck_yaw'" in text
 
 

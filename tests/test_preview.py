@@ -125,7 +125,7 @@ def test_cli_writes_the_png_once(tmp_path, capsys):
     code, _, err = run(capsys, "preview", ANIMATIONS / "demo.yaml", "-o", out)
     one_line_error(err, str(out), "--force")
     assert code == 2 and out.read_bytes() == before
-    code, _, _ = run(capsys, "preview", ANIMATIONS / "demo.yaml", "-o", out, "--force")
+    code, _, _ = run(capsys, "preview", ANIMATIONS / "demo.yaml", "-o", out, "--force", "--robot", "none")
     assert code == 0 and out.read_bytes() != before                  # redrawn without a robot: 2 columns
     with Image.open(out) as img:
         assert img.size[0] == WIDTH[2] * DPI
@@ -256,9 +256,9 @@ def test_bad_telemetry_is_a_one_line_error_at_its_line(demo_run, tmp_path, capsy
     assert code == 2
     one_line_error(err, f"{empty}:1:", "empty file")
 
-    code, _, err = run(capsys, "preview", anim, "-o", png, "--telemetry", path)
+    code, _, err = run(capsys, "preview", anim, "-o", png, "--robot", "none", "--telemetry", path)
     assert code == 2
-    one_line_error(err, "--telemetry needs --robot")
+    one_line_error(err, "--telemetry needs a robot")
     assert not png.exists()                                          # nothing written on bad input
 
 
@@ -275,7 +275,7 @@ def test_bad_arguments_are_one_line_errors(tmp_path, capsys):
     code, _, err = run(capsys, "preview", anim, "-o", tmp_path / "p.png", "--robot", ROBOTS / "head.yaml")
     assert code == 2
     line = anim.read_text().splitlines().index("  - t: 0.0") + 2           # the first key's pose entry
-    one_line_error(err, f"{anim}:{line}:12:", "has no joint 'base'")
+    one_line_error(err, f"{anim.name} (bundled):{line}:12:", "has no joint 'base'")
 
     code, _, err = run(capsys, "preview", anim)
     assert code == 2

@@ -1,9 +1,9 @@
-# robot: arm
 # A rotation channel on the arm: an orientation interpolated with SQUAD whose ZYX Euler angles drive
 # base, wrist_pitch and wrist_roll. (On the arm the shoulder and elbow pitch sit between those joints, so
 # the tool's orientation differs from the channel's; on the head, whose axes intersect, it is exact.)
 # SQUAD is smooth through its evenly spaced inner keys; the eased first and last keys start and stop at rest.
 name: arm_look
+robot: arm
 rotations:
   tool:
     joints: [base, wrist_pitch, wrist_roll]

@@ -1,7 +1,7 @@
-# robot: arm
 # The demo: the arm wakes up, looks around, waves and settles. PCHIP never overshoots a key,
 # eased keys start and stop at rest.
 name: demo
+robot: arm
 units: deg
 interpolation: pchip
 joints: [base, shoulder, elbow, wrist_pitch, wrist_roll, gripper]

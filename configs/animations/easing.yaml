@@ -1,7 +1,7 @@
-# robot: arm
 # Slow-in / slow-out: `in` arrives at a key at rest, `out` leaves it at rest, `in_out` both.
 # The curve sets the shape: sine, quad, cubic, quint, or min_jerk (the default; continuous acceleration).
 name: easing
+robot: arm
 interpolation: linear
 keyframes:
   - t: 0

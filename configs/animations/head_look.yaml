@@ -1,8 +1,8 @@
-# robot: head
 # For the animatronic neck (configs/robots/head.yaml): an orientation channel interpolated on
 # quaternions (shortest-path slerp), realised exactly by the neck's Z-Y-X joints. Slerp turns a corner
 # at every key, so each key is eased: the head settles on each gaze target and moves on from rest.
 name: head_look
+robot: head
 units: deg
 rotations:
   gaze:

@@ -1,6 +1,6 @@
-# robot: arm
 # The Hermite family: explicit tangents, Catmull-Rom, cardinal (tension) and Kochanek–Bartels (TCB).
 name: hermite
+robot: arm
 interpolation: catmull_rom
 joints:
   base: {interpolation: hermite}

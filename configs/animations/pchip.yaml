@@ -1,7 +1,7 @@
-# robot: arm
 # Monotone cubic (PCHIP): smooth, and never leaves the range of neighbouring keys — safe for keys that
 # sit on a joint limit.
 name: pchip
+robot: arm
 interpolation: pchip
 keyframes:
   - t: 0

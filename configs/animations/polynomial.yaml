@@ -1,8 +1,8 @@
-# robot: arm
 # One polynomial through all keys of each joint (fine for a few keys; past 8 keys Runge's phenomenon
 # makes it swing between keys, and servotween warns). A polynomial does not start or end at rest by
 # itself: the first and last keys are eased, so the robot does.
 name: polynomial
+robot: arm
 interpolation: {method: polynomial, solver: barycentric}
 keyframes:
   - t: 0

@@ -1,9 +1,9 @@
-# robot: arm
 # Global C2 cubic splines: smooth acceleration everywhere, but they overshoot keys (check it with
 # `servotween check`). The base loops seamlessly (periodic; its keys are symmetric in time, so it also
 # starts and ends at rest), the wrist starts and ends at rest (clamped), the shoulder's natural spline is
 # eased into its first key and out of its last.
 name: spline
+robot: arm
 interpolation: {method: cubic_spline, boundary: natural}
 joints:
   base: {interpolation: {method: cubic_spline, boundary: periodic}}

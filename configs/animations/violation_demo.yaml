@@ -1,10 +1,10 @@
-# robot: arm
 # Built to fail `servotween check --robot arm` (exit 1), to show what it reports: blocking in an animation
 # with linear moves, the gripper snapping open and shut (step holds each key). A step is a jump in position
 # (infinite velocity), a linear corner a jump in velocity (infinite acceleration). `play` refuses it;
 # `play --clamp` plays it through the safety filter, which limits both and warns once per joint. Ease the
 # keys (see easing.yaml) to make such moves playable as written.
 name: violation_demo
+robot: arm
 interpolation: linear
 joints:
   base: {}

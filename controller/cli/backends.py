@@ -60,7 +60,7 @@ def _sim(config: RobotConfig, options: Options) -> Backend:
 
 
 def _dynamixel(config: RobotConfig, options: Options) -> Backend:
-    source = str(config.source)
+    source = config.file
     sim_only = [flag for flag, on in (("--viewer", options.viewer), ("--video", options.video)) if on]
     if sim_only:
         raise UserError(f"{', '.join(sim_only)}: only for a simulated robot (not with --port or backend: dynamixel)",
@@ -205,4 +205,4 @@ def config_errors(config: RobotConfig) -> Iterator[None]:
     try:
         yield
     except SetupError as e:
-        raise UserError(e.message, str(config.source), config.line_of(joint=e.joint, section=e.section)) from None
+        raise UserError(e.message, config.file, config.line_of(joint=e.joint, section=e.section)) from None

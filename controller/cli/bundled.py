@@ -1,53 +1,38 @@
-"""Files shipped with servotween (robot configs, example animations), wherever it is installed."""
+"""Files shipped with servotween, as the command line names them (``--robot NAME``, the default robot and demo,
+how messages name a robot), and ``servotween config``: the bundled robots, and an editable copy of one.
+
+Where bundled files live: :mod:`servotween.controller.document.bundled`. They are read-only templates: they live
+wherever servotween is installed, so editing one changes the installation (and is lost on reinstall).
+``config NAME -o FILE`` writes a copy to edit, tune live and store ``identify --write`` results in: the
+template's text as it is (its comments included) under a first comment line saying where it came from; without
+``-o`` the copy goes to standard output. Without NAME it lists the bundled robots; an unknown NAME is a one-line
+error listing them. The copy must work from its new place: it is parsed there before it is written, and must
+name the same MJCF model as the template (``builtin`` models are valid anywhere; a path relative to the
+template's folder would not be).
+"""
 
 from __future__ import annotations
 
-from importlib import resources
+import argparse
+import importlib.metadata
+import sys
 from pathlib import Path
+from typing import TYPE_CHECKING
 
-from servotween.controller.document.source import suggest
-from servotween.controller.errors import UserError
+from servotween.controller.document.bundled import (ROBOTS, bundled_path, bundled_robot_name, bundled_robots,
+                                                    find_robot)
+from servotween.controller.document.config import load_robot_config, parse_robot_config
+from servotween.controller.document.source import Field, Mark, parse_text, read_text, suggest
+from servotween.controller.errors import EXIT_OK, UserError
+from servotween.controller.output import claim_output, open_output
+
+if TYPE_CHECKING:
+    from servotween.controller.document.animation import Animation
 
 DEMO_ANIMATION = "animations/demo.yaml"
 DEFAULT_ROBOT = "robots/arm.yaml"
-ROBOTS = "robots"
-"""Folder of the bundled robot configs: ``robots/NAME.yaml`` is the robot ``--robot NAME`` names."""
-
-
-def _roots() -> list[Path]:
-    """Where bundled files may live: the installed package ``servotween.configs``, then ``configs/`` of the
-    source tree this module lives in (an editable checkout)."""
-    roots = []
-    try:
-        installed = resources.files("servotween.configs")
-        if isinstance(installed, Path):        # a package on the file system (not inside a zip)
-            roots.append(installed)
-    except ModuleNotFoundError:
-        pass
-    roots.append(Path(__file__).resolve().parents[2] / "configs")
-    return roots
-
-
-def bundled_path(relative: str) -> Path:
-    """The path of a bundled file, e.g. ``robots/arm.yaml``.
-
-    Raises:
-        FileNotFoundError: neither the installed package nor the source tree has it (a broken installation).
-    """
-    for root in _roots():
-        candidate = root / relative
-        if candidate.is_file():
-            return candidate
-    raise FileNotFoundError(f"bundled file {relative!r} is missing from the servotween installation")
-
-
-def bundled_robots() -> tuple[str, ...]:
-    """Short names of the bundled robot configs (``arm``, ``head``), sorted."""
-    for root in _roots():
-        folder = root / ROBOTS
-        if folder.is_dir():
-            return tuple(sorted(p.stem for p in folder.glob("*.yaml")))
-    return ()
+NO_ROBOT = "none"
+"""``--robot none`` (check, preview): the animation file alone, no robot."""
 
 
 def robot_config_path(value: str) -> str:
@@ -58,29 +43,111 @@ def robot_config_path(value: str) -> str:
     Raises:
         UserError: neither a file nor a bundled robot (one line listing the bundled names).
     """
-    if Path(value).is_file():
-        return value
+    found = find_robot(value)
+    if found is not None:
+        return value if Path(value).is_file() else str(found)
     names = bundled_robots()
-    if value in names:
-        return str(bundled_path(f"{ROBOTS}/{value}.yaml"))
     raise UserError(f"--robot {value!r}: no such file, and not a bundled robot{suggest(value, names)}; "
                     f"bundled robots: {', '.join(names)}")
-
-
-def bundled_robot_name(path: str | Path) -> str | None:
-    """The short name of a bundled robot config at ``path``, or None for any other file."""
-    try:
-        resolved = Path(path).resolve()
-    except OSError:
-        return None
-    for root in _roots():
-        folder = (root / ROBOTS).resolve()
-        if resolved.parent == folder and resolved.suffix == ".yaml":
-            return resolved.stem
-    return None
 
 
 def describe_robot(name: str, path: str | Path) -> str:
     """How messages name a robot: ``robot 'arm' (bundled)``, or ``robot 'myarm' (robots/myarm.yaml)`` with the
     config's path as the user gave it."""
     return f"robot {name!r} ({'bundled' if bundled_robot_name(path) is not None else path})"
+
+
+def copy_hint(path: str | Path) -> str:
+    """For a bundled robot config: the command that writes an editable copy of it and how to use the copy,
+    ``servotween config arm -o my_arm.yaml, then --robot my_arm.yaml``."""
+    name = bundled_robot_name(path) or "arm"
+    return f"`servotween config {name} -o my_{name}.yaml`, then --robot my_{name}.yaml"
+
+
+def robot_of(flag: str | None, anim: Animation | None = None) -> str:
+    """The robot config a command uses: ``--robot`` (``flag``, as :func:`robot_config_path` resolved it), else
+    the one the animation names (``robot:``), else the bundled arm."""
+    if flag:
+        return flag
+    if anim is not None and anim.robot is not None:
+        return str(anim.robot.path)
+    return str(bundled_path(DEFAULT_ROBOT))
+
+
+def robot_arg(path: str | Path) -> str:
+    """``--robot`` as a command to run would name the robot config at ``path``: a bundled robot's short name,
+    else the path."""
+    return bundled_robot_name(path) or str(path)
+
+
+# ------------------------------------------------------------------------------- servotween config
+
+def add_arguments(s: argparse.ArgumentParser) -> None:
+    s.add_argument("name", nargs="?", help="a bundled robot: arm, head (without: list them)")
+    s.add_argument("-o", "--output", metavar="FILE", help="where to write the copy (default: standard output)")
+    s.add_argument("--force", action="store_true", help="overwrite an existing output file")
+
+
+def run(args: argparse.Namespace) -> int:
+    """`servotween config [NAME] [-o FILE] [--force]` (module docstring)."""
+    names = bundled_robots()
+    if args.name is None:
+        if args.output:
+            raise UserError("config: -o needs the bundled robot to copy: servotween config NAME -o FILE; "
+                            f"bundled robots: {', '.join(names)}")
+        print(listing(names), end="")
+        return EXIT_OK
+    if args.name not in names:
+        raise UserError(f"config: no bundled robot {args.name!r}{suggest(args.name, names)}; bundled robots: "
+                        f"{', '.join(names)}")
+    if args.output:
+        claim_output(args.output, args.force, "robot config")
+    destination = Path(args.output) if args.output else Path.cwd() / f"{args.name}.yaml"
+    text = copy_text(args.name, destination)
+    if not args.output:
+        sys.stdout.write(text)
+        return EXIT_OK
+    with open_output(args.output, args.force, "robot config") as f:
+        f.write(text)
+    print(f"wrote {args.output}: an editable copy of robot {args.name!r} (bundled); use it with --robot "
+          f"{args.output} (live tuning watches it while playing)")
+    return EXIT_OK
+
+
+def copy_text(name: str, destination: Path) -> str:
+    """The text of an editable copy of bundled robot ``name`` to be written at ``destination``: a first comment
+    line saying where it came from, then the template as it is.
+
+    Raises:
+        UserError: the copy would not name the template's MJCF model from its new place.
+    """
+    template = bundled_path(f"{ROBOTS}/{name}.yaml")
+    body = read_text(template)
+    text = (f"# An editable copy of servotween's bundled robot {name!r} (servotween {_version()}), written by "
+            f"`servotween config {name}`.\n" + body)
+    value = parse_text(text, str(destination))
+    copy = parse_robot_config(Field(value, getattr(value, "mark", Mark(str(destination), 1, 1))), destination)
+    if copy.sim.model != load_robot_config(template).sim.model:
+        raise UserError(f"config: the bundled robot {name!r} names its MJCF model by a path relative to its own "
+                        f"folder (sim.model), which a copy elsewhere would not find; copy the model too")
+    return text
+
+
+def listing(names: tuple[str, ...]) -> str:
+    """The bundled robots, one a line: name, joints, backend and model; then how to copy one."""
+    default = Path(DEFAULT_ROBOT).stem
+    rows = []
+    for name in names:
+        config = load_robot_config(bundled_path(f"{ROBOTS}/{name}.yaml"))
+        joints = f"{len(config.joints)} joints: {', '.join(config.joint_names)}"
+        where = f"simulated ({config.sim.model})" if config.backend == "sim" else config.backend
+        rows.append(f"  {name:<{max(map(len, names))}}  {joints}; {where}{' (the default)' if name == default else ''}")
+    return ("bundled robots (read-only templates):\n" + "\n".join(rows)
+            + "\nservotween config NAME -o FILE writes an editable copy; use it with --robot FILE\n")
+
+
+def _version() -> str:
+    try:
+        return importlib.metadata.version("servotween")
+    except importlib.metadata.PackageNotFoundError:
+        return "version unknown"

@@ -45,6 +45,7 @@ from servotween.controller.output import claim_output, open_output
 from servotween.controller.terms import to_si, unit_factors
 
 from .backends import make_twin
+from .bundled import NO_ROBOT, robot_of
 from .robot import check_joints, config_specs, joint_limits
 
 if TYPE_CHECKING:
@@ -150,8 +151,8 @@ def assess(anim: Animation, motion: Motion, config: RobotConfig, *, loops: int =
 def run(args: argparse.Namespace) -> int:
     fix = getattr(args, "fix", False)
     output = getattr(args, "output", None)
-    if (fix or output) and not args.robot:
-        raise UserError("check: --fix needs --robot (the limits to retime for)")
+    if (fix or output) and args.robot == NO_ROBOT:
+        raise UserError("check: --fix needs a robot, not --robot none (the limits to retime for)")
     if fix and not output:
         raise UserError("check: --fix needs -o FILE (where to write the retimed animation)")
     if output and not fix:
@@ -160,14 +161,15 @@ def run(args: argparse.Namespace) -> int:
     motion = compile_animation(anim)
     for w in motion.warnings:
         print(f"servotween: warning: {w}", file=sys.stderr)
-    if not args.robot:
+    robot = None if args.robot == NO_ROBOT else robot_of(args.robot, anim)   # as play (and none: no robot)
+    if robot is None:
         summary = (f"{_count(len(motion.joints), 'joint')}, {motion.duration:.3f} s, "
                    f"{_count(len(anim.keyframes), 'keyframe')}, "
                    f"{_count(len(anim.rotations), 'rotation channel')}")
         print(f"{args.animation}: ok: {summary}")
         return EXIT_OK
 
-    config = load_robot_config(args.robot)
+    config = load_robot_config(robot)
     check_joints(anim, config)
     if fix:
         claim_output(output, getattr(args, "force", False), "animation")      # before any work

@@ -15,7 +15,7 @@ from servotween.controller.terms import DEG
 from servotween.controller.document.config import RobotConfig, load_robot_config
 from servotween.controller.errors import EXIT_INTERRUPTED, EXIT_OK, UserError
 
-from .bundled import DEFAULT_ROBOT, bundled_path
+from .bundled import robot_of
 
 DEFAULT_MODEL = "XM430-W350"
 """The model of a joint whose config names none (the bundled arm's servos)."""
@@ -51,21 +51,21 @@ def servo_specs(config: RobotConfig) -> list[tuple[int, str, str, float, int]]:
     out = []
     for j in config.joints:
         if j.id is None:
-            raise UserError(f"joint {j.name!r}: an emulated servo needs an `id`", str(config.source), j.line)
+            raise UserError(f"joint {j.name!r}: an emulated servo needs an `id`", config.file, j.line)
         try:
             table = model(j.model or DEFAULT_MODEL)
         except KeyError as exc:
-            raise UserError(f"joint {j.name!r}: {exc.args[0]}", str(config.source), j.line) from None
+            raise UserError(f"joint {j.name!r}: {exc.args[0]}", config.file, j.line) from None
         if table.protocol != config.dynamixel.protocol:
             raise UserError(f"joint {j.name!r}: {table.name} speaks Protocol {table.protocol}.0 but the config's "
-                            f"dynamixel.protocol is {config.dynamixel.protocol}", str(config.source), j.line)
+                            f"dynamixel.protocol is {config.dynamixel.protocol}", config.file, j.line)
         out.append((j.id, table.name, j.mujoco, j.offset * to_rad, int(j.direction)))
     return out
 
 
 def run(args: argparse.Namespace) -> int:
     """Serve until Ctrl-C / SIGTERM (exit 130); prints the pseudo-terminal's path (and the TCP port) first."""
-    config = load_robot_config(args.robot or str(bundled_path(DEFAULT_ROBOT)))
+    config = load_robot_config(robot_of(args.robot))
     specs = servo_specs(config)
     to_rad = DEG if config.units == "deg" else 1.0
     mujoco = {j.name: j.mujoco for j in config.joints}

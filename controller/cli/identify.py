@@ -32,7 +32,7 @@ from servotween.controller.errors import EXIT_HARDWARE, EXIT_INTERRUPTED, EXIT_O
 from servotween.controller.terms import DEG, unit_factors
 
 from .backends import Options, apply_gains, config_errors, make_backend, make_twin
-from .bundled import DEFAULT_ROBOT, bundled_path
+from .bundled import bundled_robot_name, copy_hint, describe_robot, robot_of
 from .robot import joint_limits
 
 SLIDE_PER_DEGREE = 0.001
@@ -40,8 +40,12 @@ SLIDE_PER_DEGREE = 0.001
 
 
 def run(args: argparse.Namespace) -> int:
-    robot_path = args.robot or str(bundled_path(DEFAULT_ROBOT))
+    robot_path = robot_of(args.robot)
     config = load_robot_config(robot_path)
+    bundled = bundled_robot_name(config.source) is not None
+    if args.write and bundled:                          # before anything moves
+        raise UserError(f"identify --write: {describe_robot(config.name, config.source)} is a read-only template; "
+                        f"to store the result, {copy_hint(config.source)}")
     rate = args.rate or config.rate_hz
     twin = make_twin(config)                            # the model's gravity and inertia, before a bus is open
     holding = twin.holding_effort if twin is not None else None
@@ -82,9 +86,11 @@ def run(args: argparse.Namespace) -> int:
     print("(trails by: RMS of goal − position during the move without lag compensation; unexplained: what the "
           "response leaves, RMS)")
     if config.playback.lead == "off":
-        print(f"note: playback.lead is off in {config.source}: these apply once it is auto (the default)")
+        print(f"note: playback.lead is off in {config.file}: these apply once it is auto (the default)")
     if not args.write:
-        print(f"\nAdd to {config.source} (each joint's `lead`), or run again with --write:\n")
+        print(f"\n{describe_robot(config.name, config.source)} is a read-only template: add each joint's `lead` to "
+              f"a copy of it ({copy_hint(config.source)}; identify --write stores them there):\n" if bundled else
+              f"\nAdd to {config.file} (each joint's `lead`), or run again with --write:\n")
         print(snippet(leads), end="")
         return EXIT_OK
     path = Path(config.source)

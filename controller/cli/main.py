@@ -17,7 +17,7 @@ from servotween.controller.document.config import MAX_RATE_HZ, MAX_SPEED
 from servotween.controller.terms import TORQUE_POLICIES
 from servotween.controller.errors import EXIT_BAD_INPUT, EXIT_HARDWARE, EXIT_INTERRUPTED, EXIT_OK, UserError
 
-from .bundled import robot_config_path
+from .bundled import NO_ROBOT, robot_config_path
 
 
 class _Parser(argparse.ArgumentParser):
@@ -85,14 +85,19 @@ def build_parser() -> argparse.ArgumentParser:
 
     s = sub.add_parser("check", help="validate an animation (and its feasibility on a robot)")
     s.add_argument("animation")
-    s.add_argument("--robot", help="robot config file or bundled robot (arm, head) to check limits against")
+    s.add_argument("--robot", help="robot config file or bundled robot (arm, head) to check limits against "
+                   "(default: the file's robot:, else arm; none: the file alone)")
     s.add_argument("--loop", type=_count, default=1, help="check it played N times, as play --loop (0: until "
                    "stopped): the loop join, and the ease-out of a finite run")
     s.add_argument("--speed", type=_speed, help="check it played at this speed, as play --speed (default 1)")
-    s.add_argument("--fix", action="store_true", help="with --robot and -o: write the animation retimed so it "
+    s.add_argument("--fix", action="store_true", help="with -o: write the animation retimed so it "
                    "passes (only the segments beyond a velocity, acceleration or torque limit are slowed)")
     s.add_argument("-o", "--output", metavar="FILE", help="where --fix writes the retimed animation")
     s.add_argument("--force", action="store_true", help="overwrite an existing output file")
+
+    s = sub.add_parser("config", help="list the bundled robots, or write an editable copy of one")
+    from .bundled import add_arguments as config_arguments
+    config_arguments(s)
 
     s = sub.add_parser("record", help="teach mode: poses given to a compliant robot become keyframes")
     from .record import add_arguments as record_arguments
@@ -109,8 +114,9 @@ def build_parser() -> argparse.ArgumentParser:
     s = sub.add_parser("preview", help="draw position, velocity (and limits, torque) per joint as a PNG")
     s.add_argument("animation")
     s.add_argument("-o", "--output", required=True, metavar="FILE.png", help="the PNG to write")
-    s.add_argument("--robot", help="robot config: its units, limits, violations and torque")
-    s.add_argument("--telemetry", metavar="FILE.csv", help="overlay a recorded run (needs --robot)")
+    s.add_argument("--robot", help="robot config: its units, limits, violations and torque (default: the file's "
+                   "robot:, else none; none: no robot)")
+    s.add_argument("--telemetry", metavar="FILE.csv", help="overlay a recorded run (needs a robot)")
     s.add_argument("--loop", type=_count, default=1,
                    help="draw it played N times, as play --loop: the ease-out and the loop join (0: until stopped)")
     s.add_argument("--force", action="store_true", help="overwrite an existing output file")
@@ -147,8 +153,8 @@ def _playback_flags(s: argparse.ArgumentParser) -> None:
                    "filter, which limits every command")
 
 
-_COMMANDS = {"demo": "play", "play": "play", "bake": "bake", "check": "check", "emulate": "emulate",
-             "preview": "preview", "scan": "scan", "identify": "identify", "record": "record"}
+_COMMANDS = {"demo": "play", "play": "play", "bake": "bake", "check": "check", "config": "bundled",
+             "emulate": "emulate", "preview": "preview", "scan": "scan", "identify": "identify", "record": "record"}
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -160,8 +166,9 @@ def main(argv: list[str] | None = None) -> int:
         return EXIT_BAD_INPUT
     try:
         args = parser.parse_args(argv)
-        if getattr(args, "robot", None) is not None:       # every command's --robot: a file or a short name
-            args.robot = robot_config_path(args.robot)
+        robot = getattr(args, "robot", None)
+        if robot is not None and not (robot == NO_ROBOT and args.command in ("check", "preview")):
+            args.robot = robot_config_path(robot)           # every command's --robot: a file or a short name
         module = importlib.import_module(f".{_COMMANDS[args.command]}", __package__)
         return module.run(args)
     except UserError as e:

@@ -26,7 +26,8 @@ import argparse
 import sys
 
 from servotween.controller.document.animation import load_animation
-from .bundled import DEFAULT_ROBOT, DEMO_ANIMATION, bundled_path
+from servotween.controller.document.bundled import shown
+from .bundled import DEMO_ANIMATION, bundled_path, bundled_robot_name, copy_hint, describe_robot, robot_arg, robot_of
 from servotween.controller.document.compile import compile_animation
 from servotween.controller.document.config import load_robot_config
 from servotween.controller.errors import EXIT_INTERRUPTED, EXIT_OK, EXIT_VIOLATIONS
@@ -47,9 +48,8 @@ from .terminal import Keys, handle_keys, make_display
 def run(args: argparse.Namespace) -> int:
     """Play an animation (``play``) or the bundled demo (``demo``); returns the exit code."""
     anim_path = getattr(args, "animation", None) or str(bundled_path(DEMO_ANIMATION))
-    robot_path = getattr(args, "robot", None) or str(bundled_path(DEFAULT_ROBOT))
     anim = load_animation(anim_path)
-    config = load_robot_config(robot_path)
+    config = load_robot_config(robot_of(getattr(args, "robot", None), anim))
     check_joints(anim, config)
     motion = compile_animation(anim)
     torque = args.torque or config.playback.torque
@@ -62,7 +62,7 @@ def run(args: argparse.Namespace) -> int:
     for w in motion.warnings:
         print(f"servotween: warning: {w}", file=sys.stderr)
     found = assess(anim, motion, config, loops=args.loop, speed=speed)
-    playable = _feasible(args, anim_path, found)
+    playable = _feasible(args, shown(anim_path), found)
     if playable is None:
         return EXIT_VIOLATIONS
     anim, motion = playable
@@ -102,8 +102,7 @@ def _play(args, anim_path, anim, motion, config, backend, rate, speed, torque, u
     lead, unled = (None, []) if args.no_lead else make_lead(config, specs, limits, rate, used, twin, backend)
     if unled:       # the command to run: the robot and port as given (not a bundled config's installed path)
         port = getattr(args, "port", None)
-        identify = f"servotween identify --robot {getattr(args, 'robot', None) or 'arm'}" + (
-            f" --port {port}" if port else "")
+        identify = f"servotween identify --robot {robot_arg(config.source)}" + (f" --port {port}" if port else "")
         print(f"servotween: note: no lag compensation for {', '.join(unled)}: measure it with `{identify}`",
               file=sys.stderr)
     flag = StopFlag()
@@ -130,6 +129,9 @@ def _play(args, anim_path, anim, motion, config, backend, rate, speed, torque, u
         live = _start_live(args, anim_path, config, backend, player, safety, lead, specs, state.position,
                            display, offsets=used == "dynamixel", twin=check_twin)
         display.start()
+        if bundled_robot_name(config.source) is not None:      # a read-only template: not watched
+            display.info(f"live tuning: watching {shown(anim_path)}; {describe_robot(config.name, config.source)} "
+                         f"is a read-only template, not watched: to tune it live, {copy_hint(config.source)}")
         try:
             stats = run_loop(backend, player, safety, rate, telemetry=telemetry, on_tick=on_tick,
                              stop_requested=flag, torque=torque, units=config.units, expected_ticks=expected,
@@ -242,7 +244,7 @@ def _start_live(args, anim_path, config, backend, player, safety, lead, specs, h
                 return result.feasibility.anim, result.feasibility.motion
         lines = found.lines()
         raise UserError(f"{lines[0] if lines else found.summary()} ({found.summary()}; --retime or --clamp "
-                        "would play it)", str(anim.source))
+                        "would play it)", anim.file)
 
     return start_live(anim_path, config, player=player, safety=safety, backend=backend, check=check,
                       limits_of=lambda c, shift: shifted_limits(c, specs, shift),
@@ -250,4 +252,5 @@ def _start_live(args, anim_path, config, backend, player, safety, lead, specs, h
                       bind=lambda anim, motion: motion.bind(names, to_si(kinds, anim.units), hold),
                       say=display.info, warn=display.warn, lead=lead,
                       offsets_of=(lambda c: offsets_of(c, specs)) if offsets else (lambda c: None),
-                      units=unit_factors(kinds, config.units))
+                      units=unit_factors(kinds, config.units),
+                      watch_config=bundled_robot_name(config.source) is None)

@@ -43,6 +43,7 @@ from servotween.controller.output import claim_output, open_output
 from servotween.controller.terms import to_si, unit_factors
 
 from .backends import make_twin
+from .bundled import NO_ROBOT
 from .check import assess
 from .preview_plot import DPI, Key, Mark, Overlay, Played, Preview, Row, Segment, render
 from .robot import check_joints, config_specs, joint_limits
@@ -64,9 +65,9 @@ ALIGN_ROWS = 400
 
 def run(args: argparse.Namespace) -> int:
     out = _output(args.output, args.force)
-    if args.telemetry and not args.robot:
-        raise UserError("--telemetry needs --robot: the robot config gives the recording's joints and units")
-    preview, notes = build_preview(args.animation, args.robot, args.telemetry, loops=getattr(args, "loop", 1))
+    robot = None if args.robot == NO_ROBOT else args.robot
+    preview, notes = build_preview(args.animation, robot, args.telemetry, loops=getattr(args, "loop", 1),
+                                   file_robot=args.robot is None)
     for w in notes:
         print(f"servotween: warning: {w}", file=sys.stderr)
     fig = render(preview)
@@ -92,17 +93,24 @@ def _output(path: str, force: bool) -> Path:
 # ------------------------------------------------------------------------------------------ the data
 
 def build_preview(animation: str | Path, robot: str | Path | None = None,
-                  telemetry: str | Path | None = None, loops: int = 1) -> tuple[Preview, list[str]]:
+                  telemetry: str | Path | None = None, loops: int = 1,
+                  file_robot: bool = False) -> tuple[Preview, list[str]]:
     """Everything the figure shows, in display units, and the compilation's warnings.
 
     ``loops`` is the number of times it is played (0: until stopped), as ``play --loop``: the ease-out and
-    the loop join depend on it."""
+    the loop join depend on it. ``file_robot``: without ``robot``, the robot the animation names
+    (``robot:``), if it names one."""
     with np.errstate(invalid="ignore", divide="ignore"):   # a one-key rotation channel's velocity is NaN
-        return _build(animation, robot, telemetry, loops)
+        return _build(animation, robot, telemetry, loops, file_robot)
 
 
-def _build(animation, robot, telemetry, loops: int) -> tuple[Preview, list[str]]:
+def _build(animation, robot, telemetry, loops: int, file_robot: bool) -> tuple[Preview, list[str]]:
     anim = load_animation(animation)
+    if robot is None and file_robot and anim.robot is not None:
+        robot = anim.robot.path
+    if telemetry and not robot:
+        raise UserError("--telemetry needs a robot (--robot, or robot: in the animation): the robot config gives "
+                        "the recording's joints and units")
     motion = compile_animation(anim)
     joints = motion.joints
     n = len(joints)

@@ -54,7 +54,7 @@ def check_joints(anim: Animation, config: RobotConfig) -> None:
         path, line, column = _first_use(anim, joint)
         raise UserError(f"{path}: {describe_robot(config.name, config.source)} has no joint {joint!r}"
                         f"{suggest(joint, robot)}; its joints are: {', '.join(robot)}",
-                        str(anim.source), line, column)
+                        anim.file, line, column)
 
 
 def _first_use(anim: Animation, joint: str) -> tuple[str, int | None, int | None]:
@@ -98,7 +98,7 @@ def joint_limits(config: RobotConfig, specs: Sequence[JointSpec]) -> JointLimits
             raise UserError(f"joint {spec.name!r}: limits min/max do not overlap the robot's own range "
                             f"[{spec.lower * to_units[i]:.6g}, {spec.upper * to_units[i]:.6g}] "
                             f"({config.units if spec.kind == 'hinge' else 'm'})",
-                            str(config.source), lim.line or config.joint(spec.name).line)
+                            config.file, lim.line or config.joint(spec.name).line)
     return JointLimits(lower, upper, velocity, acceleration)
 
 
@@ -118,7 +118,7 @@ def shifted_limits(config: RobotConfig, specs: Sequence[JointSpec], shift: np.nd
             unit = config.units if spec.kind == "hinge" else "m"
             raise UserError(f"joints.{j.name}.offset: {j.offset:g} moves the servo's range to "
                             f"[{spec.lower * k:.6g}, {spec.upper * k:.6g}] ({unit}), outside the joint's limits",
-                            str(config.source), j.offset_line or j.line,
+                            config.file, j.offset_line or j.line,
                             j.offset_column if j.offset_line else j.column)
     return joint_limits(config, moved).shifted(shift)
 

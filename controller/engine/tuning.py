@@ -305,7 +305,7 @@ class LiveTuning:
             value, side, limit = (lo[i], "min", low) if lo[i] < low - slack else (hi[i], "max", high)
             raise UserError(f"joints.{j.name}.offset: {j.offset:g} would put the animation outside the joint's "
                             f"limits: it reaches {value * k:.6g}{unit}, beyond {side} {limit * k:.6g}{unit} with "
-                            "this offset", str(config.source), j.offset_line or j.line,
+                            "this offset", config.file, j.offset_line or j.line,
                             j.offset_column if j.offset_line else j.column)
 
     def _played(self, bound: Any) -> Any:
@@ -401,8 +401,9 @@ def start_live(animation_path: str, config: RobotConfig, *, player: Any, safety:
                bind: Callable[[Any, Any], Any], say: Callable[[str], None],
                warn: Callable[[str], None], lead: Any = None,
                offsets_of: Callable[[RobotConfig], np.ndarray | None] = lambda c: None,
-               units: tuple[Sequence[float], Sequence[str]] | None = None) -> LiveSession:
-    """Watch ``config``'s file and the animation file, and tune the playback with what they become.
+               units: tuple[Sequence[float], Sequence[str]] | None = None, watch_config: bool = True) -> LiveSession:
+    """Watch ``config``'s file (unless not ``watch_config``: a read-only bundled config) and the animation file,
+    and tune the playback with what they become.
 
     Args:
         check: (animation, motion, config) -> the (animation, motion) to play, raising UserError when the
@@ -434,7 +435,10 @@ def start_live(animation_path: str, config: RobotConfig, *, player: Any, safety:
 
     config_tree = _tree(config.source)
     animation_tree = _tree(animation_path)
-    watch = DocumentWatch({"config": (config.source, load_config), "animation": (animation_path, load_animation)})
+    files: dict[str, tuple[Any, Callable[[Path], Any]]] = {"animation": (animation_path, load_animation)}
+    if watch_config:
+        files["config"] = (config.source, load_config)
+    watch = DocumentWatch(files)
     watch.start()
     if watch.failure is not None:
         warn(f"servotween: warning: live tuning is off: cannot watch the files ({watch.failure})")
