@@ -12,12 +12,7 @@ from __future__ import annotations
 import numpy as np
 
 from ._checks import as_times, as_values, real_array
-from .ppoly import PPoly
-
-
-def ulp_after(t: float) -> float:
-    """The breakpoint one ulp of ``max(|t|, 1)`` after ``t`` (never subnormal, so 1/h stays finite)."""
-    return float(t) + float(np.spacing(max(abs(float(t)), 1.0)))
+from .ppoly import PPoly, ulp_after
 
 
 def constant(t0: float, y0) -> PPoly:

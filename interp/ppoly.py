@@ -18,6 +18,7 @@ key) rather than the rounded sum of the last segment's terms.
 from __future__ import annotations
 
 import bisect
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -231,6 +232,28 @@ class PPoly:
         channels = list(channels)
         return type(self)(self.c[:, :, channels], self.x, self.end[channels])
 
+    def cropped(self, t0: float, t1: float) -> "PPoly":
+        """The curve between ``t0`` and ``t1`` only (t0 < t1): the same values there, breakpoints ``t0``, this
+        curve's breakpoints inside, and ``t1``; outside, the values at ``t0`` and at ``t1`` held. The value at
+        ``t1`` is this curve's there; where it jumps at ``t1`` (a step track's key) a one-ulp segment after
+        ``t1`` holds it, as a step track holds its last key, so the jump stays a jump at an inner breakpoint."""
+        a, b = float(t0), float(t1)
+        if not (math.isfinite(a) and math.isfinite(b) and a < b):
+            raise InterpolationError(f"a cropped curve needs finite t0 < t1, got [{t0}, {t1}]")
+        x = np.concatenate([[a], self.x[(self.x > a) & (self.x < b)], [b]])
+        c = _reexpanded(self, x[:-1], self.degree)
+        end = self.at(b)
+        left = c[0, -1, :].copy()                              # the last segment at t1, by Horner
+        h = b - x[-2]
+        for j in range(1, c.shape[0]):
+            left = left * h + c[j, -1, :]
+        scale = max(1.0, float(np.max(np.abs(c[-1]))))
+        if np.any(np.abs(end - left) > 1e-9 * scale):          # a jump at t1: hold its value one ulp
+            hold = np.zeros((c.shape[0], 1, c.shape[2]))
+            hold[-1, 0] = end
+            c, x = np.concatenate([c, hold], axis=1), np.append(x, ulp_after(b))
+        return type(self)(c, x, end)
+
     def jumps(self, nu: int = 0) -> tuple[np.ndarray, np.ndarray]:
         """Discontinuities of the ``nu``-th derivative at the interior breakpoints.
 
@@ -389,25 +412,36 @@ def stack(curves: list[PPoly]) -> PPoly:
     if x.size < 2:
         raise InterpolationError("stacked curves span no time")
     k = max(p.degree for p in curves)
-    starts = x[:-1]
-    blocks = []
-    for p in curves:
-        c = np.zeros((k + 1, starts.size, p.n_channels))
-        x0, x1 = p.span
-        inside = (starts >= x0) & (starts < x1)
-        i = np.clip(np.searchsorted(p.x, starts, side="right") - 1, 0, p.n_segments - 1)[inside]
-        b = p.c[:, i, :].copy()                                   # (k_p + 1, S_inside, D), highest first
-        w = (starts[inside] - p.x[i])[:, None]
-        shifted = np.flatnonzero(w[:, 0] != 0)
-        if shifted.size and p.degree:
-            bs, ws = b[:, shifted], w[shifted]
-            for r in range(p.degree):                             # p(τ + w) in powers of τ
-                for j in range(1, p.degree + 1 - r):
-                    bs[j] += ws * bs[j - 1]
-            b[:, shifted] = bs
-        c[k - p.degree:, inside] = b
-        c[k, starts < x0] = p.c[-1, 0, :]                         # before its span: its first value
-        c[k, starts >= x1] = p.end                                # after it: its end value, exactly
-        blocks.append(c)
+    blocks = [_reexpanded(p, x[:-1], k) for p in curves]
     ends = np.concatenate([p.end for p in curves])
     return PPoly(np.concatenate(blocks, axis=2), x, ends)
+
+
+def _reexpanded(p: PPoly, starts: np.ndarray, k: int) -> np.ndarray:
+    """Coefficients (k + 1, S, D) of ``p`` on segments that start at ``starts`` (sorted), in degree ``k`` >=
+    ``p.degree``: where a start falls inside one of ``p``'s segments its polynomial is re-expanded about the
+    start (a Taylor shift by repeated synthetic division: no factorials, so high degrees neither overflow nor
+    lose the keys); at one of ``p``'s breakpoints its coefficients are copied exactly; before (after) its span
+    the curve holds its first (end) value."""
+    c = np.zeros((k + 1, starts.size, p.n_channels))
+    x0, x1 = p.span
+    inside = (starts >= x0) & (starts < x1)
+    i = np.clip(np.searchsorted(p.x, starts, side="right") - 1, 0, p.n_segments - 1)[inside]
+    b = p.c[:, i, :].copy()                                   # (k_p + 1, S_inside, D), highest first
+    w = (starts[inside] - p.x[i])[:, None]
+    shifted = np.flatnonzero(w[:, 0] != 0)
+    if shifted.size and p.degree:
+        bs, ws = b[:, shifted], w[shifted]
+        for r in range(p.degree):                             # p(τ + w) in powers of τ
+            for j in range(1, p.degree + 1 - r):
+                bs[j] += ws * bs[j - 1]
+        b[:, shifted] = bs
+    c[k - p.degree:, inside] = b
+    c[k, starts < x0] = p.c[-1, 0, :]                         # before its span: its first value
+    c[k, starts >= x1] = p.end                                # after it: its end value, exactly
+    return c
+
+
+def ulp_after(t: float) -> float:
+    """The breakpoint one ulp of ``max(|t|, 1)`` after ``t`` (never subnormal, so 1/h stays finite)."""
+    return float(t) + float(np.spacing(max(abs(float(t)), 1.0)))

@@ -176,3 +176,34 @@ def test_stack_re_expands_high_degrees_without_overflow():
     t = np.linspace(0.0, 0.03, 301)
     ref = SciPPoly(c[:, :, 0], p.x)(t)
     np.testing.assert_allclose(s(t)[:, 0], ref, rtol=1e-9, atol=1e-9 * np.abs(ref).max())
+
+
+@pytest.mark.parametrize("t0, t1", [(0.35, 4.2), (None, 2.0), (3.0, None), (None, None)],
+                         ids=["inside", "from the start", "to the end", "all"])
+def test_cropped_matches_scipy_inside_and_holds_outside(curve, t0, t1):
+    ours, ref = curve
+    a = ours.span[0] if t0 is None else ours.span[0] + t0
+    b = ours.span[1] if t1 is None else ours.span[0] + t1
+    part = ours.cropped(a, b)
+    assert part.span == (a, b) and part.n_channels == 4
+    t = np.random.default_rng(3).uniform(a, b, 500)
+    for nu in (0, 1, 2, 3):
+        np.testing.assert_allclose(part(t, nu), ref(t, nu), rtol=1e-9, atol=1e-9)
+    np.testing.assert_allclose(part([a - 1.0, b + 1.0]), ref([a, b]), rtol=1e-9, atol=1e-9)   # held outside
+    inner = ours.x[(ours.x > a) & (ours.x < b)]
+    np.testing.assert_array_equal(part.x, np.concatenate([[a], inner, [b]]))               # its own breakpoints
+    e, r = part.extrema(), ours.extrema(a, b)
+    np.testing.assert_allclose(e.min, r.min, rtol=1e-9, atol=1e-12)
+    np.testing.assert_allclose(e.max, r.max, rtol=1e-9, atol=1e-12)
+
+
+def test_cropped_keeps_a_step_at_its_end_as_a_jump():
+    p = step([0.0, 1.0, 2.0], [0.0, 5.0, 7.0])
+    part = p.cropped(0.5, 1.0)                       # ends at the key where the value steps to 5
+    assert part(1.0)[0] == 5.0 and part(0.999)[0] == 0.0
+    t, jump = part.jumps()
+    assert t.tolist() == [1.0] and jump[:, 0].tolist() == [5.0]    # a jump at an inner breakpoint, as at a last key
+    smooth = linear([0.0, 1.0, 2.0], [0.0, 5.0, 7.0]).cropped(0.5, 1.0)
+    assert smooth.span == (0.5, 1.0) and smooth(1.0)[0] == 5.0        # no jump: no hold piece
+    with pytest.raises(InterpolationError, match="t0 < t1"):
+        p.cropped(1.0, 1.0)
