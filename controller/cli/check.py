@@ -63,6 +63,8 @@ class Feasibility:
         violations: every limit exceeded (the motion's own, then what playback adds), SI.
         plan: the player's ease-in, ease-out and loop join for this motion, speed and loop count.
         torque_checked: whether torque was checked (the config names an MJCF twin).
+        section: the part of the animation checked (``play --from --to``; animation time, s), None for all of it;
+            ``motion`` is that part.
     """
 
     anim: Animation
@@ -76,6 +78,7 @@ class Feasibility:
     violations: list[Violation]
     speed: float = 1.0
     loops: int = 1
+    section: tuple[float, float] | None = None
 
     @property
     def names(self) -> list[str]:
@@ -100,7 +103,8 @@ class Feasibility:
         m, a = self.motion, self.anim
         what = (f"{_count(len(m.joints), 'joint')}, {m.duration:.3f} s, {_count(len(a.keyframes), 'keyframe')}, "
                 f"{_count(len(a.rotations), 'rotation channel')}")
-        how = [f"speed {self.speed:g}"] if self.speed != 1.0 else []
+        how = [f"section {self.section[0]:g} to {self.section[1]:g} s ({TIME_BASE})"] if self.section else []
+        how += [f"speed {self.speed:g}"] if self.speed != 1.0 else []
         if self.loops != 1:
             how.append("looping until stopped" if self.loops == 0 else f"{self.loops} loops")
         eases = [f"eases {k} over {w.duration:.3f} s" for k, w in (("in", self.plan.ease_in),
@@ -119,8 +123,31 @@ def robot_specs(config: RobotConfig, twin: Twin | None) -> list[JointSpec]:
     return list(twin.joints) if twin is not None else config_specs(config)
 
 
+def section_of(motion: Motion, start: float | None, end: float | None,
+               file: str | None = None) -> tuple[float, float] | None:
+    """``--from START --to END`` as the section of ``motion`` to play (animation time, s): a missing end is the
+    first or last key; None when neither is given (all of it).
+
+    Raises:
+        UserError: a time outside the first to last key, or not START < END (``file``: the animation, for a
+            new version of it while playing).
+    """
+    if start is None and end is None:
+        return None
+    t0, t1 = motion.span
+    for flag, value in (("--from", start), ("--to", end)):
+        if value is not None and not t0 <= value <= t1:
+            raise UserError(f"{flag} {value:g}: outside the animation, whose keys run from {t0:g} to {t1:g} s "
+                            f"({TIME_BASE})", file)
+    a, b = t0 if start is None else start, t1 if end is None else end
+    if not a < b:
+        raise UserError(f"--from {a:g} --to {b:g}: expected --from before --to (a section of the animation, "
+                        f"from {t0:g} to {t1:g} s, {TIME_BASE})", file)
+    return a, b
+
+
 def assess(anim: Animation, motion: Motion, config: RobotConfig, *, loops: int = 1, speed: float = 1.0,
-           twin: Twin | None = None) -> Feasibility:
+           twin: Twin | None = None, section: tuple[float, float] | None = None) -> Feasibility:
     """Every limit playing ``motion`` on the robot would exceed: the check both ``check`` and ``play`` run.
 
     Args:
@@ -129,7 +156,11 @@ def assess(anim: Animation, motion: Motion, config: RobotConfig, *, loops: int =
         loops: how many times it will play (0: until stopped): the ease-out and the loop join depend on it.
         speed: the playback speed.
         twin: the MJCF twin for torque (default: the config's ``sim.model``, loaded; none if it names none).
+        section: only this part of it is played (see :func:`section_of`): it is what is checked, and the
+            result's ``motion``.
     """
+    if section is not None:
+        motion = motion.section(*section)
     if twin is None:
         twin = make_twin(config)
     specs = robot_specs(config, twin)
@@ -145,7 +176,7 @@ def assess(anim: Animation, motion: Motion, config: RobotConfig, *, loops: int =
     bound = motion.bind(names, scale, hold)
     plan = plan_playback(bound, limits.velocity / speed, limits.acceleration / speed ** 2, loops=loops)
     found += playback_violations(bound, plan, names, limits, effort, effort_limit, speed=speed)
-    return Feasibility(anim, motion, config, specs, limits, scale, twin, plan, found, speed, loops)
+    return Feasibility(anim, motion, config, specs, limits, scale, twin, plan, found, speed, loops, section)
 
 
 def run(args: argparse.Namespace) -> int:
@@ -157,12 +188,18 @@ def run(args: argparse.Namespace) -> int:
         raise UserError("check: --fix needs -o FILE (where to write the retimed animation)")
     if output and not fix:
         raise UserError("check: -o is for --fix (the retimed animation)")
+    start, end = getattr(args, "start", None), getattr(args, "end", None)
+    if fix and (start is not None or end is not None):
+        raise UserError("check: --fix retimes the whole file: not with --from/--to")
     anim = load_animation(args.animation)
     motion = compile_animation(anim)
+    section = section_of(motion, start, end)
     for w in motion.warnings:
         print(f"servotween: warning: {w}", file=sys.stderr)
     robot = None if args.robot == NO_ROBOT else robot_of(args.robot, anim)   # as play (and none: no robot)
     if robot is None:
+        if section is not None:
+            raise UserError("check: --from/--to check a section as play plays it: not with --robot none")
         summary = (f"{_count(len(motion.joints), 'joint')}, {motion.duration:.3f} s, "
                    f"{_count(len(anim.keyframes), 'keyframe')}, "
                    f"{_count(len(anim.rotations), 'rotation channel')}")
@@ -175,7 +212,7 @@ def run(args: argparse.Namespace) -> int:
         claim_output(output, getattr(args, "force", False), "animation")      # before any work
     loops = getattr(args, "loop", 1)
     speed = getattr(args, "speed", None) or 1.0
-    found = assess(anim, motion, config, loops=loops, speed=speed)
+    found = assess(anim, motion, config, loops=loops, speed=speed, section=section)
     for line in found.lines():
         print(f"{args.animation}: {line}")
     print(f"{args.animation}: {found.summary()}")
@@ -250,8 +287,10 @@ def retime(found: Feasibility) -> Retimed:
             failure = f"it would become more than {MAX_STRETCH:g} times longer"
             break
         retimed = with_key_times(anim, dict(zip(old.tolist(), new.tolist())))
+        section = found.section                 # a section's ends move with the keys around them
+        moved = (float(np.interp(section[0], old, new)), float(np.interp(section[1], old, new))) if section else None
         current = assess(retimed, compile_animation(retimed), found.config, loops=found.loops, speed=found.speed,
-                         twin=found.twin)
+                         twin=found.twin, section=moved)
     else:
         failure = f"still beyond the limits after {MAX_ROUNDS} rounds"
     times = dict(zip(old.tolist(), new.tolist()))

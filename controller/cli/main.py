@@ -90,6 +90,7 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("--loop", type=_count, default=1, help="check it played N times, as play --loop (0: until "
                    "stopped): the loop join, and the ease-out of a finite run")
     s.add_argument("--speed", type=_speed, help="check it played at this speed, as play --speed (default 1)")
+    _section_flags(s, "check the section")
     s.add_argument("--fix", action="store_true", help="with -o: write the animation retimed so it "
                    "passes (only the segments beyond a velocity, acceleration or torque limit are slowed)")
     s.add_argument("-o", "--output", metavar="FILE", help="where --fix writes the retimed animation")
@@ -134,9 +135,27 @@ def build_parser() -> argparse.ArgumentParser:
     return p
 
 
+def _time(text: str) -> float:
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a time in seconds, got {text!r}") from None
+    if not math.isfinite(value):
+        raise argparse.ArgumentTypeError(f"expected a finite time in seconds, got {text!r}")
+    return value
+
+
+def _section_flags(s: argparse.ArgumentParser, what: str) -> None:
+    s.add_argument("--from", dest="start", type=_time, metavar="T",
+                   help=f"{what} from animation time T (default: the first key)")
+    s.add_argument("--to", dest="end", type=_time, metavar="T",
+                   help=f"{what} up to animation time T (default: the last key)")
+
+
 def _playback_flags(s: argparse.ArgumentParser) -> None:
     s.add_argument("--speed", type=_speed, help="playback speed factor (default: config, 1.0)")
     s.add_argument("--loop", type=_count, default=1, help="play N times; 0 loops until stopped")
+    _section_flags(s, "play the section")
     s.add_argument("--rate", type=_rate, help="control rate in Hz (default: config)")
     s.add_argument("--telemetry", metavar="FILE.csv", help="write one CSV row per tick")
     s.add_argument("--fast", action="store_true", help="simulation only: lock-step, as fast as possible")

@@ -36,7 +36,7 @@ from servotween.controller.terms import to_si, unit_factors
 
 from .backends import (Options, apply_gains, backend_name, config_errors, gains_of, make_backend,
                        offsets_of)
-from .check import TIME_BASE, Feasibility, assess
+from .check import TIME_BASE, Feasibility, assess, section_of
 from .robot import check_joints, joint_limits, lead_twin, make_lead, shifted_limits
 from servotween.controller.engine.runner import StopFlag, stop_on_signals
 from servotween.controller.engine.runner import run as run_loop
@@ -52,6 +52,7 @@ def run(args: argparse.Namespace) -> int:
     config = load_robot_config(robot_of(getattr(args, "robot", None), anim))
     check_joints(anim, config)
     motion = compile_animation(anim)
+    section = section_of(motion, args.start, args.end)
     torque = args.torque or config.playback.torque
     rate = args.rate or config.rate_hz
     speed = args.speed or config.playback.speed
@@ -61,7 +62,7 @@ def run(args: argparse.Namespace) -> int:
         claim_output(args.video, args.force, "video")
     for w in motion.warnings:
         print(f"servotween: warning: {w}", file=sys.stderr)
-    found = assess(anim, motion, config, loops=args.loop, speed=speed)
+    found = assess(anim, motion, config, loops=args.loop, speed=speed, section=section)
     playable = _feasible(args, shown(anim_path), found)
     if playable is None:
         return EXIT_VIOLATIONS
@@ -117,7 +118,8 @@ def _play(args, anim_path, anim, motion, config, backend, rate, speed, torque, u
         live.poll()
         while pending:
             event = pending.pop(0)
-            display.warn(event if isinstance(event, str) else _event_text(event, to_units, unit_names))
+            display.warn(event if isinstance(event, str) else _event_text(event, to_units, unit_names,
+                                                                           motion.span[0]))
         display.update(stats)
 
     loops = args.loop or 1
@@ -125,7 +127,9 @@ def _play(args, anim_path, anim, motion, config, backend, rate, speed, torque, u
     # The handlers span the whole time the terminal is in cbreak mode: a SIGTERM then never ends the
     # process without restoring it (one before the loop starts is a stop request at its first tick).
     with stop_on_signals(flag), Keys() as keys:
-        display = make_display(player, anim.name, args.loop, keys=keys.active)
+        t0, t1 = motion.span
+        title = anim.name if (args.start, args.end) == (None, None) else f"{anim.name} [{t0:g} to {t1:g} s]"
+        display = make_display(player, title, args.loop, keys=keys.active)
         live = _start_live(args, anim_path, config, backend, player, safety, lead, specs, state.position,
                            display, offsets=used == "dynamixel", twin=check_twin)
         display.start()
@@ -155,9 +159,10 @@ def _count(n: int, noun: str) -> str:
     return f"{n} {noun}{'s' * (n != 1)}"
 
 
-def _event_text(pending: tuple, to_units, unit_names) -> str:
+def _event_text(pending: tuple, to_units, unit_names, start: float) -> str:
     """One warning line for a safety filter's LimitEvent, in the config's units, at the animation time the
-    player was at: ``(event, animation time or None during the blend-in and the loop joins, phase)``."""
+    player was at: ``(event, animation time or None during the blend-in and the loop joins, phase)``; ``start``:
+    the animation time playing starts at (the first key, or ``--from``)."""
     from servotween.controller.engine.player import Phase
 
     event, at, phase = pending
@@ -165,7 +170,7 @@ def _event_text(pending: tuple, to_units, unit_names) -> str:
     if at is not None:
         when = f"at t = {at:.2f} s ({TIME_BASE})"
     elif phase is Phase.BLEND_IN:
-        when = f"during the blend-in, before t = 0 s ({TIME_BASE})"
+        when = f"during the blend-in, before t = {start:g} s ({TIME_BASE})"
     else:
         when = f"in a loop join ({TIME_BASE}: between the last key and the first)"
     return "servotween: warning: " + event.describe(to_units[j], unit_names[j], when)
@@ -233,9 +238,10 @@ def _start_live(args, anim_path, config, backend, player, safety, lead, specs, h
         """A new version of the animation plays under the same rules as the first: checked against the limits,
         retimed with --retime, through the filter with --clamp, else refused."""
         check_joints(anim, cfg)
-        found = assess(anim, motion, cfg, loops=args.loop, speed=player.target_speed, twin=twin)
+        section = section_of(motion, args.start, args.end, anim.file)      # the same section of the new version
+        found = assess(anim, motion, cfg, loops=args.loop, speed=player.target_speed, twin=twin, section=section)
         if found.ok or getattr(args, "clamp", False):
-            return anim, motion
+            return found.anim, found.motion
         if getattr(args, "retime", False) and any(v.retimable for v in found.violations):
             from .check import retime
 

@@ -154,6 +154,28 @@ class Motion:
         d = (f(hi) - f(lo)) / (hi - lo)[:, None]
         return np.where(inside, d, 0.0)
 
+    def section(self, t0: float, t1: float) -> "Motion":
+        """The part of this motion from ``t0`` to ``t1`` (s, animation time, within :attr:`span`, t0 < t1): the
+        same setpoints there, on the same time line. Its span is ``(t0, t1)`` and its key times the keys between
+        plus ``t0`` and ``t1``, so it plays as an animation whose first and last keys are there: a blend-in to
+        the pose at ``t0``, an ease-in (ease-out) where it moves at ``t0`` (``t1``), a loop join from ``t1`` back
+        to ``t0``. A rotation channel keeps its curve (it is only evaluated inside the span).
+
+        Raises:
+            ValueError: the section is not within the span, or not ``t0 < t1``.
+        """
+        a, b = self.span
+        if not (a <= t0 < t1 <= b):
+            raise ValueError(f"a section needs {a:g} <= t0 < t1 <= {b:g}, got [{t0:g}, {t1:g}]")
+        out = copy.copy(self)
+        if self.tracks is not None:
+            out.tracks = self.tracks.cropped(t0, t1)
+        inner = self.key_times[(self.key_times > t0) & (self.key_times < t1)]
+        out.key_times = np.concatenate([[float(t0)], inner, [float(t1)]])
+        out.span = (float(t0), float(t1))
+        out.warnings = list(self.warnings)
+        return out
+
     def bind(self, robot_joints: Sequence[str], scale: Sequence[float], hold: np.ndarray) -> "BoundMotion":
         """Map onto a robot.
 

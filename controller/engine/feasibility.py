@@ -104,6 +104,7 @@ def _rotation_violations(motion, drive, index, scale, limits) -> list[Violation]
     (at the first and last key playback eases in and out, so the motion starts and ends at rest there)."""
     keys = drive.curve.x
     inner = keys[1:-1] if keys.size > 2 else keys[:0]
+    inner = inner[(inner > motion.span[0]) & (inner < motion.span[1])]      # a section's: those inside it
     eps = 1e-6
     before = drive.angles(inner - eps) if inner.size else np.zeros((0, 3))
     at = drive.angles(inner) if inner.size else np.zeros((0, 3))

@@ -79,10 +79,10 @@ def segment_needs(motion: Motion, joints: Sequence[str], scale: np.ndarray, limi
     for viol in fixable:                           # the exact extrema, which samples may straddle
         r = abs(viol.value / viol.limit) if viol.limit else math.inf
         f = r / AIM if viol.quantity == "velocity" else math.sqrt(r / AIM)
-        if viol.phase == "easing in":
-            hit = [0]
-        elif viol.phase == "easing out":
-            hit = [keys.size - 2]
+        if viol.phase == "easing in":            # the segment the motion (a section of it) starts in
+            hit = [int(np.clip(np.searchsorted(keys, motion.span[0], side="right") - 1, 0, keys.size - 2))]
+        elif viol.phase == "easing out":         # the one it ends in
+            hit = [int(np.clip(np.searchsorted(keys, motion.span[1], side="left") - 1, 0, keys.size - 2))]
         else:
             i = int(np.clip(np.searchsorted(keys, viol.time, side="right") - 1, 0, keys.size - 2))
             hit = [i] + ([i - 1] if i > 0 and abs(viol.time - keys[i]) <= 1e-9 else [])
