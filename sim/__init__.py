@@ -13,7 +13,7 @@ from .backend import MujocoBackend  # noqa: E402
 from .clock import LockstepClock, RealtimeClock  # noqa: E402
 from .mjcf import BUILTIN, load_model, resolve_model  # noqa: E402
 from .stepper import Stepper  # noqa: E402
-from .video import VideoRecorder, check_video_path  # noqa: E402
+from .video import VideoRecorder, VideoSettings, check_video_path  # noqa: E402
 from .viewer import SyncThrottle, Viewer  # noqa: E402
 
 __all__ = [
@@ -24,6 +24,7 @@ __all__ = [
     "Viewer",
     "SyncThrottle",
     "VideoRecorder",
+    "VideoSettings",
     "check_video_path",
     "load_model",
     "resolve_model",

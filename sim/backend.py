@@ -19,7 +19,7 @@ from .mjcf import load_model
 from .stepper import Stepper
 
 if TYPE_CHECKING:
-    from .video import VideoRecorder
+    from .video import VideoRecorder, VideoSettings
     from .viewer import Viewer
 
 
@@ -40,10 +40,8 @@ class MujocoBackend:
         realtime: True paces physics on the wall clock (:class:`.RealtimeClock`); False runs lock-step on
             simulated time as fast as possible (:class:`.LockstepClock`).
         viewer: open MuJoCo's interactive window in :meth:`open` (see :attr:`stop_requested`).
-        video: record the ``overview`` camera to this ``.gif``/``.mp4`` file from :meth:`open` to :meth:`close`.
-        video_fps, video_size: frame rate (frames per simulated second) and (width, height); None = per-format
-            defaults of :mod:`.video`.
-        force: overwrite an existing video file.
+        video: a video to record from :meth:`open` to :meth:`close` (:class:`.video.VideoSettings`: the
+            ``.gif``/``.mp4`` file, frame rate, size, camera, whether to overwrite), or None.
         relative_to: directory a relative model path is taken from (the robot config's directory).
         initial_units: the unit of ``initial`` for hinge joints, ``rad`` (SI, the default) or ``deg`` (a robot
             config's units); slide joints are metres either way.
@@ -51,7 +49,7 @@ class MujocoBackend:
             (what :meth:`set_gains` scales from); default :data:`REFERENCE_GAINS` for every joint.
 
     Raises:
-        UserError: model missing or invalid (with its file and line); a bad video path.
+        UserError: model missing or invalid (with its file and line); bad video settings (path, size, camera).
         SetupError: a mapped joint absent from the model, not a hinge/slide, or without a position actuator
             (naming the joint); an ``initial`` name unknown or value out of range (section ``sim.initial``).
 
@@ -61,8 +59,7 @@ class MujocoBackend:
 
     def __init__(self, model: str | os.PathLike, joints: Sequence[tuple[str, str]] | None = None,
                  initial: Mapping[str, float] | None = None, realtime: bool = False, *,
-                 viewer: bool = False, video: str | os.PathLike | None = None, video_fps: float | None = None,
-                 video_size: tuple[int, int] | None = None, force: bool = False,
+                 viewer: bool = False, video: VideoSettings | None = None,
                  relative_to: str | os.PathLike | None = None, initial_units: Units = "rad",
                  reference_gains: Sequence[tuple[int, int, int]] | None = None):
         self.model, self.model_path = load_model(model, relative_to)
@@ -94,11 +91,10 @@ class MujocoBackend:
         self.stepper = Stepper(self.model, self.data)
         self._clock = RealtimeClock(self.stepper) if realtime else LockstepClock(self.stepper)
         self._want_viewer = viewer
-        self._video_args = None
         if video is not None:
-            from .video import check_video_path  # imageio only when recording
-            check_video_path(video, force)
-            self._video_args = (video, video_fps, video_size, force)
+            from .video import check_video  # imageio only when recording
+            check_video(video, self.model)
+        self._video = video
         self.viewer: Viewer | None = None
         self.recorder: VideoRecorder | None = None
         self._powered = np.ones(len(self._drives), dtype=bool)
@@ -136,11 +132,9 @@ class MujocoBackend:
             self.viewer = Viewer(self.model, self.data)
             self.stepper.after_advance.append(self.viewer.maybe_sync)
             self.viewer.maybe_sync()
-        if self._video_args is not None and self.recorder is None:
+        if self._video is not None and self.recorder is None:
             from .video import VideoRecorder
-            path, fps, size, force = self._video_args
-            self.recorder = VideoRecorder(self.model, path, fps=fps, size=size, force=force,
-                                          start=float(self.data.time))
+            self.recorder = VideoRecorder(self.model, self._video, start=float(self.data.time))
             self.stepper.frame_sinks.append(self.recorder)
         if isinstance(self._clock, RealtimeClock):
             self._clock.restart()

@@ -51,18 +51,23 @@ class OffscreenRenderer:
     """Renders ``camera`` of ``model`` at ``width`` x ``height`` pixels into a (height, width, 3) uint8 array.
 
     Args:
-        camera: a camera name of the model; a model without it is shown from the default free camera.
+        camera: a camera name of the model, or None for MuJoCo's default free camera (which looks at the whole
+            model).
+
+    A model whose offscreen buffer (``<visual><global offwidth offheight>``) is smaller than the image gets it
+    enlarged to the image (a visual setting of ``model``; nothing else reads it).
 
     Raises:
-        ValueError: size beyond the model's ``<visual><global offwidth offheight>``.
+        ValueError: ``camera`` is not one of the model's cameras.
         UserError: no usable OpenGL platform (what to install or set ``MUJOCO_GL`` to).
     """
 
-    def __init__(self, model: mujoco.MjModel, width: int, height: int, camera: str):
-        buf_w, buf_h = model.vis.global_.offwidth, model.vis.global_.offheight
-        if width > buf_w or height > buf_h:
-            raise ValueError(f"size {width}x{height} exceeds the model's offscreen buffer {buf_w}x{buf_h} "
-                             "(raise <visual><global offwidth offheight> in the MJCF)")
+    def __init__(self, model: mujoco.MjModel, width: int, height: int, camera: str | None):
+        camera_id = -1 if camera is None else mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_CAMERA, camera)
+        if camera is not None and camera_id < 0:
+            raise ValueError(f"the model has no camera {camera!r}")
+        glob = model.vis.global_
+        glob.offwidth, glob.offheight = max(glob.offwidth, width), max(glob.offheight, height)
         self._model = model
         platform = gl_platform()
         context_class = _context_class(platform)
@@ -76,7 +81,6 @@ class OffscreenRenderer:
         self._scene = mujoco.MjvScene(model, maxgeom=10_000)
         self._option = mujoco.MjvOption()
         self._camera = mujoco.MjvCamera()
-        camera_id = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_CAMERA, camera)
         if camera_id >= 0:
             self._camera.type = mujoco.mjtCamera.mjCAMERA_FIXED
             self._camera.fixedcamid = camera_id

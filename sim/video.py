@@ -1,4 +1,5 @@
-"""Offscreen video of a simulation: frames at a fixed simulated frame rate, written as .gif or .mp4.
+"""Offscreen video of a simulation: frames at a fixed simulated frame rate, written as .gif or .mp4, from any
+camera of the model (or the free camera), at any size up to 4096 px, optionally stamped with a text per frame.
 
 The OpenGL context is created explicitly on the platform ``MUJOCO_GL`` names, or EGL on Linux when it is unset
 (headless, no display needed). ``mujoco.Renderer`` would instead use whatever platform was chosen when
@@ -8,13 +9,16 @@ creating the context here makes recording work whatever imported MuJoCo first, w
 
 from __future__ import annotations
 
+import difflib
 import os
+from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
+from typing import Any, Callable
 
 import imageio.v2 as imageio_v2
 import imageio.v3 as iio
 import mujoco
+import numpy as np
 
 from servotween.controller.errors import UserError
 from servotween.controller.output import claim_output
@@ -29,7 +33,31 @@ FORMATS: dict[str, tuple[float, tuple[int, int]]] = {
 hundredths of a second, so 25 fps (4/100 s) plays true where 30 fps would not."""
 
 CAMERA = "overview"
-"""The camera a recording uses; a model without one is shown from MuJoCo's default free camera."""
+"""The camera a recording uses by default; a model without one is shown from MuJoCo's default free camera."""
+FREE = "free"
+"""The camera name that asks for MuJoCo's default free camera (looking at the whole model)."""
+SIZES = (16, 4096)
+"""Smallest and largest width or height of a video (pixels)."""
+
+
+@dataclass(frozen=True)
+class VideoSettings:
+    """A video to record of a simulation.
+
+    Attributes:
+        path: the ``.gif`` or ``.mp4`` file.
+        fps: frames per second of simulated time; None: per format (:data:`FORMATS`).
+        size: (width, height) in pixels, each within :data:`SIZES` (even for an .mp4); None: per format.
+        camera: one of the model's cameras, or :data:`FREE`; None: :data:`CAMERA` when the model has it, else
+            the free camera.
+        force: overwrite an existing file.
+    """
+
+    path: str | os.PathLike
+    fps: float | None = None
+    size: tuple[int, int] | None = None
+    camera: str | None = None
+    force: bool = False
 
 
 def check_video_path(path: str | os.PathLike, force: bool = False) -> Path:
@@ -46,45 +74,80 @@ def check_video_path(path: str | os.PathLike, force: bool = False) -> Path:
     return claim_output(out, force, "video")
 
 
+def cameras(model: mujoco.MjModel) -> list[str]:
+    """The names of the model's cameras, in model order (unnamed ones left out)."""
+    names = (mujoco.mj_id2name(model, mujoco.mjtObj.mjOBJ_CAMERA, i) for i in range(model.ncam))
+    return [n for n in names if n]
+
+
+def check_video(settings: VideoSettings, model: mujoco.MjModel) -> tuple[Path, tuple[int, int], str | None]:
+    """Validate a recording before anything runs: its path, size and camera.
+
+    Returns:
+        the path, the (width, height) and the camera to render (None: the free camera).
+
+    Raises:
+        UserError: a bad path (:func:`check_video_path`), a size out of :data:`SIZES` (or odd for an .mp4), a
+            camera the model does not have (the message lists those it has).
+    """
+    path = check_video_path(settings.path, settings.force)
+    ext = path.suffix.lower()
+    width, height = settings.size or FORMATS[ext][1]
+    lo, hi = SIZES
+    if not (lo <= width <= hi and lo <= height <= hi):
+        raise UserError(f"video size {width}x{height}: expected a width and height from {lo} to {hi} pixels")
+    if ext == ".mp4" and (width % 2 or height % 2):
+        raise UserError(f"video size {width}x{height}: an .mp4 (H.264, 4:2:0) needs an even width and height")
+    own = cameras(model)
+    camera = settings.camera
+    if camera is None:
+        return path, (width, height), CAMERA if CAMERA in own else None
+    if camera == FREE:
+        return path, (width, height), None
+    if camera not in own:
+        close = difflib.get_close_matches(camera, own + [FREE], n=1, cutoff=0.6)
+        hint = f" (did you mean {close[0]!r}?)" if close else ""
+        raise UserError(f"camera {camera!r}: the model has no such camera{hint}; its cameras: "
+                        f"{', '.join(own + [FREE])} ({FREE}: MuJoCo's free camera, looking at the whole model)")
+    return path, (width, height), camera
+
+
 class VideoRecorder:
-    """Renders camera :data:`CAMERA` offscreen every ``1/fps`` s of simulated time and streams it to ``path``.
+    """Renders a camera offscreen every ``1/fps`` s of simulated time and streams it to a file.
 
     A :class:`~servotween.sim.stepper.FrameSink`: the stepper calls :meth:`capture` at the physics step nearest
     each frame time, so the frame rate is independent of the control rate. The first frame is at ``start``.
 
     Args:
-        model: the compiled model (its ``<visual><global offwidth offheight>`` bound the size).
-        path: output file, ``.gif`` (Pillow) or ``.mp4`` (H.264 via imageio-ffmpeg).
-        fps: frames per second of simulated time; default per format (:data:`FORMATS`).
-        size: (width, height) in pixels; default per format.
-        force: overwrite an existing file.
+        model: the compiled model (its offscreen buffer is enlarged to the video's size if it is smaller).
+        settings: the file (``.gif`` with Pillow, ``.mp4`` H.264 via imageio-ffmpeg), frame rate, size, camera.
         start: simulated time (s) of the first frame.
 
+    Attributes:
+        stamp: None, or ``sim time -> text`` drawn on each frame's top left corner (the caller sets it, e.g.
+            to the animation time).
+
     Raises:
-        UserError: bad path (see :func:`check_video_path`) or a size beyond the model's offscreen buffer.
-        UserError: no usable offscreen OpenGL (see :func:`~servotween.sim.gl.gl_platform`).
+        UserError: bad settings (see :func:`check_video`); no usable offscreen OpenGL (see
+            :func:`~servotween.sim.gl.gl_platform`).
     """
 
-    def __init__(self, model: mujoco.MjModel, path: str | os.PathLike, *, fps: float | None = None,
-                 size: tuple[int, int] | None = None, force: bool = False, start: float = 0.0):
-        self.path = check_video_path(path, force)
+    def __init__(self, model: mujoco.MjModel, settings: VideoSettings, *, start: float = 0.0):
+        self.path, (width, height), camera = check_video(settings, model)
         ext = self.path.suffix.lower()
-        default_fps, default_size = FORMATS[ext]
-        self.fps = float(fps or default_fps)
-        width, height = size or default_size
-        try:
-            self._renderer: OffscreenRenderer | None = OffscreenRenderer(model, width, height, CAMERA)
-        except ValueError as exc:
-            raise UserError(f"video {exc}", file=os.fspath(path)) from None
+        self.fps = float(settings.fps or FORMATS[ext][0])
+        self._renderer: OffscreenRenderer | None = OffscreenRenderer(model, width, height, camera)
+        self.stamp: Callable[[float], str] | None = None
+        self._font: Any = None
         if self.path.exists():
             self.path.unlink()  # force was given: replace, never append
         self._gif: Any = None
         self._mp4: Any = None
         if ext == ".gif":
             self._gif = iio.imopen(self.path, "w", plugin="pillow")
-        else:
+        else:   # sizes are even (check_video): no resizing to macro blocks
             self._mp4 = imageio_v2.get_writer(self.path, fps=self.fps, codec="libx264", quality=7,
-                                              pixelformat="yuv420p", macro_block_size=16)
+                                              pixelformat="yuv420p", macro_block_size=1)
         self._next = float(start)
         self._index = 0
         self._start = float(start)
@@ -100,6 +163,8 @@ class VideoRecorder:
         if self._renderer is None:
             raise ValueError(f"video {self.path} is closed")
         frame = self._renderer.render(data)
+        if self.stamp is not None:
+            frame = self._stamped(frame, self.stamp(float(data.time)))
         if self._gif is not None:
             # quantised to a palette as it arrives: a GIF is held in memory until close, 1 byte per pixel
             self._gif.write(frame, duration=1000.0 / self.fps, loop=0, bits=8)
@@ -108,6 +173,26 @@ class VideoRecorder:
         self.frames += 1
         self._index += 1
         self._next = self._start + self._index / self.fps
+
+    def _stamped(self, frame: np.ndarray, text: str) -> np.ndarray:
+        """``frame`` with ``text`` drawn on its top left corner, light on a dark box, a twentieth of its height
+        high (at least 10 px)."""
+        from PIL import Image, ImageDraw, ImageFont
+
+        height = frame.shape[0]
+        if self._font is None:
+            size = max(10, height // 20)
+            try:
+                self._font = ImageFont.load_default(size)
+            except (TypeError, ImportError, OSError):      # no FreeType: the fixed bitmap font
+                self._font = ImageFont.load_default()
+        image = Image.fromarray(frame)
+        draw = ImageDraw.Draw(image)
+        pad = max(2, height // 80)
+        left, top, right, bottom = draw.textbbox((2 * pad, 2 * pad), text, font=self._font)
+        draw.rectangle((left - pad, top - pad, right + pad, bottom + pad), fill=(20, 20, 20))
+        draw.text((2 * pad, 2 * pad), text, fill=(245, 245, 245), font=self._font)
+        return np.asarray(image)
 
     def close(self) -> None:
         """Finish and close the file. Safe to call twice."""

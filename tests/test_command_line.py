@@ -12,6 +12,7 @@ import subprocess
 import sys
 from pathlib import Path
 
+import numpy as np
 import pytest
 from PIL import Image
 
@@ -191,6 +192,42 @@ def test_play_ends_with_where_telemetry_and_video_were_written(capsys, tmp_path)
     # the GIF encoder merges identical consecutive frames (the arm at rest at the end) into one
     assert frames - 3 <= Image.open(gif).n_frames <= frames
     assert frames >= 25 * 3 and rows >= 300                     # a 3 s animation at 25 fps and 100 Hz
+
+
+def test_video_size_camera_and_stamp(capsys, tmp_path):
+    plain, stamped = tmp_path / "plain.gif", tmp_path / "stamped.gif"
+    code, out, err = run(capsys, "play", PLAYABLE, "--fast", "--to", 1, "--video", plain, "--video-size", "200x150",
+                         "--camera", "side")
+    assert code == 0, err
+    code, out, err = run(capsys, "play", PLAYABLE, "--fast", "--to", 1, "--video", stamped, "--video-size",
+                         "200x150", "--camera", "side", "--stamp")
+    assert code == 0, err
+    with Image.open(plain) as a, Image.open(stamped) as b:
+        assert a.size == b.size == (200, 150) and a.n_frames == b.n_frames
+        a.seek(a.n_frames - 1)
+        b.seek(b.n_frames - 1)
+        first, second = (np.asarray(x.convert("RGB")).astype(int) for x in (a, b))
+    corner = np.abs(first[:20, :60] - second[:20, :60]).mean()
+    assert corner > 20 and np.abs(first[40:] - second[40:]).mean() < 2     # the time drawn in the corner only
+
+
+@pytest.mark.parametrize("flags, message", [
+    (["--video-size", "640"], "play: argument --video-size: expected WIDTHxHEIGHT in pixels (e.g. 640x480), "
+                              "got '640'"),
+    (["--video-size", "0x0"], "video size 0x0: expected a width and height from 16 to 4096 pixels"),
+    (["--video-size", "8000x8000"], "video size 8000x8000: expected a width and height from 16 to 4096 pixels"),
+    (["--camera", "front"], "camera 'front': the model has no such camera; its cameras: overview, side, top, free "
+                            "(free: MuJoCo's free camera, looking at the whole model)"),
+])
+def test_bad_video_settings_are_one_line_before_anything_moves(capsys, tmp_path, flags, message):
+    code, out, err = run(capsys, "play", PLAYABLE, "--fast", "--video", tmp_path / "x.gif", *flags)
+    assert code == 2 and out == "" and one_line(err) == f"servotween: {message}"
+    assert not (tmp_path / "x.gif").exists()
+
+
+def test_video_flags_need_a_video(capsys):
+    code, _, err = run(capsys, "play", PLAYABLE, "--fast", "--stamp", "--camera", "side")
+    assert code == 2 and one_line(err) == "servotween: --camera, --stamp: only with --video FILE (what the video shows)"
 
 
 # -- the README's command table -----------------------------------------------------------------------------

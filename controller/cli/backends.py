@@ -34,6 +34,8 @@ class Options:
         fast: simulation only: lock-step clock (else real time).
         viewer: simulation only: open MuJoCo's window.
         video: simulation only: a .gif/.mp4 to record (its path already claimed by the caller).
+        video_size: the video's (width, height) in pixels (None: per format).
+        camera: the camera the video shows: one of the MJCF's, or ``free`` (None: ``overview``, else free).
         port: the Dynamixel bus's port (overrides ``dynamixel.port``); on a ``backend: sim`` config it selects
             the Dynamixel backend, so a simulated robot's config drives its real twin.
         rate_hz: the control rate the run will use.
@@ -42,6 +44,8 @@ class Options:
     fast: bool = True
     viewer: bool = False
     video: str | None = None
+    video_size: tuple[int, int] | None = None
+    camera: str | None = None
     port: str | None = None
     rate_hz: float | None = None
 
@@ -50,18 +54,22 @@ def _sim(config: RobotConfig, options: Options) -> Backend:
     if options.video:
         os.environ.setdefault("MUJOCO_GL", "egl")   # headless rendering, before mujoco is first imported
     from servotween.sim.backend import MujocoBackend
+    from servotween.sim.video import VideoSettings
 
     assert config.sim.model is not None             # a sim config always has a model (builtin by default)
+    video = (VideoSettings(options.video, size=options.video_size, camera=options.camera, force=True)
+             if options.video else None)
     return MujocoBackend(config.sim.model, joints=[(j.name, j.mujoco) for j in config.joints],
                          initial=config.sim.initial, initial_units=config.units, realtime=not options.fast,
-                         viewer=options.viewer, video=options.video, force=True,
+                         viewer=options.viewer, video=video,
                          relative_to=config.source.parent,
                          reference_gains=[factory_gains(j.model) for j in config.joints])
 
 
 def _dynamixel(config: RobotConfig, options: Options) -> Backend:
     source = config.file
-    sim_only = [flag for flag, on in (("--viewer", options.viewer), ("--video", options.video)) if on]
+    sim_only = [flag for flag, on in (("--viewer", options.viewer), ("--video", options.video),
+                                      ("--video-size", options.video_size), ("--camera", options.camera)) if on]
     if sim_only:
         raise UserError(f"{', '.join(sim_only)}: only for a simulated robot (not with --port or backend: dynamixel)",
                         source,

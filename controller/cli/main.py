@@ -135,6 +135,13 @@ def build_parser() -> argparse.ArgumentParser:
     return p
 
 
+def _size(text: str) -> tuple[int, int]:
+    width, x, height = text.strip().lower().partition("x")
+    if not (x and width.strip().isdigit() and height.strip().isdigit()):
+        raise argparse.ArgumentTypeError(f"expected WIDTHxHEIGHT in pixels (e.g. 640x480), got {text!r}")
+    return int(width), int(height)
+
+
 def _time(text: str) -> float:
     try:
         value = float(text)
@@ -161,6 +168,11 @@ def _playback_flags(s: argparse.ArgumentParser) -> None:
     s.add_argument("--fast", action="store_true", help="simulation only: lock-step, as fast as possible")
     s.add_argument("--viewer", action="store_true", help="simulation only: open MuJoCo's viewer")
     s.add_argument("--video", metavar="FILE", help="simulation only: render a .gif or .mp4")
+    s.add_argument("--video-size", type=_size, metavar="WxH",
+                   help="the video's width and height in pixels (default 320x240 for a .gif, 640x480 for an .mp4)")
+    s.add_argument("--camera", metavar="NAME", help="the camera the video shows: one of the robot's MJCF "
+                   "(default overview), or free (MuJoCo's free camera)")
+    s.add_argument("--stamp", action="store_true", help="draw the animation time on each video frame")
     s.add_argument("--torque", choices=TORQUE_POLICIES,
                    help="after playing: hold the last pose (default) or relax the joints")
     s.add_argument("--force", action="store_true", help="overwrite existing telemetry/video files")

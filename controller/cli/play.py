@@ -60,6 +60,11 @@ def run(args: argparse.Namespace) -> int:
         claim_output(args.telemetry, args.force, "telemetry")   # fail before anything moves
     if args.video:
         claim_output(args.video, args.force, "video")
+    else:
+        given = [f for f, on in (("--video-size", args.video_size), ("--camera", args.camera),
+                                 ("--stamp", args.stamp)) if on]
+        if given:
+            raise UserError(f"{', '.join(given)}: only with --video FILE (what the video shows)")
     for w in motion.warnings:
         print(f"servotween: warning: {w}", file=sys.stderr)
     found = assess(anim, motion, config, loops=args.loop, speed=speed, section=section)
@@ -68,8 +73,8 @@ def run(args: argparse.Namespace) -> int:
         return EXIT_VIOLATIONS
     anim, motion = playable
 
-    options = Options(fast=args.fast, viewer=args.viewer, video=args.video, port=getattr(args, "port", None),
-                      rate_hz=rate)
+    options = Options(fast=args.fast, viewer=args.viewer, video=args.video, video_size=args.video_size,
+                      camera=args.camera, port=getattr(args, "port", None), rate_hz=rate)
     used = backend_name(config, options)
     twin = None if args.no_lead else lead_twin(config, used)    # loaded before a bus is open
     backend = make_backend(config, options)
@@ -95,6 +100,9 @@ def _play(args, anim_path, anim, motion, config, backend, rate, speed, torque, u
     bound = motion.bind([s.name for s in specs], to_si(kinds, anim.units), state.position)
     limits = joint_limits(config, specs)
     player = Player(bound, limits, loops=args.loop, speed=speed)
+    recorder = getattr(backend, "recorder", None)
+    if getattr(args, "stamp", False) and recorder is not None:
+        recorder.stamp = lambda _sim_time: _clock_text(player)     # the frame's tick, in animation time
     pending: list = []                                          # limit events, printed from on_tick
     safety = SafetyFilter(limits, state.position, names=[s.name for s in specs],
                           on_event=lambda e: pending.append((e, player.animation_time, player.phase)),
@@ -153,6 +161,13 @@ def _play(args, anim_path, anim, motion, config, backend, rate, speed, torque, u
         print(f"servotween: {stats.failure.describe()}", file=sys.stderr)
         return EXIT_HARDWARE
     return EXIT_INTERRUPTED if stats.interrupted else EXIT_OK
+
+
+def _clock_text(player) -> str:
+    """What ``--stamp`` draws on a frame: ``t = 1.25 s`` (animation time), or the phase where there is none
+    (``blend-in``, ``joining``)."""
+    at = player.animation_time
+    return f"t = {at:.2f} s" if at is not None else str(player.phase.value)
 
 
 def _count(n: int, noun: str) -> str:

@@ -64,6 +64,8 @@
            diffuse="0.6 0.6 0.6"/>
     <geom name="floor" type="plane" size="1 1 0.05" material="floor" contype="0" conaffinity="1"/>
     <camera name="overview" pos="0.62 -0.62 0.52" xyaxes="0.707 0.707 0 -0.230 0.230 0.946" fovy="50"/>
+    <camera name="side" pos="0 -0.95 0.3" xyaxes="1 0 0 0 0.105 0.994" fovy="45"/>
+    <camera name="top" pos="0 0 0.9" xyaxes="1 0 0 0 1 0" fovy="45"/>
     <geom name="pedestal" type="cylinder" size="0.06 0.02" pos="0 0 0.02" material="plate"
           contype="0" conaffinity="0"/>
 

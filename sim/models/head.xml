@@ -49,6 +49,8 @@
            diffuse="0.6 0.6 0.6"/>
     <geom name="floor" type="plane" size="1 1 0.05" material="floor" contype="0" conaffinity="1"/>
     <camera name="overview" pos="0.34 -0.22 0.34" xyaxes="0.543 0.840 0 -0.182 0.118 0.976" fovy="45"/>
+    <camera name="side" pos="0 -0.6 0.27" xyaxes="1 0 0 0 0 1" fovy="40"/>
+    <camera name="top" pos="0 0 0.85" xyaxes="1 0 0 0 1 0" fovy="40"/>
     <geom name="column" type="cylinder" size="0.02 0.085" pos="0 0 0.085" material="plate"
           contype="0" conaffinity="0"/>
 
