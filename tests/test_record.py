@@ -82,6 +82,7 @@ def test_enter_captures_keyframes_at_their_elapsed_times_and_the_others_hold(tmp
     assert record.run(record_args("-o", str(out), "--joints", "elbow", "--fast"), script, tick) == 0
     anim = load_animation(out)
     assert anim.joints == ("elbow",) and [k.t for k in anim.keyframes] == pytest.approx([0.0, 1.4, 3.1], abs=0.011)
+    assert anim.robot.text == "arm"                                        # recorded on it: played on it
     elbow = [k.pose["elbow"] for k in anim.keyframes]
     assert elbow == pytest.approx([hand_path(0.2), hand_path(1.6), hand_path(3.3)], abs=1.5)
     holds = np.array(holds)
@@ -93,6 +94,15 @@ def test_enter_captures_keyframes_at_their_elapsed_times_and_the_others_hold(tmp
     np.testing.assert_array_equal(goals[:, 2], holds[:, 2])                # the relaxed goal follows the joint
     text = capsys.readouterr().out
     assert "keyframe 2 at 3.1" in text and f"wrote {out}: 3 keyframes" in text
+
+
+def test_two_captures_at_one_time_make_one_keyframe(tmp_path, capsys):
+    out = tmp_path / "twice.yaml"
+    script = Script([(0.3, "capture"), (0.3, "capture"), (0.8, "capture"), (0.9, "quit")])
+    assert record.run(record_args("-o", str(out), "--joints", "elbow", "--fast"), script, Hand()) == 0
+    assert [k.t for k in load_animation(out).keyframes] == pytest.approx([0.0, 0.5], abs=0.011)
+    said = capsys.readouterr().out
+    assert "no keyframe: keyframe 0 was captured at this time already" in said and "wrote" in said
 
 
 def test_spacing_sets_the_key_times(tmp_path, capsys):
@@ -444,6 +454,7 @@ def test_record_on_dynamixel_servos_over_the_emulator(tmp_path):
         assert main(["play", str(out), "--robot", str(robot), "--no-lead", "--telemetry", str(telemetry)]) == 0
         settled = _settle(emu, 2, load_animation(out).keyframes[-1].pose["elbow"] * DEG)
     anim = load_animation(out)
+    assert not Path(anim.robot.text).is_absolute() and anim.robot.path.resolve() == Path(robot).resolve()
     recorded = np.array(log)
     assert np.ptp(recorded) > 20                                 # the hand moved the limp elbow
     keys = np.array([k.pose["elbow"] for k in anim.keyframes])

@@ -19,6 +19,8 @@ the joints be moved with the mouse (MuJoCo's perturbation: double-click a link, 
 from __future__ import annotations
 
 import argparse
+import json
+import os
 import queue
 import sys
 import threading
@@ -38,7 +40,7 @@ from servotween.controller.output import claim_output, open_output
 from servotween.controller.terms import unit_factors
 
 from .backends import Options, config_errors, make_backend
-from .bundled import robot_of
+from .bundled import bundled_robot_name, robot_of
 from .robot import joint_limits
 from .terminal import Keys
 
@@ -197,6 +199,9 @@ def teach(backend: Backend, chosen: Sequence[int], rate_hz: float, source: Input
                     flag.request()
                 elif event == CAPTURE and sample_every is None and not fresh:
                     say("no keyframe: this tick's reading failed; press Enter again")
+                elif event == CAPTURE and sample_every is None and sampling.spacing is None and captured and (
+                        t <= captured[-1]):      # two presses read at once: one key time, twice
+                    say(f"no keyframe: keyframe {len(captured) - 1} was captured at this time already")
                 elif event == CAPTURE and sample_every is None:
                     times.append(t)
                     spans.append(span)
@@ -254,15 +259,33 @@ def keyframes(rec: Capture, scale: np.ndarray, *, spacing: float | None = None,
 
 
 def animation_text(name: str, units: str, method: str, joints: Sequence[str], times: np.ndarray,
-                   poses: np.ndarray, source: str) -> str:
-    """The animation file (YAML) for keys at ``times`` with ``poses`` (config units) of ``joints``."""
-    lines = [f"# Recorded by `servotween record` on {source}.",
-             f"name: {name}", f"units: {units}", f"interpolation: {method}",
+                   poses: np.ndarray, robot: str) -> str:
+    """The animation file (YAML) for keys at ``times`` with ``poses`` (config units) of ``joints``, recorded on
+    ``robot`` (its ``robot:``: a bundled robot's name, or the config's path relative to the file)."""
+    lines = [f"# Recorded by `servotween record` on robot {robot}.",
+             f"name: {name}", f"robot: {json.dumps(robot) if _needs_quotes(robot) else robot}", f"units: {units}",
+             f"interpolation: {method}",
              f"joints: [{', '.join(joints)}]", "keyframes:"]
     for t, pose in zip(times, poses):
         entries = ", ".join(f"{j}: {_number(v)}" for j, v in zip(joints, pose))
         lines.append(f"  - {{t: {_number(t)}, pose: {{{entries}}}}}")
     return "\n".join(lines) + "\n"
+
+
+def _needs_quotes(text: str) -> bool:
+    """Whether ``text`` must be quoted to read back as itself, a YAML string."""
+    import yaml
+
+    try:
+        return yaml.safe_load(text) != text or "#" in text
+    except yaml.YAMLError:
+        return True
+
+
+def robot_reference(config_path: Path, output: Path) -> str:
+    """How a recorded file names the robot it was recorded on: a bundled robot's name, else the config's path
+    relative to the file's folder."""
+    return bundled_robot_name(config_path) or os.path.relpath(config_path.resolve(), output.resolve().parent)
 
 
 def _number(x: float) -> str:
@@ -343,7 +366,7 @@ def run(args: argparse.Namespace, source: InputSource | None = None,
     times, poses = keyframes(rec, to, spacing=args.spacing, tolerance=tolerance, method=args.method,
                              limits=bounds)
     text = animation_text(Path(args.output).stem, config.units, args.method, chosen_names, times, poses,
-                          config.name)
+                          robot_reference(config.source, Path(args.output)))
     with open_output(args.output, args.force, "animation") as f:
         f.write(text)
     load_animation(args.output)                     # what was written loads
