@@ -220,3 +220,27 @@ def test_messages_name_a_bundled_file_never_by_its_installed_path(capsys, tmp_pa
     code, out, _ = run(capsys, "identify", "--robot", "head", "--fast")
     assert code == 0 and "robot 'head' (bundled) is a read-only template: add each joint's `lead` to a copy" in out
     no_installed_path(out)
+
+
+@pytest.mark.parametrize("suffix", [".yaml", ".json"])
+def test_check_fix_elsewhere_keeps_naming_the_same_robot(capsys, tmp_path, suffix):
+    (tmp_path / "a" / "robots").mkdir(parents=True)
+    (tmp_path / "b").mkdir()
+    config = tmp_path / "a" / "robots" / "neck.yaml"
+    assert run(capsys, "config", "head", "-o", config)[0] == 0
+    keys = [{"t": 0, "pose": {"neck_pitch": 0}, "ease": "in_out"}, {"t": 0.2, "pose": {"neck_pitch": 30},
+                                                                      "ease": "in_out"}]
+    anim = tmp_path / "a" / f"nod{suffix}"
+    if suffix == ".json":
+        anim.write_text(json.dumps({"robot": "robots/neck.yaml", "keyframes": keys}, indent=1))
+    else:
+        anim.write_text("robot: robots/neck.yaml   # my neck\n" + yaml.safe_dump({"keyframes": keys}))
+    for out in (tmp_path / "a" / f"fixed{suffix}", tmp_path / "b" / f"fixed{suffix}"):
+        code, text, err = run(capsys, "check", anim, "--fix", "-o", out)
+        assert code == 0 and "retimed" in text, text + err
+        fixed = load_animation(out)
+        assert fixed.robot.path.resolve() == config.resolve()
+        expected = "robots/neck.yaml" if out.parent == anim.parent else "../a/robots/neck.yaml"
+        assert fixed.robot.text == expected
+        if suffix == ".yaml":
+            assert "# my neck" in out.read_text()                   # the rest of the text as written

@@ -317,7 +317,7 @@ def fix_file(path: str, found: Feasibility, output: str, force: bool) -> int:
     if result.failure is not None:
         print(f"{path}: not retimed: {result.failure}")
         return EXIT_VIOLATIONS
-    text = write_retimed(path, result.times)
+    text = write_retimed(path, result.times, to=output)
     with open_output(output, force, "animation") as f:
         f.write(text)
     if found.ok:

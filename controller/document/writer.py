@@ -2,13 +2,16 @@
 
 Only the ``t:`` values change: each key's time is replaced where the file writes it (the position the
 loader marks), so methods, eases, tangents, comments, quoting, flow or block style and blank lines stay as
-the user wrote them, in YAML and in JSON alike. A time the file does not write as a plain number at its key
-(a YAML alias or tag) cannot be edited in place and is an error naming its line.
+the user wrote them, in YAML and in JSON alike; and, written to another folder, a ``robot:`` given as a path
+relative to the file, so that it names the same robot config from there. A time the file does not write as a
+plain number at its key (a YAML alias or tag) cannot be edited in place and is an error naming its line.
 """
 
 from __future__ import annotations
 
+import json
 import math
+import os
 import re
 from pathlib import Path
 from typing import Iterator, Mapping
@@ -108,6 +111,47 @@ def _value(token: str) -> float | None:
         return None
 
 
-def write_retimed(source: str | Path, times: Mapping[float, float]) -> str:
-    """The text of the animation file ``source`` with its key times mapped through ``times``."""
-    return rewrite_times(read_text(source), str(source), times)
+def write_retimed(source: str | Path, times: Mapping[float, float], to: str | Path | None = None) -> str:
+    """The text of the animation file ``source`` with its key times mapped through ``times``, to be written at
+    ``to`` (default: in place of ``source``): a ``robot:`` written as a relative path is rewritten to name the
+    same file from ``to``'s folder."""
+    name = str(source)
+    text = rewrite_times(read_text(source), name, times)
+    if to is None or Path(to).resolve().parent == Path(source).resolve().parent:
+        return text
+    root = parse_text(text, name)
+    robot = root.get("robot") if isinstance(root, MarkedDict) else None
+    if not isinstance(robot, str) or Path(robot).is_absolute():
+        return text
+    named = Path(source).parent / robot
+    if not named.is_file():                      # a bundled robot's name: valid anywhere
+        return text
+    moved = os.path.relpath(named.resolve(), Path(to).resolve().parent)
+    return _rewrite_string(text, name, root.value_mark("robot"), robot, moved)
+
+
+def _rewrite_string(text: str, name: str, mark: Mark, old: str, new: str) -> str:
+    """``text`` with the top-level string ``old`` written at ``mark`` replaced by ``new`` (JSON-quoted, which
+    YAML reads the same).
+
+    Raises:
+        UserError: it is not written as a plain or quoted scalar there.
+    """
+    start = _line_starts(text)[mark.line - 1] + mark.column - 1
+    line_end = len(text) if (end := text.find("\n", start)) < 0 else end
+    quote = text[start:start + 1]
+    if quote in ("'", '"'):
+        close = start + 1
+        while close < line_end and (text[close] != quote or text[close - 1] == "\\"):
+            close += 1
+        stop = close + 1
+    else:                                        # a plain scalar: to a comment, a flow separator or the line end
+        match = re.compile(r"\s+#|,|}").search(text, start, line_end)
+        stop = match.start() if match else line_end
+        while stop > start and text[stop - 1] in " \t\r":
+            stop -= 1
+    out = text[:start] + json.dumps(new) + text[stop:]
+    again = parse_text(out, name)
+    if not (isinstance(again, MarkedDict) and again.get("robot") == new):
+        raise mark.error(f"cannot rewrite robot: {old} for the new file's folder; write it as {json.dumps(new)}")
+    return out
