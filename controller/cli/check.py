@@ -1,4 +1,5 @@
-"""`servotween check`: validate an animation file and, with --robot, its feasibility on that robot.
+"""`servotween check`: validate an animation file and its feasibility on a robot: the one ``play`` would play it
+on (``--robot``, else the file's ``robot:``, else the bundled arm); ``--robot none``: the file alone.
 
 Exit 0 when the file is valid (and, with a robot, within every limit), 1 when a limit is exceeded,
 2 for bad input. Limits: the robot config's position, velocity and acceleration limits (defaults and the

@@ -2,12 +2,15 @@
 
 Choices (documented in the README):
 
-- without ``--robot`` the bundled simulated arm (``configs/robots/arm.yaml``) plays; ``demo`` plays the
-  bundled ``configs/animations/demo.yaml`` on it;
+- the robot is ``--robot``, else the one the animation names (``robot:``), else the bundled simulated arm
+  (``configs/robots/arm.yaml``); ``demo`` plays the bundled ``configs/animations/demo.yaml`` on it;
+- ``--from``/``--to`` play a section of the animation as a whole one plays (:meth:`Motion.section
+  <servotween.controller.document.motion.Motion.section>`): checked, retimed and tuned live as that section;
 - a simulated robot runs in real time, or lock-step as fast as possible with ``--fast``;
 - limits and backend: see :mod:`.robot` (the config's limits tightened by the backend's own range,
   defaults for missing velocity/acceleration limits);
-- live tuning: the robot config and the animation file are watched while playing; a valid
+- live tuning: the robot config (unless it is a bundled, read-only one: said once at start) and the animation
+  file are watched while playing; a valid
   edit takes effect smoothly and is printed as one line per change, a bad one is rejected with its one-line
   error and playback goes on with the last good version (:mod:`~servotween.controller.engine.tuning`);
 - when the animation ends the servos hold the last pose (torque policy ``hold``); ``relax`` turns the

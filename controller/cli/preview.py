@@ -11,8 +11,10 @@ With ``--telemetry``: a recorded run's reference and measured positions on top.
 
 Choices (README):
 
-- without ``--robot`` values are in the animation's units and there are no limits; ``--telemetry`` needs
-  ``--robot`` (the recording is in the config's units);
+- the robot is ``--robot``, else the one the animation names (``robot:``), else none (unlike ``play`` and
+  ``check``: the curves as written; ``--robot none``: none even when the file names one); without a robot
+  values are in the animation's units and there are no limits; ``--telemetry`` needs a robot (the recording
+  is in the config's units);
 - the recorded run's time line starts with the blend-in, so it is shifted onto the animation's by the
   shift (a whole number of ticks) that best matches its reference column to the animation; the legend
   says by how much; a run at another speed does not line up;
