@@ -114,7 +114,8 @@ def test_check_defaults_to_the_robot_play_uses(capsys, tmp_path):
     code, _, err = run(capsys, "check", fast, "--robot", "none", "--fix", "-o", tmp_path / "f2.yaml")
     assert code == 2 and "not --robot none" in one_line(err)
     code, _, err = run(capsys, "play", fast, "--robot", "none", "--fast")
-    assert code == 2 and "--robot 'none': no such file" in one_line(err)
+    assert code == 2 and one_line(err) == ("servotween: --robot none: only for check and preview (the file alone); "
+                                           "play needs a robot: a config file or a bundled robot")
 
 
 def test_an_animation_names_its_robot_by_name_or_relative_path(capsys, tmp_path):

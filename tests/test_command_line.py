@@ -136,10 +136,11 @@ def test_unknown_joint_in_a_flow_pose_and_a_users_config_by_its_path(capsys, tmp
 
 
 def test_unknown_rotation_joint_points_at_its_name_in_the_channel(capsys):
-    code, _, err = run(capsys, "check", ANIMATIONS / "head_look.yaml", "--robot", "arm")
+    head_look = bundled_path("animations/head_look.yaml")                 # named as bundled, wherever installed
+    code, _, err = run(capsys, "check", head_look, "--robot", "arm")
     assert code == 2
     text = one_line(err)
-    line = next(i for i, t in enumerate((ANIMATIONS / "head_look.yaml").read_text().splitlines(), 1)
+    line = next(i for i, t in enumerate(head_look.read_text().splitlines(), 1)
                 if "joints: [neck_yaw" in t)
     assert f"head_look.yaml (bundled):{line}:14: rotations.gaze.joints[0]: robot 'arm' (bundled) has no joint " \
            "'neck_yaw'" in text

@@ -17,6 +17,7 @@ import numpy as np
 import pytest
 from PIL import Image
 
+from servotween.controller.cli.bundled import bundled_path
 from servotween.controller.cli.main import main
 from servotween.controller.cli.preview import preview_figure
 from servotween.controller.cli.preview_plot import BOTTOM, DPI, LEGEND_ROW, ROW_HEIGHT, TOP, WIDTH
@@ -272,10 +273,11 @@ def test_bad_arguments_are_one_line_errors(tmp_path, capsys):
     assert code == 2
     one_line_error(err, "no such folder")
 
-    code, _, err = run(capsys, "preview", anim, "-o", tmp_path / "p.png", "--robot", ROBOTS / "head.yaml")
+    demo = bundled_path("animations/demo.yaml")                            # named as bundled, wherever installed
+    code, _, err = run(capsys, "preview", demo, "-o", tmp_path / "p.png", "--robot", ROBOTS / "head.yaml")
     assert code == 2
-    line = anim.read_text().splitlines().index("  - t: 0.0") + 2           # the first key's pose entry
-    one_line_error(err, f"{anim.name} (bundled):{line}:12:", "has no joint 'base'")
+    line = demo.read_text().splitlines().index("  - t: 0.0") + 2           # the first key's pose entry
+    one_line_error(err, f"demo.yaml (bundled):{line}:12:", "has no joint 'base'")
 
     code, _, err = run(capsys, "preview", anim)
     assert code == 2

@@ -198,7 +198,10 @@ def main(argv: list[str] | None = None) -> int:
     try:
         args = parser.parse_args(argv)
         robot = getattr(args, "robot", None)
-        if robot is not None and not (robot == NO_ROBOT and args.command in ("check", "preview")):
+        if robot == NO_ROBOT and args.command not in ("check", "preview"):
+            raise UserError(f"--robot none: only for check and preview (the file alone); {args.command} needs a "
+                            "robot: a config file or a bundled robot")
+        if robot is not None and robot != NO_ROBOT:
             args.robot = robot_config_path(robot)           # every command's --robot: a file or a short name
         module = importlib.import_module(f".{_COMMANDS[args.command]}", __package__)
         return module.run(args)
