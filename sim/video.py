@@ -186,13 +186,17 @@ class VideoRecorder:
                 self._font = ImageFont.load_default(size)
             except (TypeError, ImportError, OSError):      # no FreeType: the fixed bitmap font
                 self._font = ImageFont.load_default()
-        image = Image.fromarray(frame)
-        draw = ImageDraw.Draw(image)
         pad = max(2, height // 80)
-        left, top, right, bottom = draw.textbbox((2 * pad, 2 * pad), text, font=self._font)
-        draw.rectangle((left - pad, top - pad, right + pad, bottom + pad), fill=(20, 20, 20))
+        left, top, right, bottom = self._font.getbbox(text)
+        box = (2 * pad + left - pad, 2 * pad + top - pad, 2 * pad + right + pad, 2 * pad + bottom + pad)
+        out = np.array(frame)                   # the frame is the renderer's buffer: drawn on a copy
+        h, w = min(out.shape[0], box[3] + 1), min(out.shape[1], box[2] + 1)
+        corner = Image.fromarray(np.ascontiguousarray(out[:h, :w]))      # only the corner goes through Pillow
+        draw = ImageDraw.Draw(corner)
+        draw.rectangle(box, fill=(20, 20, 20))
         draw.text((2 * pad, 2 * pad), text, fill=(245, 245, 245), font=self._font)
-        return np.asarray(image)
+        out[:h, :w] = np.asarray(corner)
+        return out
 
     def close(self) -> None:
         """Finish and close the file. Safe to call twice."""
