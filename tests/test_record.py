@@ -82,6 +82,7 @@ def test_enter_captures_keyframes_at_their_elapsed_times_and_the_others_hold(tmp
     assert record.run(record_args("-o", str(out), "--joints", "elbow", "--fast"), script, tick) == 0
     anim = load_animation(out)
     assert anim.joints == ("elbow",) and [k.t for k in anim.keyframes] == pytest.approx([0.0, 1.4, 3.1], abs=0.011)
+    assert anim.robot.text == "arm"                                        # recorded on it: played on it
     elbow = [k.pose["elbow"] for k in anim.keyframes]
     assert elbow == pytest.approx([hand_path(0.2), hand_path(1.6), hand_path(3.3)], abs=1.5)
     holds = np.array(holds)
@@ -95,12 +96,23 @@ def test_enter_captures_keyframes_at_their_elapsed_times_and_the_others_hold(tmp
     assert "keyframe 2 at 3.1" in text and f"wrote {out}: 3 keyframes" in text
 
 
-def test_spacing_sets_the_key_times(tmp_path):
+def test_two_captures_at_one_time_make_one_keyframe(tmp_path, capsys):
+    out = tmp_path / "twice.yaml"
+    script = Script([(0.3, "capture"), (0.3, "capture"), (0.8, "capture"), (0.9, "quit")])
+    assert record.run(record_args("-o", str(out), "--joints", "elbow", "--fast"), script, Hand()) == 0
+    assert [k.t for k in load_animation(out).keyframes] == pytest.approx([0.0, 0.5], abs=0.011)
+    said = capsys.readouterr().out
+    assert "no keyframe: keyframe 0 was captured at this time already" in said and "wrote" in said
+
+
+def test_spacing_sets_the_key_times(tmp_path, capsys):
     out = tmp_path / "spaced.yaml"
     script = Script([(0.3, "capture"), (0.5, "capture"), (2.0, "capture"), (2.1, "quit")])
     assert record.run(record_args("-o", str(out), "--joints", "elbow", "--spacing", "0.75", "--fast"),
                       script, Hand()) == 0
     assert [k.t for k in load_animation(out).keyframes] == [0.0, 0.75, 1.5]
+    said = [line for line in capsys.readouterr().out.splitlines() if line.startswith("keyframe")]
+    assert said == ["keyframe 0 at 0.0 s", "keyframe 1 at 0.75 s", "keyframe 2 at 1.5 s"]   # each key's t: as written
 
 
 def test_continuous_recording_round_trip_check_and_play(tmp_path, capsys):
@@ -318,7 +330,7 @@ def test_a_stream_keeps_its_readings_times_and_keys_no_reading_whose_time_is_unc
         return 0.0005, 0.004
     clock = FakeClock(start=10.0)
     bus = _LateBus(clock, lateness)
-    rec = record.teach(bus, [0], 50.0, Script([(3.6, "quit")]), continuous_hz=25.0)
+    rec = record.teach(bus, [0], 50.0, Script([(3.6, "quit")]), sampling=record.Sampling(continuous_hz=25.0))
     t0 = bus.stamps[0] + lateness(0)[1] - bus.origin   # teach's start (move time): after the first reply
     stamps = np.array(bus.stamps[1:]) - bus.origin     # every tick's request, move time
     took = np.array([lateness(k) for k in range(1, bus.reads)])
@@ -442,6 +454,7 @@ def test_record_on_dynamixel_servos_over_the_emulator(tmp_path):
         assert main(["play", str(out), "--robot", str(robot), "--no-lead", "--telemetry", str(telemetry)]) == 0
         settled = _settle(emu, 2, load_animation(out).keyframes[-1].pose["elbow"] * DEG)
     anim = load_animation(out)
+    assert not Path(anim.robot.text).is_absolute() and anim.robot.path.resolve() == Path(robot).resolve()
     recorded = np.array(log)
     assert np.ptp(recorded) > 20                                 # the hand moved the limp elbow
     keys = np.array([k.pose["elbow"] for k in anim.keyframes])

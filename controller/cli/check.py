@@ -1,4 +1,5 @@
-"""`servotween check`: validate an animation file and, with --robot, its feasibility on that robot.
+"""`servotween check`: validate an animation file and its feasibility on a robot: the one ``play`` would play it
+on (``--robot``, else the file's ``robot:``, else the bundled arm); ``--robot none``: the file alone.
 
 Exit 0 when the file is valid (and, with a robot, within every limit), 1 when a limit is exceeded,
 2 for bad input. Limits: the robot config's position, velocity and acceleration limits (defaults and the
@@ -41,7 +42,7 @@ from servotween.controller.document.key_ease import Corner, KeyEase, key_eases
 from servotween.controller.document.motion import Motion
 from servotween.controller.document.source import read_text
 from servotween.controller.document.timing import key_times, with_key_times
-from servotween.controller.document.writer import KeyPath, rewrite_eases, rewrite_times, written_time
+from servotween.controller.document.writer import KeyPath, rewrite_eases, write_retimed, written_time
 from servotween.controller.engine.backend import JointSpec
 from servotween.controller.engine.feasibility import (Violation, corners, limit_violations, playback_violations,
                                                      torque_violations)
@@ -53,6 +54,7 @@ from servotween.controller.output import claim_output, open_output
 from servotween.controller.terms import to_si, unit_factors
 
 from .backends import make_twin
+from .bundled import NO_ROBOT, robot_of
 from .robot import check_joints, config_specs, joint_limits
 
 if TYPE_CHECKING:
@@ -71,6 +73,8 @@ class Feasibility:
         plan: the player's ease-in, ease-out and loop join for this motion, speed and loop count.
         torque_checked: whether torque was checked (the config names an MJCF twin).
         corners: every jump in velocity at a key (the violations name the largest per joint).
+        section: the part of the animation checked (``play --from --to``; animation time, s), None for all of it;
+            ``motion`` is that part.
     """
 
     anim: Animation
@@ -85,6 +89,7 @@ class Feasibility:
     speed: float = 1.0
     loops: int = 1
     corners: tuple[Corner, ...] = ()
+    section: tuple[float, float] | None = None
 
     @property
     def names(self) -> list[str]:
@@ -120,14 +125,15 @@ class Feasibility:
 
     def lines(self) -> list[str]:
         """One line per violation, ``FILE:LINE: joint ...`` (see :meth:`located`)."""
-        return [f"{self.anim.source}{'' if line is None else f':{line}'}: {text}" for line, text in self.located()]
+        return [f"{self.anim.file}{'' if line is None else f':{line}'}: {text}" for line, text in self.located()]
 
     def summary(self) -> str:
         """``ok on arm (…)`` or ``3 limit violations on arm (…)``."""
         m, a = self.motion, self.anim
         what = (f"{_count(len(m.joints), 'joint')}, {m.duration:.3f} s, {_count(len(a.keyframes), 'keyframe')}, "
                 f"{_count(len(a.rotations), 'rotation channel')}")
-        how = [f"speed {self.speed:g}"] if self.speed != 1.0 else []
+        how = [f"section {self.section[0]:g} to {self.section[1]:g} s ({TIME_BASE})"] if self.section else []
+        how += [f"speed {self.speed:g}"] if self.speed != 1.0 else []
         if self.loops != 1:
             how.append("looping until stopped" if self.loops == 0 else f"{self.loops} loops")
         eases = [f"eases {k} over {w.duration:.3f} s" for k, w in (("in", self.plan.ease_in),
@@ -146,8 +152,31 @@ def robot_specs(config: RobotConfig, twin: Twin | None) -> list[JointSpec]:
     return list(twin.joints) if twin is not None else config_specs(config)
 
 
+def section_of(motion: Motion, start: float | None, end: float | None,
+               file: str | None = None) -> tuple[float, float] | None:
+    """``--from START --to END`` as the section of ``motion`` to play (animation time, s): a missing end is the
+    first or last key; None when neither is given (all of it).
+
+    Raises:
+        UserError: a time outside the first to last key, or not START < END (``file``: the animation, for a
+            new version of it while playing).
+    """
+    if start is None and end is None:
+        return None
+    t0, t1 = motion.span
+    for flag, value in (("--from", start), ("--to", end)):
+        if value is not None and not t0 <= value <= t1:
+            raise UserError(f"{flag} {value:g}: outside the animation, whose keys run from {t0:g} to {t1:g} s "
+                            f"({TIME_BASE})", file)
+    a, b = t0 if start is None else start, t1 if end is None else end
+    if not a < b:
+        raise UserError(f"--from {a:g} --to {b:g}: expected --from before --to (a section of the animation, "
+                        f"from {t0:g} to {t1:g} s, {TIME_BASE})", file)
+    return a, b
+
+
 def assess(anim: Animation, motion: Motion, config: RobotConfig, *, loops: int = 1, speed: float = 1.0,
-           twin: Twin | None = None) -> Feasibility:
+           twin: Twin | None = None, section: tuple[float, float] | None = None) -> Feasibility:
     """Every limit playing ``motion`` on the robot would exceed: the check both ``check`` and ``play`` run.
 
     Args:
@@ -156,7 +185,11 @@ def assess(anim: Animation, motion: Motion, config: RobotConfig, *, loops: int =
         loops: how many times it will play (0: until stopped): the ease-out and the loop join depend on it.
         speed: the playback speed.
         twin: the MJCF twin for torque (default: the config's ``sim.model``, loaded; none if it names none).
+        section: only this part of it is played (see :func:`section_of`): it is what is checked, and the
+            result's ``motion``.
     """
+    if section is not None:
+        motion = motion.section(*section)
     if twin is None:
         twin = make_twin(config)
     specs = robot_specs(config, twin)
@@ -173,36 +206,43 @@ def assess(anim: Animation, motion: Motion, config: RobotConfig, *, loops: int =
     plan = plan_playback(bound, limits.velocity / speed, limits.acceleration / speed ** 2, loops=loops)
     found += playback_violations(bound, plan, names, limits, effort, effort_limit, speed=speed)
     return Feasibility(anim, motion, config, specs, limits, scale, twin, plan, found, speed, loops,
-                       tuple(corners(motion, names, scale, limits, speed)))
+                       tuple(corners(motion, names, scale, limits, speed)), section)
 
 
 def run(args: argparse.Namespace) -> int:
     fix = getattr(args, "fix", False)
     output = getattr(args, "output", None)
-    if (fix or output) and not args.robot:
-        raise UserError("check: --fix needs --robot (the limits to retime for)")
+    if (fix or output) and args.robot == NO_ROBOT:
+        raise UserError("check: --fix needs a robot, not --robot none (the limits to retime for)")
     if fix and not output:
         raise UserError("check: --fix needs -o FILE (where to write the retimed animation)")
     if output and not fix:
         raise UserError("check: -o is for --fix (the retimed animation)")
+    start, end = getattr(args, "start", None), getattr(args, "end", None)
+    if fix and (start is not None or end is not None):
+        raise UserError("check: --fix retimes the whole file: not with --from/--to")
     anim = load_animation(args.animation)
     motion = compile_animation(anim)
+    section = section_of(motion, start, end)
     for w in motion.warnings:
         print(f"servotween: warning: {w}", file=sys.stderr)
-    if not args.robot:
+    robot = None if args.robot == NO_ROBOT else robot_of(args.robot, anim)   # as play (and none: no robot)
+    if robot is None:
+        if section is not None:
+            raise UserError("check: --from/--to check a section as play plays it: not with --robot none")
         summary = (f"{_count(len(motion.joints), 'joint')}, {motion.duration:.3f} s, "
                    f"{_count(len(anim.keyframes), 'keyframe')}, "
                    f"{_count(len(anim.rotations), 'rotation channel')}")
         print(f"{args.animation}: ok: {summary}")
         return EXIT_OK
 
-    config = load_robot_config(args.robot)
+    config = load_robot_config(robot)
     check_joints(anim, config)
     if fix:
         claim_output(output, getattr(args, "force", False), "animation")      # before any work
     loops = getattr(args, "loop", 1)
     speed = getattr(args, "speed", None) or 1.0
-    found = assess(anim, motion, config, loops=loops, speed=speed)
+    found = assess(anim, motion, config, loops=loops, speed=speed, section=section)
     for line in found.lines():
         print(line)
     print(f"{args.animation}: {found.summary()}")
@@ -277,8 +317,10 @@ def retime(found: Feasibility) -> Retimed:
             failure = f"it would become more than {MAX_STRETCH:g} times longer"
             break
         retimed = with_key_times(anim, dict(zip(old.tolist(), new.tolist())))
+        section = found.section                 # a section's ends move with the keys around them
+        moved = (float(np.interp(section[0], old, new)), float(np.interp(section[1], old, new))) if section else None
         current = assess(retimed, compile_animation(retimed), found.config, loops=found.loops, speed=found.speed,
-                         twin=found.twin)
+                         twin=found.twin, section=moved)
     else:
         failure = f"still beyond the limits after {MAX_ROUNDS} rounds"
     times = dict(zip(old.tolist(), new.tolist()))
@@ -316,7 +358,7 @@ def fix_file(path: str, found: Feasibility, output: str, force: bool) -> int:
     if result.failure is not None:
         print(f"{path}: not {'eased and ' if eases else ''}retimed: {result.failure}")
         return EXIT_VIOLATIONS
-    text = rewrite_times(text, path, result.times)
+    text = write_retimed(text, path, result.times, to=output)
     with open_output(output, force, "animation") as f:
         f.write(text)
     if found.ok and not eases:

@@ -17,7 +17,7 @@ from servotween.controller.document.config import MAX_RATE_HZ, MAX_SPEED
 from servotween.controller.terms import TORQUE_POLICIES
 from servotween.controller.errors import EXIT_BAD_INPUT, EXIT_HARDWARE, EXIT_INTERRUPTED, EXIT_OK, UserError
 
-from .bundled import robot_config_path
+from .bundled import NO_ROBOT, robot_config_path
 
 
 class _Parser(argparse.ArgumentParser):
@@ -85,14 +85,20 @@ def build_parser() -> argparse.ArgumentParser:
 
     s = sub.add_parser("check", help="validate an animation (and its feasibility on a robot)")
     s.add_argument("animation")
-    s.add_argument("--robot", help="robot config file or bundled robot (arm, head) to check limits against")
+    s.add_argument("--robot", help="robot config file or bundled robot (arm, head) to check limits against "
+                   "(default: the file's robot:, else arm; none: the file alone)")
     s.add_argument("--loop", type=_count, default=1, help="check it played N times, as play --loop (0: until "
                    "stopped): the loop join, and the ease-out of a finite run")
     s.add_argument("--speed", type=_speed, help="check it played at this speed, as play --speed (default 1)")
-    s.add_argument("--fix", action="store_true", help="with --robot and -o: write the animation retimed so it "
+    _section_flags(s, "check the section")
+    s.add_argument("--fix", action="store_true", help="with -o: write the animation retimed so it "
                    "passes (only the segments beyond a velocity, acceleration or torque limit are slowed)")
     s.add_argument("-o", "--output", metavar="FILE", help="where --fix writes the retimed animation")
     s.add_argument("--force", action="store_true", help="overwrite an existing output file")
+
+    s = sub.add_parser("config", help="list the bundled robots, or write an editable copy of one")
+    from .bundled import add_arguments as config_arguments
+    config_arguments(s)
 
     s = sub.add_parser("record", help="teach mode: poses given to a compliant robot become keyframes")
     from .record import add_arguments as record_arguments
@@ -109,8 +115,9 @@ def build_parser() -> argparse.ArgumentParser:
     s = sub.add_parser("preview", help="draw position, velocity (and limits, torque) per joint as a PNG")
     s.add_argument("animation")
     s.add_argument("-o", "--output", required=True, metavar="FILE.png", help="the PNG to write")
-    s.add_argument("--robot", help="robot config: its units, limits, violations and torque")
-    s.add_argument("--telemetry", metavar="FILE.csv", help="overlay a recorded run (needs --robot)")
+    s.add_argument("--robot", help="robot config: its units, limits, violations and torque (default: the file's "
+                   "robot:, else none; none: no robot)")
+    s.add_argument("--telemetry", metavar="FILE.csv", help="overlay a recorded run (needs a robot)")
     s.add_argument("--loop", type=_count, default=1,
                    help="draw it played N times, as play --loop: the ease-out and the loop join (0: until stopped)")
     s.add_argument("--force", action="store_true", help="overwrite an existing output file")
@@ -128,14 +135,44 @@ def build_parser() -> argparse.ArgumentParser:
     return p
 
 
+def _size(text: str) -> tuple[int, int]:
+    width, x, height = text.strip().lower().partition("x")
+    if not (x and width.strip().isdigit() and height.strip().isdigit()):
+        raise argparse.ArgumentTypeError(f"expected WIDTHxHEIGHT in pixels (e.g. 640x480), got {text!r}")
+    return int(width), int(height)
+
+
+def _time(text: str) -> float:
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a time in seconds, got {text!r}") from None
+    if not math.isfinite(value):
+        raise argparse.ArgumentTypeError(f"expected a finite time in seconds, got {text!r}")
+    return value
+
+
+def _section_flags(s: argparse.ArgumentParser, what: str) -> None:
+    s.add_argument("--from", dest="start", type=_time, metavar="T",
+                   help=f"{what} from animation time T (default: the first key)")
+    s.add_argument("--to", dest="end", type=_time, metavar="T",
+                   help=f"{what} up to animation time T (default: the last key)")
+
+
 def _playback_flags(s: argparse.ArgumentParser) -> None:
     s.add_argument("--speed", type=_speed, help="playback speed factor (default: config, 1.0)")
     s.add_argument("--loop", type=_count, default=1, help="play N times; 0 loops until stopped")
+    _section_flags(s, "play the section")
     s.add_argument("--rate", type=_rate, help="control rate in Hz (default: config)")
     s.add_argument("--telemetry", metavar="FILE.csv", help="write one CSV row per tick")
     s.add_argument("--fast", action="store_true", help="simulation only: lock-step, as fast as possible")
     s.add_argument("--viewer", action="store_true", help="simulation only: open MuJoCo's viewer")
     s.add_argument("--video", metavar="FILE", help="simulation only: render a .gif or .mp4")
+    s.add_argument("--video-size", type=_size, metavar="WxH",
+                   help="the video's width and height in pixels (default 320x240 for a .gif, 640x480 for an .mp4)")
+    s.add_argument("--camera", metavar="NAME", help="the camera the video shows: one of the robot's MJCF "
+                   "(default overview), or free (MuJoCo's free camera)")
+    s.add_argument("--stamp", action="store_true", help="draw the animation time on each video frame")
     s.add_argument("--torque", choices=TORQUE_POLICIES,
                    help="after playing: hold the last pose (default) or relax the joints")
     s.add_argument("--force", action="store_true", help="overwrite existing telemetry/video files")
@@ -147,8 +184,8 @@ def _playback_flags(s: argparse.ArgumentParser) -> None:
                    "filter, which limits every command")
 
 
-_COMMANDS = {"demo": "play", "play": "play", "bake": "bake", "check": "check", "emulate": "emulate",
-             "preview": "preview", "scan": "scan", "identify": "identify", "record": "record"}
+_COMMANDS = {"demo": "play", "play": "play", "bake": "bake", "check": "check", "config": "bundled",
+             "emulate": "emulate", "preview": "preview", "scan": "scan", "identify": "identify", "record": "record"}
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -160,8 +197,12 @@ def main(argv: list[str] | None = None) -> int:
         return EXIT_BAD_INPUT
     try:
         args = parser.parse_args(argv)
-        if getattr(args, "robot", None) is not None:       # every command's --robot: a file or a short name
-            args.robot = robot_config_path(args.robot)
+        robot = getattr(args, "robot", None)
+        if robot == NO_ROBOT and args.command not in ("check", "preview"):
+            raise UserError(f"--robot none: only for check and preview (the file alone); {args.command} needs a "
+                            "robot: a config file or a bundled robot")
+        if robot is not None and robot != NO_ROBOT:
+            args.robot = robot_config_path(robot)           # every command's --robot: a file or a short name
         module = importlib.import_module(f".{_COMMANDS[args.command]}", __package__)
         return module.run(args)
     except UserError as e:

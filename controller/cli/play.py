@@ -2,12 +2,15 @@
 
 Choices (documented in the README):
 
-- without ``--robot`` the bundled simulated arm (``configs/robots/arm.yaml``) plays; ``demo`` plays the
-  bundled ``configs/animations/demo.yaml`` on it;
+- the robot is ``--robot``, else the one the animation names (``robot:``), else the bundled simulated arm
+  (``configs/robots/arm.yaml``); ``demo`` plays the bundled ``configs/animations/demo.yaml`` on it;
+- ``--from``/``--to`` play a section of the animation as a whole one plays (:meth:`Motion.section
+  <servotween.controller.document.motion.Motion.section>`): checked, retimed and tuned live as that section;
 - a simulated robot runs in real time, or lock-step as fast as possible with ``--fast``;
 - limits and backend: see :mod:`.robot` (the config's limits tightened by the backend's own range,
   defaults for missing velocity/acceleration limits);
-- live tuning: the robot config and the animation file are watched while playing; a valid
+- live tuning: the robot config (unless it is a bundled, read-only one: said once at start) and the animation
+  file are watched while playing; a valid
   edit takes effect smoothly and is printed as one line per change, a bad one is rejected with its one-line
   error and playback goes on with the last good version (:mod:`~servotween.controller.engine.tuning`);
 - when the animation ends the servos hold the last pose (torque policy ``hold``); ``relax`` turns the
@@ -26,7 +29,8 @@ import argparse
 import sys
 
 from servotween.controller.document.animation import load_animation
-from .bundled import DEFAULT_ROBOT, DEMO_ANIMATION, bundled_path
+from servotween.controller.document.bundled import shown
+from .bundled import DEMO_ANIMATION, bundled_path, bundled_robot_name, copy_hint, describe_robot, robot_arg, robot_of
 from servotween.controller.document.compile import compile_animation
 from servotween.controller.document.config import load_robot_config
 from servotween.controller.errors import EXIT_INTERRUPTED, EXIT_OK, EXIT_VIOLATIONS
@@ -35,7 +39,7 @@ from servotween.controller.terms import to_si, unit_factors
 
 from .backends import (Options, apply_gains, backend_name, config_errors, gains_of, make_backend,
                        offsets_of)
-from .check import TIME_BASE, Feasibility, assess
+from .check import TIME_BASE, Feasibility, assess, section_of
 from .robot import check_joints, joint_limits, lead_twin, make_lead, shifted_limits
 from servotween.controller.engine.runner import LoopSettings, Pipeline, StopFlag
 from servotween.controller.engine.runner import run as run_loop
@@ -48,11 +52,11 @@ from .terminal import Keys, handle_keys, make_display
 def run(args: argparse.Namespace) -> int:
     """Play an animation (``play``) or the bundled demo (``demo``); returns the exit code."""
     anim_path = getattr(args, "animation", None) or str(bundled_path(DEMO_ANIMATION))
-    robot_path = getattr(args, "robot", None) or str(bundled_path(DEFAULT_ROBOT))
     anim = load_animation(anim_path)
-    config = load_robot_config(robot_path)
+    config = load_robot_config(robot_of(getattr(args, "robot", None), anim))
     check_joints(anim, config)
     motion = compile_animation(anim)
+    section = section_of(motion, args.start, args.end)
     torque = args.torque or config.playback.torque
     rate = args.rate or config.rate_hz
     speed = args.speed or config.playback.speed
@@ -60,16 +64,21 @@ def run(args: argparse.Namespace) -> int:
         claim_output(args.telemetry, args.force, "telemetry")   # fail before anything moves
     if args.video:
         claim_output(args.video, args.force, "video")
+    else:
+        given = [f for f, on in (("--video-size", args.video_size), ("--camera", args.camera),
+                                 ("--stamp", args.stamp)) if on]
+        if given:
+            raise UserError(f"{', '.join(given)}: only with --video FILE (what the video shows)")
     for w in motion.warnings:
         print(f"servotween: warning: {w}", file=sys.stderr)
-    found = assess(anim, motion, config, loops=args.loop, speed=speed)
-    playable = _feasible(args, anim_path, found)
+    found = assess(anim, motion, config, loops=args.loop, speed=speed, section=section)
+    playable = _feasible(args, shown(anim_path), found)
     if playable is None:
         return EXIT_VIOLATIONS
     anim, motion = playable
 
-    options = Options(fast=args.fast, viewer=args.viewer, video=args.video, port=getattr(args, "port", None),
-                      rate_hz=rate)
+    options = Options(fast=args.fast, viewer=args.viewer, video=args.video, video_size=args.video_size,
+                      camera=args.camera, port=getattr(args, "port", None), rate_hz=rate)
     used = backend_name(config, options)
     twin = None if args.no_lead else lead_twin(config, used)    # loaded before a bus is open
     backend = make_backend(config, options)
@@ -95,6 +104,9 @@ def _play(args, anim_path, anim, motion, config, backend, rate, speed, torque, u
     bound = motion.bind([s.name for s in specs], to_si(kinds, anim.units), state.position)
     limits = joint_limits(config, specs)
     player = Player(bound, limits, loops=args.loop, speed=speed)
+    recorder = getattr(backend, "recorder", None)
+    if getattr(args, "stamp", False) and recorder is not None:
+        recorder.stamp = lambda _sim_time: _clock_text(player)     # the frame's tick, in animation time
     pending: list = []                                          # limit events, printed from on_tick
     safety = SafetyFilter(limits, state.position, names=[s.name for s in specs],
                           on_event=lambda e: pending.append((e, player.animation_time, player.phase)),
@@ -103,8 +115,7 @@ def _play(args, anim_path, anim, motion, config, backend, rate, speed, torque, u
     lead, unled = (None, []) if args.no_lead else make_lead(config, specs, limits, rate, used, twin, backend)
     if unled:       # the command to run: the robot and port as given (not a bundled config's installed path)
         port = getattr(args, "port", None)
-        identify = f"servotween identify --robot {getattr(args, 'robot', None) or 'arm'}" + (
-            f" --port {port}" if port else "")
+        identify = f"servotween identify --robot {robot_arg(config.source)}" + (f" --port {port}" if port else "")
         print(f"servotween: note: no lag compensation for {', '.join(unled)}: measure it with `{identify}`",
               file=sys.stderr)
     flag = StopFlag()
@@ -119,7 +130,8 @@ def _play(args, anim_path, anim, motion, config, backend, rate, speed, torque, u
         live.poll()
         while pending:
             event = pending.pop(0)
-            display.warn(event if isinstance(event, str) else _event_text(event, to_units, unit_names))
+            display.warn(event if isinstance(event, str) else _event_text(event, to_units, unit_names,
+                                                                           motion.span[0]))
         display.update(stats)
 
     loops = args.loop or 1
@@ -127,10 +139,15 @@ def _play(args, anim_path, anim, motion, config, backend, rate, speed, torque, u
     # The handlers span the whole time the terminal is in cbreak mode: a SIGTERM then never ends the
     # process without restoring it (one before the loop starts is a stop request at its first tick).
     with stop_on_signals(flag), Keys() as keys, frozen_heap():
-        display = make_display(player, anim.name, args.loop, keys=keys.active)
+        t0, t1 = motion.span
+        title = anim.name if (args.start, args.end) == (None, None) else f"{anim.name} [{t0:g} to {t1:g} s]"
+        display = make_display(player, title, args.loop, keys=keys.active)
         live = _start_live(args, anim_path, config, backend, player, safety, lead, specs, state.position,
                            display, offsets=used == "dynamixel", twin=check_twin)
         display.start()
+        if bundled_robot_name(config.source) is not None:      # a read-only template: not watched
+            display.info(f"live tuning: watching {shown(anim_path)}; {describe_robot(config.name, config.source)} "
+                         f"is a read-only template, not watched: to tune it live, {copy_hint(config.source)}")
         try:
             settings = LoopSettings(rate, torque=torque, units=config.units, expected_ticks=expected,
                                     faults=config.playback.faults)
@@ -150,13 +167,21 @@ def _play(args, anim_path, anim, motion, config, backend, rate, speed, torque, u
     return EXIT_INTERRUPTED if stats.interrupted else EXIT_OK
 
 
+def _clock_text(player) -> str:
+    """What ``--stamp`` draws on a frame: ``t = 1.25 s`` (animation time), or the phase where there is none
+    (``blend-in``, ``joining``)."""
+    at = player.animation_time
+    return f"t = {at:.2f} s" if at is not None else str(player.phase.value)
+
+
 def _count(n: int, noun: str) -> str:
     return f"{n} {noun}{'s' * (n != 1)}"
 
 
-def _event_text(pending: tuple, to_units, unit_names) -> str:
+def _event_text(pending: tuple, to_units, unit_names, start: float) -> str:
     """One warning line for a safety filter's LimitEvent, in the config's units, at the animation time the
-    player was at: ``(event, animation time or None during the blend-in and the loop joins, phase)``."""
+    player was at: ``(event, animation time or None during the blend-in and the loop joins, phase)``; ``start``:
+    the animation time playing starts at (the first key, or ``--from``)."""
     from servotween.controller.engine.player import Phase
 
     event, at, phase = pending
@@ -164,7 +189,7 @@ def _event_text(pending: tuple, to_units, unit_names) -> str:
     if at is not None:
         when = f"at t = {at:.2f} s ({TIME_BASE})"
     elif phase is Phase.BLEND_IN:
-        when = f"during the blend-in, before t = 0 s ({TIME_BASE})"
+        when = f"during the blend-in, before t = {start:g} s ({TIME_BASE})"
     else:
         when = f"in a loop join ({TIME_BASE}: between the last key and the first)"
     return "servotween: warning: " + event.describe(to_units[j], unit_names[j], when)
@@ -232,9 +257,10 @@ def _start_live(args, anim_path, config, backend, player, safety, lead, specs, h
         """A new version of the animation plays under the same rules as the first: checked against the limits,
         retimed with --retime, through the filter with --clamp, else refused."""
         check_joints(anim, cfg)
-        found = assess(anim, motion, cfg, loops=args.loop, speed=player.target_speed, twin=twin)
+        section = section_of(motion, args.start, args.end, anim.file)      # the same section of the new version
+        found = assess(anim, motion, cfg, loops=args.loop, speed=player.target_speed, twin=twin, section=section)
         if found.ok or getattr(args, "clamp", False):
-            return anim, motion
+            return found.anim, found.motion
         if getattr(args, "retime", False) and any(v.retimable for v in found.violations):
             from .check import retime
 
@@ -242,7 +268,7 @@ def _start_live(args, anim_path, config, backend, player, safety, lead, specs, h
             if result.failure is None and result.feasibility.ok:
                 return result.feasibility.anim, result.feasibility.motion
         line, text = found.located()[0] if found.violations else (None, found.summary())
-        raise UserError(f"{text} ({found.summary()}; --retime or --clamp would play it)", str(anim.source), line)
+        raise UserError(f"{text} ({found.summary()}; --retime or --clamp would play it)", anim.file, line)
 
     return start_live(anim_path, config, player=player, safety=safety, backend=backend, check=check,
                       limits_of=lambda c, shift: shifted_limits(c, specs, shift),
@@ -250,4 +276,5 @@ def _start_live(args, anim_path, config, backend, player, safety, lead, specs, h
                       bind=lambda anim, motion: motion.bind(names, to_si(kinds, anim.units), hold),
                       say=display.info, warn=display.warn, lead=lead,
                       offsets_of=(lambda c: offsets_of(c, specs)) if offsets else (lambda c: None),
-                      units=unit_factors(kinds, config.units))
+                      units=unit_factors(kinds, config.units),
+                      watch_config=bundled_robot_name(config.source) is None)

@@ -50,13 +50,13 @@ def held_ends(anim: Animation, times) -> tuple[bool, bool]:
 
 
 def _compile(anim: Animation) -> Motion:
-    notes = [f"{anim.source}:{line}: joint {j!r} is listed but never keyed: it is not animated (the robot "
+    notes = [f"{anim.file}:{line}: joint {j!r} is listed but never keyed: it is not animated (the robot "
              "holds it where it is)" for j, line in anim.unkeyed.items()]
     tracks = anim.tracks()
     for tr in tracks:  # a key's method applies to the segment that starts there; none starts at the last
         spec = tr.keys[-1].interpolation.get(tr.joint)
         if spec is not None:
-            notes.append(f"{anim.source}:{spec.line or tr.keys[-1].line}: joint {tr.joint!r}: interpolation at "
+            notes.append(f"{anim.file}:{spec.line or tr.keys[-1].line}: joint {tr.joint!r}: interpolation at "
                          f"its last key (t = {tr.times[-1]:g} s) has no effect: no segment starts there")
         notes += _held_tangent_notes(anim, tr)
     arrays: dict[int, np.ndarray] = {}  # id(tuple of times) -> array: tracks keyed by the same keys share one
@@ -87,7 +87,7 @@ def _held_tangent_notes(anim: Animation, tr: Track) -> list[str]:
     for held, k, side in zip(held_ends(anim, tr.times), (0, -1), ("leaves", "arrives at")):
         if held and tr.tangents[k] not in (None, 0.0):
             key = tr.keys[k]
-            out.append(f"{anim.source}:{key.line}: joint {tr.joint!r}: tangent at t = {tr.times[k]:g} s has no "
+            out.append(f"{anim.file}:{key.line}: joint {tr.joint!r}: tangent at t = {tr.times[k]:g} s has no "
                        f"effect: the track holds {'before' if k == 0 else 'after'} this key, so it {side} it "
                        "at rest")
     return out
@@ -138,7 +138,7 @@ def _build_together(anim: Animation, group: list[Track], arrays: dict[int, np.nd
 
 
 def _where(anim: Animation, line: int | None, column: int | None = None) -> dict:
-    return {"file": str(anim.source), "line": line, "column": column}
+    return {"file": anim.file, "line": line, "column": column}
 
 
 def _times(tr: Track, arrays: dict[int, np.ndarray]) -> np.ndarray:
@@ -168,7 +168,7 @@ def _build(anim: Animation, tr: Track, spec: MethodSpec, notes: list[str], array
             line, column = (spec.line, spec.column) if spec.line is not None else (tr.keys[0].line, None)
             raise UserError(f"joint {tr.joint!r}, method {spec.name}: {e}", **_where(anim, line, column)) from None
     for w in caught:
-        where = f"{anim.source}:{spec.line or tr.keys[0].line}"
+        where = f"{anim.file}:{spec.line or tr.keys[0].line}"
         notes.append(f"{where}: joint {tr.joint!r}: {w.message}")
     return curve
 

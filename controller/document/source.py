@@ -47,6 +47,7 @@ import numpy as np
 import yaml
 
 from servotween.controller.errors import UserError
+from .bundled import shown
 
 from .indentation import indentation_hint
 
@@ -635,14 +636,15 @@ def read_text(path: str | Path) -> str:
                         column) from None
 
 
-def parse_text(text: str, name: str) -> Any:
-    """Parse a YAML (or JSON, if ``name`` ends in .json) document into marked plain values.
+def parse_text(text: str, name: str, as_json: bool | None = None) -> Any:
+    """Parse a YAML (or JSON: ``as_json``, by default when ``name`` ends in .json) document into marked plain values;
+    ``name`` is how messages name the file.
 
     Raises:
         UserError: syntax errors (with position and YAML's/JSON's problem on one line), duplicate keys,
             unsupported tags, recursive aliases, an empty document, more than one document.
     """
-    if name.lower().endswith(".json"):
+    if name.lower().endswith(".json") if as_json is None else as_json:
         return _parse_json(text, name)
     return _parse_yaml(text, name)
 
@@ -791,12 +793,13 @@ def load_document(path: str | Path) -> Field:
         UserError: the file is missing, unreadable, not UTF-8 text, empty, or not valid YAML/JSON,
             or a mapping has a duplicate key.
     """
-    return parse_document(read_text(path), str(path))
+    return parse_document(read_text(path), shown(path), as_json=str(path).lower().endswith(".json"))
 
 
-def parse_document(text: str, name: str) -> Field:
-    """:func:`load_document` for a document's text, named ``name`` (its file; ``.json`` selects JSON)."""
-    value = parse_text(text, name)
+def parse_document(text: str, name: str, as_json: bool | None = None) -> Field:
+    """:func:`load_document` for a document's text, named ``name`` in messages (its file, as :func:`shown`
+    names it; ``as_json``: JSON rather than YAML, by default when ``name`` ends in .json)."""
+    value = parse_text(text, name, as_json=as_json)
     mark = value.mark if isinstance(value, (MarkedDict, MarkedList)) else Mark(name, 1, 1)
     return Field(value, mark)
 

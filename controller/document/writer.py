@@ -3,16 +3,20 @@
 Only what changes is edited: each key's time is replaced where the file writes it (the position the loader
 marks), and an ease is added to a key as one entry next to its ``t`` (a new line under ``t:`` in block
 style, ``, ease: ...`` after its value in flow style and JSON) or replaces the key's ``ease`` value where it
-is written. Methods, other eases, tangents, comments, quoting, flow or block style and blank lines stay as
-the user wrote them, in YAML and in JSON alike. A time the file does not write as a plain number at its key
-(a YAML alias or tag), or an ease that cannot be replaced without losing a comment, cannot be edited in
-place and is an error naming its line.
+is written; written to another folder, a ``robot:`` given as a path relative to the file is rewritten so that
+it names the same robot config from there. Methods, other eases, tangents, comments, quoting, flow or block
+style and blank lines stay as the user wrote them, in YAML and in JSON alike. A time the file does not write
+as a plain number at its key (a YAML alias or tag), or an ease that cannot be replaced without losing a
+comment, cannot be edited in place and is an error naming its line.
 """
 
 from __future__ import annotations
 
+import json
 import math
+import os
 import re
+from pathlib import Path
 from typing import Iterator, Mapping
 
 
@@ -235,3 +239,50 @@ def _value(token: str) -> float | None:
         return float(token.replace("_", ""))
     except ValueError:
         return None
+
+
+def write_retimed(text: str, source: str | Path, times: Mapping[float, float],
+                  to: str | Path | None = None) -> str:
+    """``text``, the animation file ``source``'s (as read, or as edited), with its key times mapped through
+    ``times``, to be written at ``to`` (default: in place of ``source``): a ``robot:`` written as a relative
+    path is rewritten to name the same file from ``to``'s folder."""
+    name = str(source)
+    text = rewrite_times(text, name, times)
+    if to is None or Path(to).resolve().parent == Path(source).resolve().parent:
+        return text
+    root = parse_text(text, name)
+    robot = root.get("robot") if isinstance(root, MarkedDict) else None
+    if not isinstance(robot, str) or Path(robot).is_absolute():
+        return text
+    named = Path(source).parent / robot
+    if not named.is_file():                      # a bundled robot's name: valid anywhere
+        return text
+    moved = os.path.relpath(named.resolve(), Path(to).resolve().parent)
+    return _rewrite_string(text, name, root.value_mark("robot"), robot, moved)
+
+
+def _rewrite_string(text: str, name: str, mark: Mark, old: str, new: str) -> str:
+    """``text`` with the top-level string ``old`` written at ``mark`` replaced by ``new`` (JSON-quoted, which
+    YAML reads the same).
+
+    Raises:
+        UserError: it is not written as a plain or quoted scalar there.
+    """
+    start = _line_starts(text)[mark.line - 1] + mark.column - 1
+    line_end = len(text) if (end := text.find("\n", start)) < 0 else end
+    quote = text[start:start + 1]
+    if quote in ("'", '"'):
+        close = start + 1
+        while close < line_end and (text[close] != quote or text[close - 1] == "\\"):
+            close += 1
+        stop = close + 1
+    else:                                        # a plain scalar: to a comment, a flow separator or the line end
+        match = re.compile(r"\s+#|,|}").search(text, start, line_end)
+        stop = match.start() if match else line_end
+        while stop > start and text[stop - 1] in " \t\r":
+            stop -= 1
+    out = text[:start] + json.dumps(new) + text[stop:]
+    again = parse_text(out, name)
+    if not (isinstance(again, MarkedDict) and again.get("robot") == new):
+        raise mark.error(f"cannot rewrite robot: {old} for the new file's folder; write it as {json.dumps(new)}")
+    return out

@@ -132,6 +132,7 @@ def _rotation_jumps(motion, drive, index, scale, limits) -> tuple[np.ndarray, np
     (k, 3), SI per second, and which are jumps (k, 3): beyond 10⁻³ of the joint's velocity limit."""
     keys = drive.curve.x
     inner = keys[1:-1] if keys.size > 2 else keys[:0]
+    inner = inner[(inner > motion.span[0]) & (inner < motion.span[1])]      # a section's: those inside it
     eps = 1e-6
     before = drive.angles(inner - eps) if inner.size else np.zeros((0, 3))
     at = drive.angles(inner) if inner.size else np.zeros((0, 3))
