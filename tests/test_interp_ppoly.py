@@ -6,6 +6,7 @@ import threading
 
 import numpy as np
 import pytest
+from scipy.interpolate import CubicHermiteSpline
 from scipy.interpolate import PPoly as SciPPoly
 
 from servotween.interp import InterpolationError, PPoly, RungeWarning, linear, polynomial, stack, step
@@ -176,3 +177,90 @@ def test_stack_re_expands_high_degrees_without_overflow():
     t = np.linspace(0.0, 0.03, 301)
     ref = SciPPoly(c[:, :, 0], p.x)(t)
     np.testing.assert_allclose(s(t)[:, 0], ref, rtol=1e-9, atol=1e-9 * np.abs(ref).max())
+
+
+# ------------------------------------------------------------------------ bulk evaluation (merge walk)
+def _oracle(ours: PPoly, t: np.ndarray, nu: int = 0) -> np.ndarray:
+    """scipy's PPoly on the same coefficients, with this package's rule outside the span (ends held,
+    derivatives zero there)."""
+    ref = SciPPoly(ours.c, ours.x)
+    x0, x1 = ours.span
+    y = ref(np.clip(t, x0, x1), nu)
+    if nu:
+        y[(t < x0) | (t > x1)] = 0.0
+    y[np.isnan(t)] = np.nan
+    return y
+
+
+def test_long_tracks_match_scipy_in_sorted_and_shuffled_order():
+    # 5,000 keys, 300,000 times over several chunks, some before and after the span and some on keys.
+    rng = np.random.default_rng(21)
+    x = np.cumsum(rng.uniform(0.01, 0.2, 5000))
+    y, m = rng.normal(size=(5000, 3)), rng.normal(size=(5000, 3))
+    p = cubic_hermite(x, y, m)
+    t = np.sort(np.concatenate([rng.uniform(x[0] - 1.0, x[-1] + 1.0, 300_000), x[::7], [x[-1]] * 3]))
+    scale = np.abs(y).max() + np.abs(m).max()
+    for nu in (0, 1, 2):
+        expect = _oracle(p, t, nu)
+        np.testing.assert_allclose(p(t, nu), expect, rtol=1e-12, atol=1e-12 * scale)
+        shuffled = rng.permutation(t.size)
+        np.testing.assert_allclose(p(t[shuffled], nu), expect[shuffled], rtol=1e-12, atol=1e-12 * scale)
+    np.testing.assert_allclose(p(t), CubicHermiteSpline(x, y, m)(np.clip(t, x[0], x[-1])),
+                               rtol=1e-12, atol=1e-12 * scale)
+
+
+def test_the_order_of_the_times_does_not_change_a_single_bit():
+    rng = np.random.default_rng(22)
+    x = np.cumsum(rng.uniform(0.05, 1.0, 400))
+    c = rng.normal(size=(6, 399, 2))
+    p = PPoly(c, x)
+    t = rng.uniform(x[0] - 2.0, x[-1] + 2.0, 20_000)
+    t[::97] = x[rng.integers(0, 400, t[::97].size)]              # on keys
+    t[5::101] = t[4::101][: t[5::101].size]                      # repeated times
+    t[[3, 50, 700]] = [np.nan, np.inf, -np.inf]
+    s = np.sort(t)
+    perm = rng.permutation(t.size)
+    for nu in (0, 1):
+        np.testing.assert_array_equal(p(s[perm], nu), p(s, nu)[perm])
+        np.testing.assert_array_equal(p(t, nu)[[3, 50, 700]], [[np.nan] * 2, p(x[-1] + 1.0, nu), p(x[0] - 1.0, nu)])
+        expect = _oracle(p, t, nu)
+        np.testing.assert_allclose(p(t, nu), expect, rtol=1e-12, atol=1e-12 * np.nanmax(np.abs(expect)))
+
+
+def test_few_times_on_a_long_track_and_many_times_in_one_segment():
+    rng = np.random.default_rng(23)
+    x = np.cumsum(rng.uniform(0.05, 0.5, 20_000))
+    c = rng.normal(size=(4, 19_999, 5))
+    p = PPoly(c, x)
+    keys = [10, 5000, 15000]
+    few = np.sort(np.concatenate([rng.uniform(x[0], x[-1], 7), x[keys]]))  # breakpoints outnumber times
+    np.testing.assert_allclose(p(few), _oracle(p, few), rtol=1e-12, atol=1e-12)
+    np.testing.assert_array_equal(p(few)[np.isin(few, x)], c[-1, keys])    # a key: its segment's start
+    dense = np.linspace(x[100], x[101], 50_000)                    # every time in one or two segments
+    np.testing.assert_allclose(p(dense), _oracle(p, dense), rtol=1e-12, atol=1e-12)
+    one = p(np.array([x[5000]]))
+    np.testing.assert_array_equal(one, c[-1, 5000][None])          # a key time: the segment's constant term
+
+
+def test_derivative_curves_take_the_last_segment_at_the_span_end_and_zero_beyond():
+    rng = np.random.default_rng(24)
+    x = np.cumsum(rng.uniform(0.2, 1.0, 9))
+    p = cubic_hermite(x, rng.normal(size=(9, 2)), rng.normal(size=(9, 2)))
+    v = p.derivative()
+    t = np.array([x[0] - 1.0, x[0], x[-1], x[-1] + 1e-9, x[-1] + 1.0])
+    ref = SciPPoly(v.c, v.x)
+    np.testing.assert_allclose(v(t)[[1, 2]], ref(t[[1, 2]]), rtol=1e-12)
+    np.testing.assert_array_equal(v(t)[[0, 3, 4]], 0.0)
+    np.testing.assert_array_equal(v(t)[2], v.at(float(x[-1])))
+
+
+def test_empty_and_shaped_times_and_coefficients_in_any_memory_order():
+    rng = np.random.default_rng(25)
+    x = np.cumsum(rng.uniform(0.2, 1.0, 30))
+    c = rng.normal(size=(4, 29, 3))
+    p, pf = PPoly(c, x), PPoly(np.asfortranarray(c), x)
+    assert p(np.array([])).shape == (0, 3)
+    t = rng.uniform(x[0], x[-1], (40, 25))
+    assert p(t).shape == (40, 25, 3)
+    np.testing.assert_array_equal(pf(t), p(t))
+    np.testing.assert_allclose(p(t).reshape(-1, 3), _oracle(p, t.ravel()), rtol=1e-12, atol=1e-12)
