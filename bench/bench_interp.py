@@ -5,8 +5,11 @@ Run:  python bench/bench_interp.py [--repeats N]
 Cases (targets: ratio ours/scipy <= 1.0):
   (a) one time, all joints: PPoly.at(t) on a 20-channel, 200-key curve vs CubicHermiteSpline(t_scalar);
   (b) 10,000 times x 20 joints: PPoly(t) vs CubicHermiteSpline(t) on the same array;
-  (c) build a natural cubic spline for 20 joints x 1,000 keys: cubic_spline vs CubicSpline.
-Each timing is the best of many batches of calls (time.perf_counter), ours and scipy's batches alternating.
+  (c) build a natural cubic spline for 20 joints x 1,000 keys: cubic_spline vs CubicSpline;
+  (d) a long track: 10^6 sorted times on 10^5 keys, 1 joint and 6 joints: PPoly(t) vs CubicHermiteSpline(t);
+  (e) the same times shuffled (no target: reported).
+Each timing is the best of many batches of calls (time.perf_counter), ours and scipy's batches alternating;
+(d) and (e) time one call per batch.
 """
 
 from __future__ import annotations
@@ -52,12 +55,27 @@ def main() -> None:
                  *best_pair(lambda: cubic_spline(xs, ys, "natural"),
                             lambda: CubicSpline(xs, ys, bc_type="natural"), 10, R)))
 
+    xl = np.cumsum(rng.uniform(0.05, 0.5, 100_000))
+    ts = np.sort(rng.uniform(xl[0], xl[-1], 1_000_000))
+    tu = rng.permutation(ts)
+    long_rows = []
+    for joints in (1, 6):
+        yl, ml = rng.normal(size=(xl.size, joints)), rng.normal(size=(xl.size, joints))
+        ours, ref = cubic_hermite(xl, yl, ml), CubicHermiteSpline(xl, yl, ml)
+        assert np.allclose(ours(ts), ref(ts), rtol=1e-12, atol=1e-12)
+        rows.append((f"(d) long track, 10^6 sorted times x {joints}",
+                     *best_pair(lambda: ours(ts), lambda: ref(ts), 1, R)))
+        long_rows.append((f"(e) long track, 10^6 shuffled times x {joints}",
+                          *best_pair(lambda: ours(tu), lambda: ref(tu), 1, R)))
+
     print(f"{machine()} | scipy {scipy.__version__}")
     print(f"best of {R} batches (ours and scipy's alternating, one process)\n")
     print(f"{'case':<44}{'ours (us)':>12}{'scipy (us)':>12}{'ratio':>8}  target")
     for name, a, b in rows:
         r = a / b
         print(f"{name:<44}{a * 1e6:>12.2f}{b * 1e6:>12.2f}{r:>8.2f}  <= 1.0 {'ok' if r <= 1.0 else 'MISSED'}")
+    for name, a, b in long_rows:
+        print(f"{name:<44}{a * 1e6:>12.2f}{b * 1e6:>12.2f}{a / b:>8.2f}  (reported)")
 
 
 if __name__ == "__main__":
