@@ -25,10 +25,10 @@ import numpy as np
 from ._checks import real_array
 from .errors import InterpolationError
 
-# Values (times × channels) per chunk of the bulk evaluation, so that each work array stays under 128 KiB:
-# the C allocator serves larger blocks as fresh pages, and faulting them in cost more than the evaluation
-# itself (10,000 times × 20 channels: 920 page faults and 4.1 ms CPU a call with 1 MiB arrays, none and 1.3 ms
-# with these). Larger chunks would save numpy's per-call cost only for many channels (−15 % at 20).
+# The bulk evaluation's chunks: _CHUNK times per merge, _CHUNK values (times × channels) per Horner pass,
+# so that every work array stays under 128 KiB. The C allocator hands out larger blocks as fresh pages, and
+# faulting those in cost more than the evaluation (10,000 times × 20 channels: 920 page faults and 4.1 ms
+# of CPU a call with 1 MiB work arrays; none and 1.3 ms with these).
 _CHUNK = 15360
 
 
@@ -145,8 +145,7 @@ class PPoly:
         tt = t.ravel()
         y = np.empty((tt.size, self.n_channels))
         # Evaluation walks sorted times; other times are sorted first and each value is written to its place.
-        # (The check is one pass; NaN compares false, so times with a NaN are sorted, NaN last.)
-        if tt.size < 2 or np.all(tt[1:] >= tt[:-1]):
+        if _ascending(tt):
             self._walk(tt, y, None)
         else:
             order = np.argsort(tt)
@@ -157,9 +156,10 @@ class PPoly:
         """Write the values at sorted times ``t`` (shape (n,), non-decreasing, NaN last) into ``y`` (shape
         (n, D)): the value at ``t[k]`` into row k, or into row ``rows[k]``.
 
-        The times' segments by one merge walk (:meth:`_segments`); then, a chunk of times at a time (its
-        work arrays stay small), Horner's rule on the rows of ``c[j]`` gathered for those times. Every
-        operation runs over contiguous (times × channels) arrays, the time offsets repeated per channel.
+        A chunk of times at a time (its work arrays stay small): the chunk's segments by a merge walk
+        (:meth:`_segments`), then, a smaller chunk at a time when there are several channels, Horner's rule
+        on the rows of ``c[j]`` gathered for those times. Every operation runs over contiguous (times ×
+        channels) arrays, the time offsets repeated per channel.
         """
         c, x, D = self.c, self.x, self.n_channels
         x0, x1 = self._xl[0], self._xl[-1]
@@ -173,44 +173,47 @@ class PPoly:
             y[slice(a, b) if rows is None else rows[a:b]] = v
         if hi == lo:
             return
-        seg = self._segments(t[lo:hi])
-        step = max(_CHUNK // D, 1)
+        step = max(_CHUNK // D, 1)                       # times per Horner pass
         n = min(step, hi - lo)
         d, g, out = np.empty(n), np.empty((n, D)), np.empty((n if rows is not None else 0, D))
-        for a in range(lo, hi, step):
-            b = min(a + step, hi)
-            ta, i = t[a:b], seg[a - lo:b - lo]
-            da, ga = d[:b - a], g[:b - a]
-            np.subtract(ta, x.take(i, out=da, mode="clip"), out=da)   # t − x[i] (the indices are in range)
-            dd = da[:, None] if D == 1 else np.repeat(da, D).reshape(-1, D)
-            ya = y[a:b] if rows is None else out[:b - a]
-            c[0].take(i, axis=0, out=ya, mode="clip")
-            for j in range(1, c.shape[0]):
-                ya *= dd
-                ya += c[j].take(i, axis=0, out=ga, mode="clip")
-            if rows is not None:
-                y[rows[a:b]] = ya
+        first, rest = 0, tuple(c[1:])
+        for a0 in range(lo, hi, _CHUNK):
+            seg, first = self._segments(t[a0:min(a0 + _CHUNK, hi)], first)
+            for a in range(a0, a0 + seg.size, step):
+                b = min(a + step, a0 + seg.size)
+                ta, i = t[a:b], seg[a - a0:b - a0]
+                da, ga = d[:b - a], g[:b - a]
+                np.subtract(ta, x.take(i, out=da, mode="clip"), out=da)   # t − x[i]: the indices are in range
+                dd = da[:, None] if D == 1 else np.repeat(da, D).reshape(-1, D)
+                ya = y[a:b] if rows is None else out[:b - a]
+                c[0].take(i, axis=0, out=ya, mode="clip")
+                for cj in rest:
+                    ya *= dd
+                    ya += cj.take(i, axis=0, out=ga, mode="clip")
+                if rows is not None:
+                    y[rows[a:b]] = ya
 
-    def _segments(self, t: np.ndarray) -> np.ndarray:
-        """Segment of each sorted time ``t`` (shape (n,), within the span): shape (n,), the i with
-        x[i] <= t < x[i + 1] (the last segment at x[m]).
+    def _segments(self, t: np.ndarray, first: int = 0) -> tuple[np.ndarray, int]:
+        """Segment of each sorted time ``t`` (shape (n,), within the span, none before segment ``first``):
+        shape (n,), the i with x[i] <= t < x[i + 1] (the last segment at x[m]); and the last time's segment.
 
         A merge of the times with the breakpoints they cross, done as binary searches of the shorter list
         in the longer (O(min · log max)): usually each crossed breakpoint's place among the times, then
         each segment repeated over the times it holds; breakpoints that outnumber the times (a few times
         on a long track) are searched the other way.
         """
-        last = self.n_segments - 1
-        first = min(bisect.bisect_right(self._xl, float(t[0])) - 1, last)
-        inner = self.x[first + 1:min(bisect.bisect_right(self._xl, float(t[-1])) - 1, last) + 1]
+        xl, last = self._xl, self.n_segments - 1
+        first = min(bisect.bisect_right(xl, float(t[0]), first) - 1, last)
+        end = min(bisect.bisect_right(xl, float(t[-1]), first) - 1, last)
+        inner = self.x[first + 1:end + 1]
         if inner.size > t.size:
             i = np.searchsorted(inner, t, side="right")
             i += first
-            return i
+            return i, end
         bounds = np.empty(inner.size + 2, dtype=np.intp)   # each segment's first time, and the end
         bounds[0], bounds[-1] = 0, t.size
         bounds[1:-1] = np.searchsorted(t, inner, side="left")
-        return np.repeat(np.arange(first, first + inner.size + 1), np.diff(bounds))
+        return np.repeat(np.arange(first, end + 1), np.subtract(bounds[1:], bounds[:-1])), end
 
     def _blocks(self) -> np.ndarray:
         """Coefficients per segment, contiguous, shape (m, k + 1, D), for the one-time path; built on first
@@ -420,6 +423,13 @@ class PPoly:
             out[rows, :deg] = np.where(real, roots.real, np.nan)
         out = out.T.reshape(k - 1, segs.size, self.n_channels) * h
         return [inside(out[j]) for j in range(k - 1)]
+
+
+def _ascending(t: np.ndarray) -> bool:
+    """Whether times of shape (n,) are non-decreasing (a NaN compares false, so times with one are not):
+    one pass, in slices whose comparison arrays stay small (see _CHUNK)."""
+    step = 8 * _CHUNK                                  # booleans: one byte each
+    return all(np.all(s[1:] >= s[:-1]) for s in (t[a:a + step + 1] for a in range(0, t.size - 1, step)))
 
 
 class _ZeroOutside(PPoly):

@@ -264,3 +264,16 @@ def test_empty_and_shaped_times_and_coefficients_in_any_memory_order():
     assert p(t).shape == (40, 25, 3)
     np.testing.assert_array_equal(pf(t), p(t))
     np.testing.assert_allclose(p(t).reshape(-1, 3), _oracle(p, t.ravel()), rtol=1e-12, atol=1e-12)
+
+
+def test_one_pair_out_of_order_anywhere_is_found():
+    from servotween.interp.ppoly import _CHUNK
+    x = np.linspace(0.0, 10.0, 11)
+    p = cubic_hermite(x, np.arange(11.0) ** 2, np.zeros(11))
+    base = np.linspace(-1.0, 11.0, 3 * 8 * _CHUNK)
+    for k in (1, 8 * _CHUNK - 1, 8 * _CHUNK, 8 * _CHUNK + 1, base.size - 1):   # around the check's slices
+        t = base.copy()
+        t[k - 1], t[k] = t[k], t[k - 1]
+        np.testing.assert_allclose(p(t), _oracle(p, t), rtol=1e-12, atol=1e-12)
+        t[k] = -0.5                                                        # a time before the span
+        np.testing.assert_allclose(p(t), _oracle(p, t), rtol=1e-12, atol=1e-12)
