@@ -12,7 +12,7 @@ import numpy as np
 
 from servotween.hardware.backend import DynamixelBackend
 from servotween.hardware.settings import BusSettings, ServoJoint
-from servotween.sim.emulator import Emulator, ServoSpec
+from servotween.sim.emulator import BusSetup, Emulator, ServoSpec
 from servotween.sim.mjcf import load_model
 
 from _dxl import ARM, TEST_SLACK_S
@@ -34,7 +34,7 @@ def gravity_torque(qpos: np.ndarray) -> np.ndarray:
 def test_load_is_reported_as_effort_and_current_only_where_the_servo_measures_it():
     servos = [ServoSpec(i + 1, m, j, 0.0, d) for i, (m, j, d) in enumerate(zip(MODELS, ARM, DIRECTION))]
     joints = [ServoJoint(j, i + 1, m, 0.0, d) for i, (m, j, d) in enumerate(zip(MODELS, ARM, DIRECTION))]
-    with Emulator(servos, realtime=False, initial=POSE) as emu:
+    with Emulator(servos, realtime=False, setup=BusSetup(initial=POSE)) as emu:
         b = DynamixelBackend(joints, BusSettings(emu.port), 100, slack_s=TEST_SLACK_S)
         b.open()
         try:

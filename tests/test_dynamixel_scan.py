@@ -10,7 +10,7 @@ from collections import Counter
 
 from servotween.controller.cli.main import main
 from servotween.hardware.scan import scan
-from servotween.sim.emulator import Emulator
+from servotween.sim.emulator import BusSetup, Emulator
 
 from _dxl import arm_servos
 
@@ -40,7 +40,7 @@ def test_lost_replies_never_list_a_servo_twice_nor_at_a_rate_its_baud_rate_item_
 def test_scan_with_a_robot_config_tries_its_baud_rate_first_and_says_what_it_tries(tmp_path, capsys):
     from _dxl import dxl_config
 
-    with Emulator(arm_servos()[:2], realtime=False, baud=57600) as emu:
+    with Emulator(arm_servos()[:2], realtime=False, setup=BusSetup(baud=57600)) as emu:
         robot = dxl_config(tmp_path, emu.port, baudrate=57600)           # its port, too: no --port needed
         assert main(["scan", "--robot", str(robot), "--baud", "1000000", "57600", "--protocol", "2"]) == 0
     captured = capsys.readouterr()

@@ -13,7 +13,7 @@ dxl = pytest.importorskip("dynamixel_sdk")
 
 from servotween.hardware import protocol as proto  # noqa: E402
 from servotween.hardware import tables  # noqa: E402
-from servotween.sim.emulator import Emulator, ServoSpec  # noqa: E402
+from servotween.sim.emulator import BusSetup, Emulator, ServoSpec  # noqa: E402
 
 X = tables.model("XM430-W350")
 
@@ -40,7 +40,7 @@ def test_robotis_indirect_address_example_runs_as_written():
     LEN_INDIRECTDATA_FOR_WRITE, LEN_INDIRECTDATA_FOR_READ, LEN_PRESENT_POSITION, LEN_MOVING = 5, 5, 4, 1
     DXL_ID, BAUDRATE, DXL_MOVING_STATUS_THRESHOLD = 1, 57600, 20
     goals, leds = [1024, 3072], [0, 1]
-    with Emulator([ServoSpec(DXL_ID, "XM430-W350", "base")], realtime=False, baud=BAUDRATE) as emu:
+    with Emulator([ServoSpec(DXL_ID, "XM430-W350", "base")], realtime=False, setup=BusSetup(baud=BAUDRATE)) as emu:
         port, ph = open_sdk(emu, BAUDRATE)
         try:
             sync_write = dxl.GroupSyncWrite(port, ph, ADDR_INDIRECTDATA_FOR_WRITE, LEN_INDIRECTDATA_FOR_WRITE)

@@ -12,7 +12,7 @@ import pytest
 dxl = pytest.importorskip("dynamixel_sdk")
 
 from servotween.hardware import tables  # noqa: E402
-from servotween.sim.emulator import Emulator, ServoSpec, spawn  # noqa: E402
+from servotween.sim.emulator import BusSetup, Emulator, ServoSpec, spawn  # noqa: E402
 from servotween.sim.emulator import emulator as emulator_module  # noqa: E402
 
 from _dxl import warm_up  # noqa: E402
@@ -84,7 +84,7 @@ def test_realtime_replies_come_from_the_latest_sample_and_physics_steps_between(
     # With the catch-up rules out of play, nothing may step physics between a packet and its reply.
     monkeypatch.setattr(emulator_module, "MAX_LAG_S", math.inf)
     monkeypatch.setattr(emulator_module, "CATCH_UP_S", math.inf)
-    with Emulator(servos(), wire_time=True) as emu:
+    with Emulator(servos(), setup=BusSetup(wire_time=True)) as emu:
         events = record(emu)
         port, ph = open_sdk(emu.port)
         try:
@@ -129,7 +129,7 @@ def test_realtime_rules_use_the_wall_clock_not_the_sample():
 
 
 def test_timing_report_counts_replies_and_resets():
-    with Emulator(servos(2), wire_time=True) as emu:
+    with Emulator(servos(2), setup=BusSetup(wire_time=True)) as emu:
         emu.timing()
         port, ph = open_sdk(emu.port)
         try:

@@ -16,7 +16,7 @@ import serial
 dxl = pytest.importorskip("dynamixel_sdk")
 
 from servotween.hardware import tables  # noqa: E402
-from servotween.sim.emulator import Emulator, Faults, ServoSpec  # noqa: E402
+from servotween.sim.emulator import BusSetup, Emulator, Faults, ServoSpec  # noqa: E402
 
 ARM = ["base", "shoulder", "elbow", "wrist_pitch", "wrist_roll", "gripper"]
 X = tables.model("XM430-W350")
@@ -230,7 +230,7 @@ def test_an_unreachable_goal_shows_as_saturated_current(emu, sdk):
 
 
 def test_overload_detector_shuts_a_stalled_servo_down():
-    with Emulator(arm_servos(), realtime=False, overload_time=0.5) as e:
+    with Emulator(arm_servos(), realtime=False, setup=BusSetup(overload_time=0.5)) as e:
         e.servo(6).write(A["torque_enable"], b"\x01")
         e.servo(6).write(A["goal_position"], (2048 + 1024).to_bytes(4, "little"))
         e.advance(0.3)
@@ -305,7 +305,7 @@ def test_tcp_socket_url_and_realtime_physics():
             self.tx_time_per_byte = (1000.0 / self.baudrate) * 10.0
             return True
 
-    with Emulator(arm_servos(), realtime=True, pty=False, tcp_port=0, wire_time=True) as e:
+    with Emulator(arm_servos(), setup=BusSetup(wire_time=True), pty=False, tcp_port=0) as e:
         port = UrlPort(e.url)
         assert port.openPort()
         ph = dxl.PacketHandler(2.0)
@@ -392,7 +392,7 @@ def test_fast_sync_read_needs_a_model_that_has_it():
 
 def test_wire_time_at_9600_baud_makes_a_read_take_its_bytes():
     # 14 bytes out + 15 back at 9600 bit/s, 10 bits a byte: 30 ms on the wire, plus 0.5 ms return delay.
-    with Emulator(arm_servos()[:1], realtime=False, baud=9600, wire_time=True) as e:
+    with Emulator(arm_servos()[:1], realtime=False, setup=BusSetup(baud=9600, wire_time=True)) as e:
         port = dxl.PortHandler(e.port)
         assert port.openPort() and port.setBaudRate(9600)
         ph = dxl.PacketHandler(2.0)
@@ -408,7 +408,7 @@ def test_wire_time_counts_packets_sent_back_to_back():
     # A sync write (no reply) and a read sent in one go at 9600 bit/s: the read's reply cannot start before
     # both packets are on the wire: (19 + 14) bytes out, 15 back, 10 bits each.
     from servotween.hardware import protocol as proto
-    with Emulator(arm_servos()[:1], realtime=False, baud=9600, wire_time=True) as e:
+    with Emulator(arm_servos()[:1], realtime=False, setup=BusSetup(baud=9600, wire_time=True)) as e:
         with serial.Serial(e.port, 9600, timeout=1.0) as s:
             write_goal = proto.instruction(proto.BROADCAST_ID, proto.SYNC_WRITE,
                                            bytes([116, 0, 4, 0, 1, 0, 8, 0, 0]))
@@ -517,7 +517,7 @@ def test_protocol1_present_load_is_in_units_of_a_tenth_of_a_percent():
     """AX-12A's Present Load (e-Manual): bits 0-9 the load in about 0.1 % of the stall torque, bit 10 the
     direction; the shoulder held against gravity reads its actuator's effort in those units."""
     ax = tables.model("AX-12A")
-    with Emulator([ServoSpec(1, "AX-12A", "shoulder")], realtime=False, initial={"shoulder": 0.6}) as e:
+    with Emulator([ServoSpec(1, "AX-12A", "shoulder")], realtime=False, setup=BusSetup(initial={"shoulder": 0.6})) as e:
         port = dxl.PortHandler(e.port)
         assert port.openPort()
         sdk = (port, dxl.PacketHandler(1.0))

@@ -71,16 +71,16 @@ def run(args: argparse.Namespace) -> int:
     mujoco = {j.name: j.mujoco for j in config.joints}
     initial = {mujoco.get(name, name): value * to_rad for name, value in config.sim.initial.items()}
     baud = args.baud or config.dynamixel.baudrate
-    from servotween.sim.emulator import Emulator, ServoSpec
+    from servotween.sim.emulator import BusSetup, Emulator, ServoSpec
     from servotween.sim.emulator.__main__ import run as serve
     from servotween.sim.emulator.faults import faults_from_options
 
     try:
         faults = faults_from_options(args.drop, args.corrupt, args.delay_ms, args.silence, args.overload,
                                      args.seed)
-        emulator = Emulator([ServoSpec(*s) for s in specs], config.sim.model or "builtin:arm", baud=baud,
-                            wire_time=args.wire_time, tcp_port=args.tcp, faults=faults, initial=initial,
-                            overload_time=args.overload_after)
+        setup = BusSetup(baud=baud, wire_time=args.wire_time, initial=initial, overload_time=args.overload_after)
+        emulator = Emulator([ServoSpec(*s) for s in specs], config.sim.model or "builtin:arm", setup=setup,
+                            tcp_port=args.tcp, faults=faults)
     except ValueError as exc:
         raise UserError(f"emulate: {exc}") from None
     print(f"servotween: emulating {len(specs)} servo(s) of {config.name!r} at {baud} bit/s "

@@ -8,9 +8,12 @@ In a process::
 
 In its own process: ``python -m servotween.sim.emulator --servo 1:XM430-W350:base ...`` (see
 :mod:`.__main__`), or :func:`spawn`. Faults: :class:`Faults` (``emu.faults``).
+
+The emulator is the servo side of the bus: its own control tables (:mod:`.control_table`) and packet codec
+(:mod:`.protocol2`, :mod:`.protocol1`); it imports nothing of ``servotween.hardware``, the host side.
 """
 
-from .bus import Bus
+from .bus import Bus, BusSetup
 from .emulator import Emulator
 from .faults import Faults
 from .physics import Physics
@@ -18,4 +21,4 @@ from .process import EmulatorProcess, spawn
 from .servo import Servo
 from .spec import ServoSpec
 
-__all__ = ["Emulator", "Bus", "Faults", "Physics", "Servo", "ServoSpec", "EmulatorProcess", "spawn"]
+__all__ = ["Emulator", "Bus", "BusSetup", "Faults", "Physics", "Servo", "ServoSpec", "EmulatorProcess", "spawn"]

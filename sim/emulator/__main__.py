@@ -10,6 +10,7 @@ import argparse
 import signal
 import sys
 
+from .bus import BusSetup
 from .emulator import Emulator
 from .faults import Faults, faults_from_options
 from .spec import ServoSpec
@@ -91,8 +92,8 @@ def main(argv: list[str] | None = None) -> int:
     args = parser().parse_args(argv)
     try:
         faults = faults_from(args)
-        emulator = Emulator(args.servo, args.model, baud=args.baud, wire_time=args.wire_time,
-                            tcp_port=args.tcp, faults=faults, overload_time=args.overload_after)
+        setup = BusSetup(baud=args.baud, wire_time=args.wire_time, overload_time=args.overload_after)
+        emulator = Emulator(args.servo, args.model, setup=setup, tcp_port=args.tcp, faults=faults)
     except ValueError as exc:
         print(f"emulator: {exc}", file=sys.stderr)
         return 2

@@ -1,7 +1,8 @@
 """The emulated bus without its I/O: servos, the physics they move, the faults, and packet dispatch.
 
 Time here is the emulator's clock (wall seconds since start, or simulated seconds in lock-step); the
-transport (:mod:`.emulator`) decides when status packets leave.
+transport (:mod:`.emulator`) decides when status packets leave. What the servos do with a packet is their
+protocol's (:mod:`.protocol2`, :mod:`.protocol1`).
 """
 
 from __future__ import annotations
@@ -9,14 +10,13 @@ from __future__ import annotations
 import math
 import os
 import threading
+from dataclasses import dataclass, field
 from typing import Mapping, Sequence
 
-from servotween.hardware import protocol as p
-from servotween.hardware.tables import ModelTable, model
-
-from . import handlers1, handlers2
+from . import protocol1, protocol2
+from .control_table import ServoModel, model
+from .dispatch import Instruction, Reply
 from .faults import Faults
-from .handlers2 import Reply
 from .physics import Physics
 from .servo import Servo
 from .spec import ServoSpec
@@ -25,30 +25,47 @@ FIRMWARE_S = 0.002
 """Period of the servos' firmware loop in the emulator (s): goals, profiles and watchdogs act at this rate."""
 
 
+@dataclass(frozen=True)
+class BusSetup:
+    """What the emulated bus is, beyond its servos and robot: what its host finds and cannot change.
+
+    Attributes:
+        baud: bits per second of the bus; each servo's Baud Rate item starts at the matching value.
+        wire_time: every byte takes 10 bits at ``baud``, in both directions (the emulator paces them).
+        initial: start angles (rad) by MJCF joint name (the others start at the MJCF's reference pose).
+        overload_time: seconds of saturated effort before a servo's overload shutdown (inf: never).
+    """
+
+    baud: int = 1_000_000
+    wire_time: bool = False
+    initial: Mapping[str, float] = field(default_factory=dict)
+    overload_time: float = math.inf
+
+
 class Bus:
     """Servos bound to physics joints, answering packets of one protocol.
 
     Args:
         servos: the servos (IDs unique; all of one protocol).
-        model: the MJCF robot (``builtin`` = the bundled arm).
-        baud: bits per second of the bus; each servo's Baud Rate item starts at the matching value.
-        initial: start angles (rad) by MJCF joint name.
+        model_path: the MJCF robot (``builtin`` = the bundled arm).
+        setup: the bus's speed, the start pose and the servos' overload time (None: :class:`BusSetup`'s defaults).
         faults: what to inject (a fresh, fault-free :class:`Faults` by default).
-        overload_time: seconds of saturated effort before a servo's overload shutdown (inf: never).
 
     Raises:
-        ValueError: duplicate IDs, an unknown model, mixed protocols, or a joint the MJCF cannot drive.
+        ValueError: duplicate IDs, an unknown model, mixed protocols, a model that cannot run at the baud rate,
+            or a joint the MJCF cannot drive.
     """
 
-    def __init__(self, servos: Sequence[ServoSpec], model_path: str | os.PathLike = "builtin", *,
-                 baud: int = 1_000_000, initial: Mapping[str, float] | None = None,
-                 faults: Faults | None = None, overload_time: float = math.inf):
+    def __init__(self, servos: Sequence[ServoSpec], model_path: str | os.PathLike = "builtin",
+                 setup: BusSetup | None = None, faults: Faults | None = None):
         if not servos:
             raise ValueError("an emulated bus needs at least one servo")
         ids = [s.id for s in servos]
         if len(set(ids)) != len(ids):
             raise ValueError(f"servo IDs must be unique, got {ids}")
-        tables: list[ModelTable] = []
+        setup = BusSetup() if setup is None else setup
+        baud = setup.baud
+        tables: list[ServoModel] = []
         for s in servos:
             try:
                 tables.append(model(s.model))
@@ -58,8 +75,8 @@ class Bus:
         if len(protocols) != 1:
             raise ValueError("all servos of one emulated bus must speak the same protocol")
         self.protocol = protocols.pop()
-        self.baud = baud
-        self.physics = Physics(model_path, [s.joint for s in servos], initial)
+        self.setup = setup
+        self.physics = Physics(model_path, [s.joint for s in servos], setup.initial)
         self.faults = faults if faults is not None else Faults()
         self.lock = threading.RLock()
         self.now = 0.0
@@ -77,10 +94,10 @@ class Bus:
             if baud_value is None:
                 raise ValueError(f"servo {spec.id}: {table.name} cannot run at {baud} bit/s; its rates are "
                                  + ", ".join(str(b) for b in sorted(table.baud_rates.values())))
-            servo = Servo(spec, table, i, baud_value, overload_time)
+            servo = Servo(spec, table, i, baud_value, setup.overload_time)
             servo.power_on(float(positions[i]), 0.0)
             self.servos.append(servo)
-        self._handle = handlers2.handle if self.protocol == 2 else handlers1.handle
+        self._speaks = protocol2 if self.protocol == 2 else protocol1
         for servo in self.servos:
             self.apply(servo)
 
@@ -180,7 +197,7 @@ class Bus:
             servo.update(t, float(pos[i]), float(vel[i]), float(eff[i]), float(ph.effort_limit[i]))
             self.apply(servo)
 
-    def handle(self, packet: p.Packet, host_baud: int | None = None, now: float | None = None) -> list[Reply]:
+    def handle(self, packet: Instruction, host_baud: int | None = None, now: float | None = None) -> list[Reply]:
         """Execute one instruction packet sent at ``host_baud`` bit/s (None: unknown, heard by every servo;
         else only by servos whose Baud Rate item is that speed); the status packets to send, in order.
 
@@ -192,14 +209,14 @@ class Bus:
                 self.now = now
             self._hearing = self._snapshot()
             try:
-                return self._handle(self, packet)
+                return self._speaks.handle(self, packet)
             finally:
                 self.host_baud = None
                 self._hearing = None
 
-    def decoder(self) -> p.Decoder1 | p.Decoder2:
-        """A fresh decoder for this bus's protocol."""
-        return p.Decoder2() if self.protocol == 2 else p.Decoder1()
+    def decoder(self) -> protocol1.Decoder | protocol2.Decoder:
+        """A fresh decoder of the instruction packets of this bus's protocol."""
+        return self._speaks.Decoder()
 
     def by_id(self, dxl_id: int) -> Servo:
         """The servo configured with ID ``dxl_id`` (whatever its state); KeyError if none."""

@@ -25,9 +25,9 @@ import select
 import sys
 import threading
 import time
-from typing import Callable, Mapping, Sequence
+from typing import Callable, Sequence
 
-from .bus import Bus
+from .bus import Bus, BusSetup
 from .faults import Faults
 from .spec import ServoSpec
 from .transport import PtyEndpoint, TcpEndpoint
@@ -68,27 +68,24 @@ class Emulator:
     Args:
         servos: the servos (ID, model, MJCF joint, offset, direction).
         model: the MJCF robot the joints belong to (``builtin`` = the bundled arm).
-        baud: bus speed (bits/s) for the wire time and the servos' Baud Rate items.
-        wire_time: pace every byte at 10 bits per byte.
+        setup: the bus's speed (for the wire time and the servos' Baud Rate items), whether every byte takes its
+            wire time, the start pose, the servos' overload time (:class:`~.bus.BusSetup`; None: its defaults).
         realtime: physics follows the wall clock; False = lock-step, moved by :meth:`advance`.
         pty: serve on a pseudo-terminal (:attr:`port`).
         tcp_port: also serve on this TCP port on 127.0.0.1 (0: any free port; None: no TCP).
         faults: what to inject (:attr:`faults` can be changed while running).
-        initial: start angles (rad) by MJCF joint name.
-        overload_time: seconds of saturated actuator effort before an overload shutdown (inf: never).
 
     Use as a context manager, or :meth:`start` / :meth:`stop`; :meth:`serve_forever` runs in the caller's
     thread instead.
     """
 
     def __init__(self, servos: Sequence[ServoSpec], model: str | os.PathLike = "builtin", *,
-                 baud: int = 1_000_000, wire_time: bool = False, realtime: bool = True, pty: bool = True,
-                 tcp_port: int | None = None, faults: Faults | None = None,
-                 initial: Mapping[str, float] | None = None, overload_time: float = math.inf):
-        self.bus = Bus(servos, model, baud=baud, initial=initial, faults=faults, overload_time=overload_time)
+                 setup: BusSetup | None = None, realtime: bool = True, pty: bool = True,
+                 tcp_port: int | None = None, faults: Faults | None = None):
+        self.bus = Bus(servos, model, setup, faults)
         self.realtime = realtime
-        self.wire_time = wire_time
-        self.byte_time = 10.0 / baud
+        self.wire_time = self.bus.setup.wire_time
+        self.byte_time = 10.0 / self.bus.setup.baud
         self._endpoints: list[PtyEndpoint | TcpEndpoint] = []
         self._pty = PtyEndpoint() if pty else None
         self._tcp = TcpEndpoint(tcp_port) if tcp_port is not None else None

@@ -9,7 +9,7 @@ from __future__ import annotations
 import struct
 from typing import Callable
 
-from servotween.hardware.tables import ModelTable, Register, decode_signed
+from .control_table import Item, ServoModel
 
 _FORMATS = {(1, False): "<B", (2, False): "<H", (4, False): "<I", (1, True): "<b", (2, True): "<h", (4, True): "<i"}
 
@@ -28,11 +28,11 @@ class RegisterFile:
         table: the model's table; every register starts at its default (0 where it has none).
     """
 
-    def __init__(self, table: ModelTable):
+    def __init__(self, table: ServoModel):
         self.table = table
         self.size = max(r.end for r in table.registers.values())
         self.mem = bytearray(self.size)
-        self._by_byte: list[Register | None] = [None] * self.size
+        self._by_byte: list[Item | None] = [None] * self.size
         for reg in table.registers.values():
             for a in range(reg.address, reg.end):
                 self._by_byte[a] = reg
@@ -58,8 +58,7 @@ class RegisterFile:
     def get(self, name: str) -> int:
         """An item's value, sign-decoded."""
         reg = self.table.registers[name]
-        value = int.from_bytes(self.mem[reg.address:reg.end], "little")
-        return decode_signed(value, reg.size) if reg.signed else value
+        return int.from_bytes(self.mem[reg.address:reg.end], "little", signed=reg.signed)
 
     def set(self, name: str, value: int) -> None:
         """Store an item's value (no access checks: the firmware's own updates)."""
@@ -102,10 +101,10 @@ class RegisterFile:
             out.append(a if at is None else mem[at] | (mem[at + 1] << 8))
         return out
 
-    def _covered(self, targets: list[int]) -> list[Register] | str:
+    def _covered(self, targets: list[int]) -> list[Item] | str:
         """The items the bytes at ``targets`` cover, each whole (else :data:`LENGTH`), in order of address, or
         :data:`ACCESS` when none is an item (undefined or outside addresses)."""
-        found: dict[str, Register] = {}
+        found: dict[str, Item] = {}
         wanted = set(targets)
         for a in targets:
             reg = self._by_byte[a] if 0 <= a < self.size else None
@@ -116,7 +115,7 @@ class RegisterFile:
             found[reg.name] = reg
         return sorted(found.values(), key=lambda r: r.address) if found else ACCESS
 
-    def items(self, address: int, length: int) -> list[Register] | str:
+    def items(self, address: int, length: int) -> list[Item] | str:
         """The items a write of ``length`` bytes at ``address`` covers, or why it is refused
         (:data:`ACCESS` for undefined/outside addresses, :data:`LENGTH` for a partly covered item)."""
         if length <= 0 or address < 0 or address + length > self.size:
@@ -127,7 +126,7 @@ class RegisterFile:
         targets = self._targets(address, length)
         return self._covered(list(range(address, address + length)) if targets is None else targets)
 
-    def check(self, address: int, data: bytes, torque_on: bool) -> list[tuple[Register, int]] | str:
+    def check(self, address: int, data: bytes, torque_on: bool) -> list[tuple[Item, int]] | str:
         """Decoded ``(item, value)`` pairs of a write, or why the firmware refuses it (nothing is stored)."""
         regs = self.items(address, len(data))
         if isinstance(regs, str):
@@ -140,8 +139,7 @@ class RegisterFile:
                 return ACCESS
             chunk = data[reg.address - address:reg.end - address] if written is None else bytes(
                 written[a] for a in range(reg.address, reg.end))
-            raw = int.from_bytes(chunk, "little")
-            value = decode_signed(raw, reg.size) if reg.signed else raw
+            value = int.from_bytes(chunk, "little", signed=reg.signed)
             if (reg.low is not None and value < reg.low) or (reg.high is not None and value > reg.high):
                 return RANGE
             out.append((reg, value))

@@ -24,11 +24,10 @@ from __future__ import annotations
 
 import math
 
-from servotween.hardware.tables import GAIN_ITEMS, ModelTable, OVERLOAD_BIT
-
-from . import registers as rf
 from servotween.sim.gains import ServoGains
 
+from . import registers as rf
+from .control_table import ServoModel
 from .physics import FACTORY
 from .registers import RegisterFile
 from .spec import ServoSpec
@@ -37,6 +36,10 @@ REBOOT_TIME = 0.05
 """Seconds a rebooting servo does not answer."""
 AMBIENT_C = 32
 """Present Temperature reported (°C)."""
+OVERLOAD_BIT = 5
+"""The overload bit of Hardware Error Status (Protocol 2.0) and of the status packets' error byte (1.0)."""
+GAIN_ITEMS = ("position_p_gain", "position_i_gain", "position_d_gain")
+"""The position controller's P, I and D Gain items (Protocol 2.0; Protocol 1.0 servos have compliance)."""
 GOAL_ITEMS = ("goal_pwm", "goal_current", "goal_velocity", "goal_position")
 """Items the Bus Watchdog error makes read-only."""
 SLOPE_ITEMS = ("cw_compliance_slope", "ccw_compliance_slope")
@@ -54,7 +57,7 @@ class Servo:
         overload_time: seconds of saturated actuator effort before an overload shutdown (inf: never).
     """
 
-    def __init__(self, spec: ServoSpec, table: ModelTable, index: int, baud_value: int | None = None,
+    def __init__(self, spec: ServoSpec, table: ServoModel, index: int, baud_value: int | None = None,
                  overload_time: float = math.inf):
         self.spec = spec
         self.table = table

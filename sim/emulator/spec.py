@@ -11,7 +11,7 @@ class ServoSpec:
 
     Attributes:
         id: bus ID (0–252; Protocol 1.0: 0–253).
-        model: Dynamixel model name (a key of ``hardware.tables.MODELS``).
+        model: Dynamixel model name (a key of :data:`.control_table.MODELS`).
         joint: the MJCF joint it moves (needs a position actuator).
         offset: rad, as in ``ticks = centre + direction * (angle + offset) / resolution``.
         direction: 1 or -1.
