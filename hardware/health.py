@@ -15,6 +15,7 @@ from servotween.controller.terms import FAULTS
 
 from . import tables
 from .bus import read_register
+from .protocol import ALERT
 from .servo import Servo, ServoLink
 
 HEALTH_INTERVAL_S = 0.02
@@ -23,8 +24,6 @@ HEALTH_FORCE_S = 1.0
 """A health READ is made even in a tick with no time left when none has fitted for this long (s)."""
 HARDWARE_ERROR_REFRESH_S = 0.5
 """While a servo's Alert bit stays set, its Hardware Error Status is read again this often (s)."""
-ALERT = 0x80
-"""The Alert bit of a Protocol 2.0 status packet's error byte: a hardware error is latched."""
 P1_ALARMS = 0x25
 """Protocol 1.0 status error bits for input voltage, overheating and overload."""
 

@@ -1,22 +1,24 @@
-"""Dynamixel packets as bytes: Protocol 2.0 (CRC-16, byte stuffing) and Protocol 1.0 (checksum).
+"""Dynamixel packets as the host sees them: instruction packets out, status packets in; Protocol 2.0 (CRC-16,
+byte stuffing) and Protocol 1.0 (checksum).
 
-Pure functions and small streaming decoders, no I/O. Protocol 2.0 packets are
-``FF FF FD 00 | ID | LEN_L LEN_H | INST | params | CRC_L CRC_H`` with LEN = len(params) + 3 (status packets
-carry ``0x55`` and an error byte first); in INST..params every ``FF FF FD`` is sent as ``FF FF FD FD`` and
-LEN and the CRC count the stuffed bytes. Protocol 1.0 packets are ``FF FF | ID | LEN | INST/ERR | params |
-CHK`` with LEN = len(params) + 2 and CHK = ~(ID + LEN + INST + Σ params) & 0xFF.
+Pure functions and small streaming decoders, no I/O: dynamixel-sdk does the backend's talking; these build and
+read the packets a test or a tool puts on the wire, and tell the port how long a reply is. The servo side of
+the protocol (status packets out) is the emulator's own.
+
+Protocol 2.0 packets are ``FF FF FD 00 | ID | LEN_L LEN_H | INST | params | CRC_L CRC_H`` with LEN =
+len(params) + 3 (status packets carry ``0x55`` and an error byte first); in INST..params every ``FF FF FD`` is
+sent as ``FF FF FD FD`` and LEN and the CRC count the stuffed bytes. Protocol 1.0 packets are ``FF FF | ID |
+LEN | INST/ERR | params | CHK`` with LEN = len(params) + 2 and CHK = ~(ID + LEN + INST + Σ params) & 0xFF.
 """
 
 from __future__ import annotations
 
 import struct
 from dataclasses import dataclass
-from typing import Iterable, Iterator, Sequence
+from typing import Iterator, Sequence
 
 BROADCAST_ID = 0xFE
 """The ID every servo obeys (replies only to PING and the sync/bulk reads)."""
-MAX_ID = 0xFC
-"""Highest servo ID of Protocol 2.0 (252)."""
 
 PING = 0x01
 READ = 0x02
@@ -33,8 +35,6 @@ FAST_SYNC_READ = 0x8A
 BULK_READ = 0x92
 BULK_WRITE = 0x93
 FAST_BULK_READ = 0x9A
-CLEAR_MULTI_TURN = bytes((0x01, 0x44, 0x58, 0x4C, 0x22))
-"""CLEAR's parameters that reset the multi-turn position: P1 = 0x01, then the fixed key (e-Manual)."""
 
 HEADER2 = b"\xff\xff\xfd\x00"
 HEADER1 = b"\xff\xff"
@@ -48,15 +48,7 @@ ERR_DATA_LENGTH = 5
 ERR_DATA_LIMIT = 6
 ERR_ACCESS = 7
 ALERT = 0x80
-
-# Protocol 1.0 status error bits.
-ERR1_VOLTAGE = 0x01
-ERR1_ANGLE_LIMIT = 0x02
-ERR1_OVERHEAT = 0x04
-ERR1_RANGE = 0x08
-ERR1_CHECKSUM = 0x10
-ERR1_OVERLOAD = 0x20
-ERR1_INSTRUCTION = 0x40
+"""The error byte's Alert bit: a Hardware Error Status bit is set."""
 
 
 def _crc_table() -> tuple[int, ...]:
@@ -90,55 +82,11 @@ def unstuff(body: bytes) -> bytes:
     return body.replace(b"\xff\xff\xfd\xfd", b"\xff\xff\xfd") if b"\xff\xff\xfd\xfd" in body else body
 
 
-def _packet2(dxl_id: int, body: bytes) -> bytes:
-    body = stuff(body)
-    head = HEADER2 + bytes((dxl_id,)) + struct.pack("<H", len(body) + 2)
-    packet = head + body
-    return packet + struct.pack("<H", crc16(packet))
-
-
 def instruction(dxl_id: int, inst: int, params: bytes = b"") -> bytes:
     """A Protocol 2.0 instruction packet (stuffed, with its CRC)."""
-    return _packet2(dxl_id, bytes((inst,)) + bytes(params))
-
-
-def status(dxl_id: int, error: int, params: bytes = b"") -> bytes:
-    """A Protocol 2.0 status packet (``0x55``, error byte, params; stuffed, with its CRC)."""
-    return _packet2(dxl_id, bytes((STATUS, error)) + bytes(params))
-
-
-def fast_status(replies: Sequence[tuple[int, int, bytes]], length: int | None = None) -> bytes:
-    """The one status packet of a Fast Sync/Bulk Read: ``(error, id, data)`` per servo in order.
-
-    ``FF FF FD 00 FE LEN 55``, then per servo ``ERR ID data CRC``; not stuffed. Each servo's CRC covers every
-    byte from the header through its own data, earlier CRCs included, so the last one is the packet's CRC.
-    ``length``: the LEN field when the packet stops short of it (the first servo states the length of every
-    servo's part; the chain ends at one that does not answer); None: the parts given.
-    """
-    if length is None:
-        length = 1 + sum(4 + len(data) for _, _, data in replies)
-    packet = bytearray(HEADER2 + bytes((BROADCAST_ID,)) + struct.pack("<H", length) + bytes((STATUS,)))
-    crc = crc16(packet)
-    for error, dxl_id, data in replies:
-        chunk = bytes((error, dxl_id)) + bytes(data)
-        crc = crc16(chunk, crc)
-        packet += chunk + struct.pack("<H", crc)
-        crc = crc16(packet[-2:], crc)
-    return bytes(packet)
-
-
-def fast_status_parts(replies: Sequence[tuple[int, int, bytes]]) -> list[bytes]:
-    """:func:`fast_status` cut where each servo's part ends (the first part carries the header)."""
-    whole = fast_status(replies)
-    cuts, at = [], 8
-    for _, _, data in replies:
-        at += 4 + len(data)
-        cuts.append(at)
-    parts, start = [], 0
-    for end in cuts:
-        parts.append(whole[start:end])
-        start = end
-    return parts
+    body = stuff(bytes((inst,)) + bytes(params))
+    packet = HEADER2 + bytes((dxl_id,)) + struct.pack("<H", len(body) + 2) + body
+    return packet + struct.pack("<H", crc16(packet))
 
 
 @dataclass(frozen=True)
@@ -227,19 +175,10 @@ def checksum1(body: bytes) -> int:
     return (~sum(body)) & 0xFF
 
 
-def _packet1(dxl_id: int, first: int, params: bytes) -> bytes:
-    body = bytes((dxl_id, len(params) + 2, first)) + bytes(params)
-    return HEADER1 + body + bytes((checksum1(body),))
-
-
 def instruction1(dxl_id: int, inst: int, params: bytes = b"") -> bytes:
     """A Protocol 1.0 instruction packet."""
-    return _packet1(dxl_id, inst, params)
-
-
-def status1(dxl_id: int, error: int, params: bytes = b"") -> bytes:
-    """A Protocol 1.0 status packet."""
-    return _packet1(dxl_id, error, params)
+    body = bytes((dxl_id, len(params) + 2, inst)) + bytes(params)
+    return HEADER1 + body + bytes((checksum1(body),))
 
 
 class Decoder1(_StreamBuffer):
@@ -281,21 +220,6 @@ def decode_all(data: bytes, protocol: int = 2) -> list[Packet]:
     return list(decoder.feed(data))
 
 
-def u16(value: int) -> bytes:
-    """Little-endian 2 bytes."""
-    return struct.pack("<H", value & 0xFFFF)
-
-
-def le_bytes(value: int, size: int) -> bytes:
-    """``value`` (any sign) as ``size`` little-endian bytes, two's complement."""
-    return (int(value) & ((1 << (8 * size)) - 1)).to_bytes(size, "little")
-
-
-def le_int(data: bytes | Iterable[int]) -> int:
-    """Unsigned little-endian integer of ``data``."""
-    return int.from_bytes(bytes(data), "little")
-
-
 def first_reply_bytes(packet: bytes | Sequence[int]) -> int:
     """Bytes of the first status packet an instruction ``packet`` (Protocol 2.0 or 1.0, as sent) can bring:
     a READ's or a Sync Read's with its data, a Fast Sync Read's whole reply, a PING's; for any other
@@ -311,15 +235,3 @@ def first_reply_bytes(packet: bytes | Sequence[int]) -> int:
     if len(packet) >= 7 and packet[0] == 0xFF and packet[1] == 0xFF and packet[4] == READ:
         return 6 + packet[6]
     return 6
-
-
-def wire_bytes(n_servos: int, data_length: int = 4, fast: bool = False) -> tuple[int, int]:
-    """Bytes on the wire for one Sync Write + Sync Read cycle of ``n_servos`` reading/writing ``data_length``.
-
-    Returns:
-        (host → servos, servos → host): sync write ``14 + (1 + L)·N`` plus sync read request ``14 + N``;
-        replies ``(11 + L)·N`` or, with Fast Sync Read, ``8 + (4 + L)·N``.
-    """
-    out = 14 + (1 + data_length) * n_servos + 14 + n_servos
-    back = 8 + (4 + data_length) * n_servos if fast else (11 + data_length) * n_servos
-    return out, back

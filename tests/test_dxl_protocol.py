@@ -1,19 +1,25 @@
-"""Packet encoding against the example packets the ROBOTIS e-Manual publishes (Protocol 2.0 and 1.0)."""
+"""Both sides' packet codecs against the example packets the ROBOTIS e-Manual publishes (Protocol 2.0 and 1.0):
+the host's (hardware/protocol.py: instruction packets out, status packets in) and the servos' (the emulator's
+protocol2.py and protocol1.py: instruction packets in, status packets out). The manual's packets are the oracle of
+both; where one side's packets are the other's input, each also reads what the other writes."""
 
 from __future__ import annotations
 
 import pytest
 
 from servotween.hardware import protocol as p
+from servotween.sim.emulator import protocol1 as servo1
+from servotween.sim.emulator import protocol2 as servo2
 
 
 def h(text: str) -> bytes:
     return bytes.fromhex(text)
 
 
-def test_crc16_check_value():
+@pytest.mark.parametrize("crc16", [p.crc16, servo2.crc16], ids=["host", "servo"])
+def test_crc16_check_value(crc16):
     # CRC-16/BUYPASS (poly 0x8005, init 0, no reflection): the catalogue's check value of "123456789".
-    assert p.crc16(b"123456789") == 0xFEE8
+    assert crc16(b"123456789") == 0xFEE8
 
 
 # (id, instruction, params, the e-Manual's packet)
@@ -50,18 +56,24 @@ STATUSES = [
 
 
 @pytest.mark.parametrize("dxl_id, inst, params, expected", INSTRUCTIONS)
-def test_instruction_packets_match_the_manual(dxl_id, inst, params, expected):
+def test_the_host_writes_the_manuals_instruction_packets(dxl_id, inst, params, expected):
     packet = p.instruction(dxl_id, inst, h(params))
     assert packet == h(expected)
     (decoded,) = p.decode_all(packet)
     assert (decoded.id, decoded.instruction, decoded.params, decoded.ok) == (dxl_id, inst, h(params), True)
 
 
+@pytest.mark.parametrize("dxl_id, inst, params, expected", INSTRUCTIONS)
+def test_the_servos_read_the_manuals_instruction_packets(dxl_id, inst, params, expected):
+    (decoded,) = servo2.Decoder().feed(h(expected))
+    assert (decoded.id, decoded.instruction, decoded.params, decoded.ok) == (dxl_id, inst, h(params), True)
+    assert decoded.raw == h(expected)
+
+
 @pytest.mark.parametrize("dxl_id, error, params, expected", STATUSES)
-def test_status_packets_match_the_manual(dxl_id, error, params, expected):
-    packet = p.status(dxl_id, error, h(params))
-    assert packet == h(expected)
-    (decoded,) = p.decode_all(packet)
+def test_the_servos_write_the_manuals_status_packets_and_the_host_reads_them(dxl_id, error, params, expected):
+    assert servo2.status(dxl_id, error, h(params)) == h(expected)
+    (decoded,) = p.decode_all(h(expected))
     assert decoded.instruction == p.STATUS and decoded.params == bytes((error,)) + h(params) and decoded.ok
 
 
@@ -71,11 +83,17 @@ def test_fast_sync_read_reply_matches_the_manual():
     expected = h("FF FF FD 00 FE 19 00 55 00 03 A6 00 00 00 84 08"
                  "00 07 1F 08 00 00 16 CA"
                  "00 04 FF 03 00 00 D1 9E")
-    assert p.fast_status(replies) == expected
-    parts = p.fast_status_parts(replies)
+    parts = servo2.fast_status(replies)
     assert [len(x) for x in parts] == [16, 8, 8] and b"".join(parts) == expected
     (decoded,) = p.decode_all(expected)
     assert decoded.ok and decoded.id == p.BROADCAST_ID
+
+
+def test_a_fast_reply_cut_short_keeps_the_length_of_every_part_asked_for():
+    replies = [(0, 3, h("A6 00 00 00")), (0, 7, h("1F 08 00 00"))]
+    (first, second) = servo2.fast_status(replies, length=0x19)
+    assert first[5:7] == h("19 00") and first[:5] == h("FF FF FD 00 FE")
+    assert first + second == h("FF FF FD 00 FE 19 00 55 00 03 A6 00 00 00 84 08 00 07 1F 08 00 00 16 CA")
 
 
 def test_fast_bulk_read_reply_matches_the_manual():
@@ -85,23 +103,27 @@ def test_fast_bulk_read_reply_matches_the_manual():
     expected = h("FF FF FD 00 FE 14 00 55 00 03 A6 00 00 00 67 A4"
                  "00 07 A5 01 24 74"
                  "00 04 1F D9 C1")
-    assert p.fast_status(replies) == expected
+    assert b"".join(servo2.fast_status(replies)) == expected
 
 
-def test_byte_stuffing_round_trip_and_length():
+def test_byte_stuffing_both_ways():
     params = h("FF FF FD 01 FF FF FD")
     packet = p.instruction(1, p.WRITE, params)
     body = packet[7:-2]
     assert body == bytes((p.WRITE,)) + h("FF FF FD FD 01 FF FF FD FD")
     assert packet[5] | (packet[6] << 8) == len(body) + 2
     assert p.crc16(packet[:-2]) == packet[-2] | (packet[-1] << 8)
-    (decoded,) = p.decode_all(packet)
-    assert decoded.params == params and decoded.ok
+    for decoded in (*p.decode_all(packet), *servo2.Decoder().feed(packet)):
+        assert decoded.params == params and decoded.ok
+    reply = servo2.status(1, 0, params)                     # a READ's data that looks like a header
+    assert reply[9:-2] == h("FF FF FD FD 01 FF FF FD FD") and reply[5] | (reply[6] << 8) == len(reply) - 7
+    (decoded,) = p.decode_all(reply)
+    assert decoded.params == b"\x00" + params and decoded.ok
 
 
-def test_decoder_splits_a_stream_skips_noise_and_flags_bad_crc():
-    good = p.status(1, 0, h("A6 00 00 00"))
-    bad = bytearray(p.status(2, 0, h("1F 08 00 00")))
+def test_host_decoder_splits_a_stream_skips_noise_and_flags_bad_crc():
+    good = servo2.status(1, 0, h("A6 00 00 00"))
+    bad = bytearray(servo2.status(2, 0, h("1F 08 00 00")))
     bad[9] ^= 0x01
     stream = b"\x00\x13\xff" + good + bytes(bad) + good[:5]
     decoder = p.Decoder2()
@@ -110,6 +132,21 @@ def test_decoder_splits_a_stream_skips_noise_and_flags_bad_crc():
         packets += list(decoder.feed(stream[k:k + 3]))
     assert [(x.id, x.ok) for x in packets] == [(1, True), (2, False)]
     assert decoder.pending == 5
+
+
+def test_servo_decoder_splits_a_stream_skips_noise_and_flags_bad_crc():
+    good = p.instruction(1, p.READ, h("84 00 04 00"))
+    bad = bytearray(p.instruction(2, p.READ, h("84 00 04 00")))
+    bad[9] ^= 0x01
+    stream = b"\xff\xff\xfd" + good + bytes(bad) + good[:6]
+    decoder = servo2.Decoder()
+    packets = []
+    for k in range(0, len(stream), 2):
+        packets += list(decoder.feed(stream[k:k + 2]))
+    assert [(x.id, x.ok) for x in packets] == [(1, True), (2, False)]
+    assert decoder.pending == 6
+    decoder.clear()                                         # a servo's inter-byte timeout drops the partial packet
+    assert decoder.pending == 0 and [x.id for x in decoder.feed(good)] == [1]
 
 
 # Protocol 1.0 (e-Manual protocol1 page).
@@ -131,8 +168,8 @@ P1 = [
 def test_protocol1_instructions_match_the_manual(dxl_id, inst, params, expected):
     packet = p.instruction1(dxl_id, inst, h(params))
     assert packet == h(expected)
-    (decoded,) = p.decode_all(packet, protocol=1)
-    assert (decoded.id, decoded.instruction, decoded.params, decoded.ok) == (dxl_id, inst, h(params), True)
+    for decoded in (*p.decode_all(packet, protocol=1), *servo1.Decoder().feed(h(expected))):
+        assert (decoded.id, decoded.instruction, decoded.params, decoded.ok) == (dxl_id, inst, h(params), True)
 
 
 @pytest.mark.parametrize("dxl_id, error, params, expected", [
@@ -144,21 +181,20 @@ def test_protocol1_instructions_match_the_manual(dxl_id, inst, params, expected)
     (0x01, 0x24, "", "FF FF 01 02 24 D8"),
 ])
 def test_protocol1_statuses_match_the_manual(dxl_id, error, params, expected):
-    assert p.status1(dxl_id, error, h(params)) == h(expected)
+    assert servo1.status(dxl_id, error, h(params)) == h(expected)
+    (decoded,) = p.decode_all(h(expected), protocol=1)
+    assert (decoded.id, decoded.instruction, decoded.params, decoded.ok) == (dxl_id, error, h(params), True)
 
 
-def test_protocol1_decoder_flags_a_bad_checksum():
-    packet = bytearray(p.status1(1, 0, h("20")))
+def test_protocol1_decoders_flag_a_bad_checksum():
+    packet = bytearray(servo1.status(1, 0, h("20")))
     packet[-1] ^= 0xFF
     (decoded,) = p.decode_all(b"\xff" + bytes(packet), protocol=1)
     assert decoded.id == 1 and not decoded.ok
-
-
-def test_wire_bytes_per_cycle():
-    # 6 servos, 4-byte goal and present position: 14 + 5N out for the sync write, 14 + N for the request,
-    # 15N back (fast: 8 + 8N).
-    assert p.wire_bytes(6) == (14 + 30 + 14 + 6, 90)
-    assert p.wire_bytes(6, fast=True) == (64, 56)
+    packet = bytearray(p.instruction1(1, p.READ, h("2B 01")))
+    packet[-1] ^= 0xFF
+    (decoded,) = servo1.Decoder().feed(b"\xff" + bytes(packet))     # FF FF FF: the header is the last two
+    assert (decoded.id, decoded.instruction, decoded.ok) == (1, p.READ, False)
 
 
 @pytest.mark.parametrize("instruction, reply", [

@@ -1,4 +1,5 @@
-"""Control tables: the e-Manual's addresses and model numbers, no overlaps, tick and sign conversions."""
+"""Control tables: the e-Manual's addresses and model numbers in the host's tables and the emulator's, no
+overlaps, the two agreeing entry by entry, tick and sign conversions."""
 
 from __future__ import annotations
 
@@ -7,6 +8,10 @@ import math
 import pytest
 
 from servotween.hardware import tables as t
+from servotween.sim.emulator import control_table as ct
+
+SIDES = {"host": t.model, "emulator": ct.model}
+"""The two implementations of the e-Manual's tables: the host's (hardware/) and the servos' (the emulator's)."""
 
 # (model, number, items that must be there with (address, size)) — from the e-Manual control tables.
 EXPECTED = {
@@ -26,25 +31,58 @@ AX_ITEMS = {"id": (3, 1), "return_delay_time": (5, 1), "cw_angle_limit": (6, 2),
             "moving_speed": (32, 2), "present_position": (36, 2), "present_load": (40, 2)}
 
 
+@pytest.mark.parametrize("side", SIDES)
 @pytest.mark.parametrize("name, number", EXPECTED.items())
-def test_models_have_the_manuals_numbers_and_addresses(name, number):
-    table = t.model(name)
+def test_models_have_the_manuals_numbers_and_addresses(side, name, number):
+    table = SIDES[side](name)
     assert table.number == number and table.register("model_number").default == number
-    assert t.model_by_number(number, table.protocol) is table
     items = P2_ITEMS if table.protocol == 2 else AX_ITEMS
     for item, (address, size) in items.items():
         reg = table.register(item)
         assert (reg.address, reg.size) == (address, size), item
 
 
-@pytest.mark.parametrize("name", EXPECTED)
-def test_registers_do_not_overlap_and_eeprom_precedes_ram(name):
+@pytest.mark.parametrize("name, number", EXPECTED.items())
+def test_the_host_finds_a_model_by_the_number_a_ping_returns(name, number):
     table = t.model(name)
-    regs = sorted(table.registers.values(), key=lambda r: r.address)
+    assert t.model_by_number(number, table.protocol) is table
+
+
+@pytest.mark.parametrize("side", SIDES)
+@pytest.mark.parametrize("name", EXPECTED)
+def test_registers_do_not_overlap(side, name):
+    regs = list(SIDES[side](name).registers.values())
+    assert [r.address for r in regs] == sorted(r.address for r in regs)
     for a, b in zip(regs, regs[1:]):
         assert a.end <= b.address, (a.name, b.name)
-    assert all(r.eeprom == (r.address < table.ram_start) for r in regs)
-    assert table.ram_start == (64 if table.protocol == 2 else 24)
+
+
+@pytest.mark.parametrize("name", EXPECTED)
+def test_the_emulators_eeprom_area_precedes_its_ram(name):
+    table = ct.model(name)
+    ram_start = 64 if table.protocol == 2 else 24
+    assert all(r.eeprom == (r.address < ram_start) for r in table.registers.values())
+    assert all(not r.eeprom for r in table.registers.values() if r.address >= ram_start)
+
+
+HOST_FACTS = ("number", "protocol", "span", "centre", "min_tick", "max_tick", "velocity_unit", "current_unit",
+              "load_unit", "stall_torque", "fast_sync_read_firmware", "baud_rates")
+"""What both implementations know of a model."""
+
+
+def test_the_emulators_tables_are_the_hosts_entry_by_entry():
+    # Two implementations of one spec (as a servo's firmware and the host software are): wherever both hold a fact
+    # it must be the same, so a slip in either shows here, not as a host and an emulator agreeing on a wrong address.
+    assert list(ct.MODELS) == list(t.MODELS)
+    for name, host in t.MODELS.items():
+        servo = ct.MODELS[name]
+        for fact in HOST_FACTS:
+            assert getattr(servo, fact) == getattr(host, fact), (name, fact)
+        assert list(servo.registers) == list(host.registers), name
+        for item, reg in host.registers.items():
+            mine = servo.registers[item]
+            assert (mine.address, mine.size, mine.signed, mine.default) == (
+                reg.address, reg.size, reg.signed, reg.default), (name, item)
 
 
 def test_current_or_load_per_model():
@@ -58,9 +96,10 @@ def test_current_or_load_per_model():
 
 
 def test_features_and_error_bits():
-    assert t.model("XM430-W350").fast_sync_read and t.model("XL330-M288").fast_sync_read
-    assert not t.model("MX-28").fast_sync_read and not t.model("AX-12A").fast_sync_read
-    assert t.model("XM430-W350").bus_watchdog and not t.model("AX-12A").bus_watchdog
+    assert ct.model("XM430-W350").fast_sync_read and ct.model("XL330-M288").fast_sync_read
+    assert not ct.model("MX-28").fast_sync_read and not ct.model("AX-12A").fast_sync_read
+    assert ct.model("XM430-W350").bus_watchdog and not ct.model("AX-12A").bus_watchdog
+    assert ct.model("MX-28").bulk_read and not ct.model("AX-12A").bulk_read
     assert t.model("XM430-W350").error_names(0b100101) == ("input_voltage", "overheating", "overload")
     assert "motor_encoder" not in t.model("XL330-M288").hardware_errors.values()
     assert t.model("AX-12A").error_names(0x24) == ("overheating", "overload")
@@ -71,6 +110,8 @@ def test_lookup_accepts_common_spellings_and_names_the_known_models():
     assert t.model("MX-28(2.0)") is t.model("MX-28")
     with pytest.raises(KeyError, match="known models: XL330-M288"):
         t.model("XM999")
+    with pytest.raises(KeyError, match="the emulator has XL330-M288"):      # the emulator is told its models' names
+        ct.model("xm430-w350")
 
 
 def test_tick_conversion():

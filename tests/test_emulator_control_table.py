@@ -12,10 +12,7 @@ import serial
 dxl = pytest.importorskip("dynamixel_sdk")
 
 from servotween.hardware import protocol as proto  # noqa: E402
-from servotween.hardware import tables  # noqa: E402
-from servotween.sim.emulator import BusSetup, Emulator, ServoSpec  # noqa: E402
-
-X = tables.model("XM430-W350")
+from servotween.sim.emulator import BusSetup, Emulator, ServoSpec, control_table  # noqa: E402
 
 
 @pytest.fixture(autouse=True)
@@ -122,7 +119,7 @@ def test_backup_ready_ends_the_table_and_a_read_across_it_answers():
     ("XM430-W350", 168, 224, 56), ("XL430-W250", 168, 224, 56), ("MX-28", 168, 224, 56),
     ("XL330-M288", 168, 208, 20)])
 def test_each_models_indirect_layout_is_the_e_manuals(name, first_address, first_data, count):
-    table = tables.model(name)
+    table = control_table.model(name)
     pairs = table.indirect
     assert len(pairs) == count
     assert (pairs[0][0].address, pairs[0][1].address) == (first_address, first_data)

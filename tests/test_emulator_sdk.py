@@ -16,10 +16,12 @@ import serial
 dxl = pytest.importorskip("dynamixel_sdk")
 
 from servotween.hardware import tables  # noqa: E402
-from servotween.sim.emulator import BusSetup, Emulator, Faults, ServoSpec  # noqa: E402
+from servotween.sim.emulator import BusSetup, Emulator, Faults, ServoSpec, control_table  # noqa: E402
 
 ARM = ["base", "shoulder", "elbow", "wrist_pitch", "wrist_roll", "gripper"]
 X = tables.model("XM430-W350")
+EMULATED = control_table.model("XM430-W350")
+"""What the emulated servos' firmware knows (their firmware version, stall current)."""
 A = {name: X.register(name).address for name in X.registers}
 
 
@@ -69,7 +71,7 @@ def test_ping_reports_model_and_firmware(sdk):
     for dxl_id in range(1, 7):
         number, result, error = ph.ping(port, dxl_id)
         assert (number, result, error) == (1020, dxl.COMM_SUCCESS, 0)
-    assert read(sdk, 3, "firmware_version")[0] == X.firmware
+    assert read(sdk, 3, "firmware_version")[0] == EMULATED.firmware
     number, result, _ = ph.ping(port, 9)
     assert result == dxl.COMM_RX_TIMEOUT
 
@@ -225,7 +227,7 @@ def test_an_unreachable_goal_shows_as_saturated_current(emu, sdk):
     present = read(sdk, 6, "present_position")[0]
     current = read(sdk, 6, "present_current")[0]
     assert (present - 2048) * X.resolution == pytest.approx(math.radians(60), abs=math.radians(1.5))
-    assert current * X.current_unit == pytest.approx(X.stall_current, rel=0.05)
+    assert current * X.current_unit == pytest.approx(EMULATED.stall_current, rel=0.05)
     assert read(sdk, 6, "moving")[0] == 0
 
 
