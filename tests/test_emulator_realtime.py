@@ -143,9 +143,38 @@ def test_timing_report_counts_replies_and_resets():
         timing = emu.timing()
         assert timing["replies"] == sent - 1 >= 5                # every packet but the sync write
         assert 0.0 <= timing["late_p50"] <= timing["late_p99"] <= timing["late_max"]
-        assert timing["lag_p50"] <= timing["lag_max"] and timing["catch_ups"] >= 0
+        assert timing["lag_p50"] <= timing["lag_max"]
         again = emu.timing()
         assert again["replies"] == 0 and math.isnan(again["late_p99"])
+
+
+@pytest.mark.parametrize("catch_up_s", [math.inf, -1.0], ids=["never", "always"])
+def test_a_packet_is_handled_after_physics_catches_up_only_when_it_trails_by_more_than_catch_up_s(
+        monkeypatch, catch_up_s):
+    # CATCH_UP_S = inf: no packet ever waits for physics; -1: every packet does (its servos' state is then the
+    # wall clock's, not the last idle piece's), and the report counts each.
+    monkeypatch.setattr(emulator_module, "CATCH_UP_S", catch_up_s)
+    with Emulator(servos(2)) as emu:
+        events = record(emu)
+        port, ph = open_sdk(emu.port)
+        try:
+            emu.timing()
+            for _ in range(5):
+                retried(lambda: ph.ping(port, 1))
+            sent = emu.packets
+        finally:
+            port.closePort()
+        timing = emu.timing()
+    kinds = [kind for kind, _ in events]
+    if catch_up_s == math.inf:
+        assert timing["catch_ups"] == 0
+    else:
+        assert timing["catch_ups"] >= kinds.count("read") >= 1
+        for k, kind in enumerate(kinds):                  # before each packet: physics brought up to date
+            if kind == "handle":
+                j = max(i for i in range(k) if kinds[i] == "read")
+                assert "advance" in kinds[max(0, j - 1):k], kinds[max(0, j - 1):k + 1]
+    assert sent >= 5
 
 
 def test_lockstep_time_moves_only_by_advance():
@@ -170,12 +199,20 @@ def test_an_emulator_process_reports_its_timing_on_request():
     with spawn(servos(2), "--wire-time") as emu:
         warm_up(emu.port)
         port, ph = open_sdk(emu.port)
+        sent = 0
+
+        def ping():
+            nonlocal sent
+            sent += 1
+            return ph.ping(port, 2)
+
         try:
             emu.timing()                                          # what start-up took
             for _ in range(3):
-                retried(lambda: ph.ping(port, 2))
+                retried(ping)
         finally:
             port.closePort()
         timing = emu.timing()
-        assert timing["replies"] >= 3 and timing["late_p99"] >= 0.0
+        assert timing["replies"] == sent >= 3                    # every PING answered, late or not, counted once
+        assert 0.0 <= timing["late_p50"] <= timing["late_p99"] <= timing["late_max"] < math.inf
         assert set(timing) >= {"late_p50", "late_p99", "late_max", "lag_p50", "lag_p99", "lag_max", "catch_ups"}

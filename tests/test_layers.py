@@ -1,11 +1,16 @@
-"""The architecture, enforced: each package imports only the layers below it.
+"""The architecture, enforced: each layer imports only what docs/architecture.md says it may, and no modules
+import each other in a circle.
 
-    interp  <-  controller.{errors, terms, output}  <-  controller.document  <-  controller.engine
-                                                                              <-  controller.cli (the top)
-    sim, hardware: the engine's contract (controller.engine.backend, .scheduler) and the shared basics only.
+    interp                                   nothing of ours
+    controller.{errors, terms, output}       each other (the basics)
+    controller.document                      interp, the basics
+    controller.engine                        interp, controller.document, the basics
+    controller.cli (the top)                 everything
+    sim, hardware                            their own modules, the engine's contract (controller.engine.backend,
+                                             .scheduler) and the basics: not each other
 
-Imports are read from the source (every ``import``/``from`` anywhere in a module, functions included), so a
-lazy import cannot slip past.
+Imports are read from the source (every ``import``/``from`` anywhere in a module, functions and
+``TYPE_CHECKING`` blocks included), so a lazy import cannot slip past.
 """
 
 from __future__ import annotations
@@ -34,7 +39,7 @@ ALLOWED: list[tuple[str, tuple[str, ...]]] = [
     ("servotween.controller.cli", ("servotween.interp", "servotween.controller", "servotween.sim",
                                    "servotween.hardware")),
     ("servotween.controller", ()),              # the package docstring imports nothing
-    ("servotween.sim", ("servotween.sim", "servotween.hardware", "servotween.interp") + CONTRACT),
+    ("servotween.sim", ("servotween.sim",) + CONTRACT),
     ("servotween.hardware", ("servotween.hardware",) + CONTRACT),
 ]
 
@@ -50,8 +55,12 @@ def modules() -> list[tuple[str, Path]]:
     return out
 
 
+MODULES = {name for name, _ in modules()}
+
+
 def imports_of(name: str, path: Path) -> set[str]:
-    """Every servotween module ``name`` imports, relative imports resolved."""
+    """Every servotween module ``name`` imports, relative imports resolved (``from package import module`` is an
+    import of that module)."""
     tree = ast.parse(path.read_text(), str(path))
     package = name if path.name == "__init__.py" else name.rpartition(".")[0]
     found: set[str] = set()
@@ -65,7 +74,8 @@ def imports_of(name: str, path: Path) -> set[str]:
                 target = ".".join(base + ([node.module] if node.module else []))
             else:
                 target = node.module or ""
-            found.add(target)
+            for alias in node.names:
+                found.add(f"{target}.{alias.name}" if f"{target}.{alias.name}" in MODULES else target)
     return {m for m in found if m == "servotween" or m.startswith("servotween.")}
 
 
@@ -84,6 +94,71 @@ def _within(module: str, prefixes: tuple[str, ...]) -> bool:
 def test_module_imports_only_the_layers_below(name, path):
     bad = sorted(m for m in imports_of(name, path) if not _within(m, allowed_for(name)))
     assert not bad, f"{path.relative_to(ROOT)} imports {bad}, beyond its layer: {allowed_for(name)}"
+
+
+def import_cycles(graph: dict[str, set[str]]) -> list[list[str]]:
+    """One cycle (its modules in import order, the first repeated at the end) per strongly connected group of
+    ``graph`` (module → the modules it imports) that has one."""
+    index: dict[str, int] = {}
+    low: dict[str, int] = {}
+    stack: list[str] = []
+    groups: list[set[str]] = []
+
+    def visit(v: str) -> None:                      # Tarjan's strongly connected components
+        index[v] = low[v] = len(index)
+        stack.append(v)
+        for w in sorted(graph[v]):
+            if w not in index:
+                visit(w)
+                low[v] = min(low[v], low[w])
+            elif w in stack:
+                low[v] = min(low[v], index[w])
+        if low[v] == index[v]:
+            group = set()
+            while True:
+                w = stack.pop()
+                group.add(w)
+                if w == v:
+                    break
+            if len(group) > 1 or v in graph[v]:
+                groups.append(group)
+
+    for v in sorted(graph):
+        if v not in index:
+            visit(v)
+    return [_cycle_through(graph, min(group), group) for group in groups]
+
+
+def _cycle_through(graph: dict[str, set[str]], start: str, group: set[str]) -> list[str]:
+    """A shortest path from ``start`` back to itself within ``group`` (breadth first)."""
+    previous: dict[str, str] = {}
+    frontier = [start]
+    while frontier:
+        following = []
+        for v in frontier:
+            for w in sorted(graph[v] & group):
+                if w == start:
+                    path = [v]
+                    while path[-1] != start:
+                        path.append(previous[path[-1]])
+                    return [start, *reversed(path[:-1]), start] if v != start else [start, start]
+                if w not in previous:
+                    previous[w] = v
+                    following.append(w)
+        frontier = following
+    raise AssertionError(f"{start} is in no cycle of {sorted(group)}")
+
+
+def test_no_modules_import_each_other_in_a_circle():
+    graph = {name: {m for m in imports_of(name, path) if m in MODULES and m != name} for name, path in modules()}
+    cycles = import_cycles(graph)
+    assert not cycles, "import cycles:\n" + "\n".join("  " + " -> ".join(c) for c in cycles)
+
+
+def test_the_cycle_finder_finds_cycles():
+    graph = {"a": {"b"}, "b": {"c"}, "c": {"a", "d"}, "d": set(), "e": {"e", "d"}, "f": {"d"}}
+    assert sorted(import_cycles(graph)) == [["a", "b", "c", "a"], ["e", "e"]]
+    assert import_cycles({"a": {"b"}, "b": set()}) == []
 
 
 def test_no_folder_holds_more_than_fifteen_modules():
