@@ -62,7 +62,6 @@ def test_the_emulators_eeprom_area_precedes_its_ram(name):
     table = ct.model(name)
     ram_start = 64 if table.protocol == 2 else 24
     assert all(r.eeprom == (r.address < ram_start) for r in table.registers.values())
-    assert all(not r.eeprom for r in table.registers.values() if r.address >= ram_start)
 
 
 HOST_FACTS = ("number", "protocol", "span", "centre", "min_tick", "max_tick", "velocity_unit", "current_unit",
