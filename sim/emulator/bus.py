@@ -97,7 +97,9 @@ class Bus:
             servo = Servo(spec, table, i, baud_value, setup.overload_time)
             servo.power_on(float(positions[i]), 0.0)
             self.servos.append(servo)
-        self._speaks = protocol2 if self.protocol == 2 else protocol1
+        p2 = self.protocol == 2
+        self._handle = protocol2.handle if p2 else protocol1.handle
+        self._decoder: type[protocol1.Decoder | protocol2.Decoder] = protocol2.Decoder if p2 else protocol1.Decoder
         for servo in self.servos:
             self.apply(servo)
 
@@ -209,14 +211,14 @@ class Bus:
                 self.now = now
             self._hearing = self._snapshot()
             try:
-                return self._speaks.handle(self, packet)
+                return self._handle(self, packet)
             finally:
                 self.host_baud = None
                 self._hearing = None
 
     def decoder(self) -> protocol1.Decoder | protocol2.Decoder:
         """A fresh decoder of the instruction packets of this bus's protocol."""
-        return self._speaks.Decoder()
+        return self._decoder()
 
     def by_id(self, dxl_id: int) -> Servo:
         """The servo configured with ID ``dxl_id`` (whatever its state); KeyError if none."""
