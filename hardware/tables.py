@@ -111,10 +111,6 @@ class ModelTable:
 
 # -- register lists --------------------------------------------------------------------------------------
 
-def _r(name: str, address: int, size: int, default: int | None, signed: bool = False) -> Register:
-    return Register(name, address, size, default, signed)
-
-
 IndirectLayout = tuple[tuple[int, int, int], ...]
 """Blocks of Indirect Addresses: (first Indirect Address's address, first Indirect Data's address, count)."""
 X430_INDIRECT: IndirectLayout = ((168, 224, 28), (578, 634, 28))
@@ -129,8 +125,8 @@ def _indirect(layout: IndirectLayout) -> list[Register]:
     regs, n = [], 1
     for address, data, count in layout:
         for k in range(count):
-            regs.append(_r(f"indirect_address_{n}", address + 2 * k, 2, data + k))
-            regs.append(_r(f"indirect_data_{n}", data + k, 1, 0))
+            regs.append(Register(f"indirect_address_{n}", address + 2 * k, 2, data + k))
+            regs.append(Register(f"indirect_data_{n}", data + k, 1, 0))
             n += 1
     return regs
 
@@ -176,103 +172,103 @@ class XSeries:
 def _x_series(x: XSeries) -> Mapping[str, Register]:
     """The Protocol 2.0 X / MX(2.0) control table of model ``x``."""
     regs = [
-        _r("model_number", 0, 2, x.number),
-        _r("model_information", 2, 4, 0),
-        _r("firmware_version", 6, 1, None),
-        _r("id", 7, 1, 1),
-        _r("baud_rate", 8, 1, 1),
-        _r("return_delay_time", 9, 1, 250),
-        _r("drive_mode", 10, 1, 0),
-        _r("operating_mode", 11, 1, 3),
-        _r("secondary_id", 12, 1, 255),
-        _r("protocol_type", 13, 1, 2),
-        _r("homing_offset", 20, 4, 0, signed=True),
-        _r("moving_threshold", 24, 4, 10),
-        _r("temperature_limit", 31, 1, x.temperature_limit),
-        _r("max_voltage_limit", 32, 2, x.max_voltage),
-        _r("min_voltage_limit", 34, 2, x.min_voltage),
-        _r("pwm_limit", 36, 2, 885),
-        _r("velocity_limit", 44, 4, x.velocity_limit),
-        _r("max_position_limit", 48, 4, 4095),
-        _r("min_position_limit", 52, 4, 0),
-        _r("shutdown", 63, 1, x.shutdown),
-        _r("torque_enable", 64, 1, 0),
-        _r("led", 65, 1, 0),
-        _r("status_return_level", 68, 1, 2),
-        _r("registered_instruction", 69, 1, 0),
-        _r("hardware_error_status", 70, 1, 0),
-        _r("velocity_i_gain", 76, 2, x.velocity_i),
-        _r("velocity_p_gain", 78, 2, x.velocity_p),
-        _r("position_d_gain", 80, 2, x.d_gain),
-        _r("position_i_gain", 82, 2, x.i_gain),
-        _r("position_p_gain", 84, 2, x.p_gain),
-        _r("feedforward_2nd_gain", 88, 2, 0),
-        _r("feedforward_1st_gain", 90, 2, 0),
-        _r("bus_watchdog", 98, 1, 0, signed=True),
-        _r("goal_pwm", 100, 2, 0, signed=True),
-        _r("goal_velocity", 104, 4, 0, signed=True),
-        _r("profile_acceleration", 108, 4, 0),
-        _r("profile_velocity", 112, 4, 0),
-        _r("goal_position", 116, 4, None, signed=True),
-        _r("realtime_tick", 120, 2, 0),
-        _r("moving", 122, 1, 0),
-        _r("moving_status", 123, 1, 0),
-        _r("present_pwm", 124, 2, 0, signed=True),
-        _r("present_velocity", 128, 4, 0, signed=True),
-        _r("present_position", 132, 4, 0, signed=True),
-        _r("velocity_trajectory", 136, 4, 0, signed=True),
-        _r("position_trajectory", 140, 4, 0, signed=True),
-        _r("present_input_voltage", 144, 2, None),
-        _r("present_temperature", 146, 1, None),
+        Register("model_number", 0, 2, x.number),
+        Register("model_information", 2, 4, 0),
+        Register("firmware_version", 6, 1, None),
+        Register("id", 7, 1, 1),
+        Register("baud_rate", 8, 1, 1),
+        Register("return_delay_time", 9, 1, 250),
+        Register("drive_mode", 10, 1, 0),
+        Register("operating_mode", 11, 1, 3),
+        Register("secondary_id", 12, 1, 255),
+        Register("protocol_type", 13, 1, 2),
+        Register("homing_offset", 20, 4, 0, signed=True),
+        Register("moving_threshold", 24, 4, 10),
+        Register("temperature_limit", 31, 1, x.temperature_limit),
+        Register("max_voltage_limit", 32, 2, x.max_voltage),
+        Register("min_voltage_limit", 34, 2, x.min_voltage),
+        Register("pwm_limit", 36, 2, 885),
+        Register("velocity_limit", 44, 4, x.velocity_limit),
+        Register("max_position_limit", 48, 4, 4095),
+        Register("min_position_limit", 52, 4, 0),
+        Register("shutdown", 63, 1, x.shutdown),
+        Register("torque_enable", 64, 1, 0),
+        Register("led", 65, 1, 0),
+        Register("status_return_level", 68, 1, 2),
+        Register("registered_instruction", 69, 1, 0),
+        Register("hardware_error_status", 70, 1, 0),
+        Register("velocity_i_gain", 76, 2, x.velocity_i),
+        Register("velocity_p_gain", 78, 2, x.velocity_p),
+        Register("position_d_gain", 80, 2, x.d_gain),
+        Register("position_i_gain", 82, 2, x.i_gain),
+        Register("position_p_gain", 84, 2, x.p_gain),
+        Register("feedforward_2nd_gain", 88, 2, 0),
+        Register("feedforward_1st_gain", 90, 2, 0),
+        Register("bus_watchdog", 98, 1, 0, signed=True),
+        Register("goal_pwm", 100, 2, 0, signed=True),
+        Register("goal_velocity", 104, 4, 0, signed=True),
+        Register("profile_acceleration", 108, 4, 0),
+        Register("profile_velocity", 112, 4, 0),
+        Register("goal_position", 116, 4, None, signed=True),
+        Register("realtime_tick", 120, 2, 0),
+        Register("moving", 122, 1, 0),
+        Register("moving_status", 123, 1, 0),
+        Register("present_pwm", 124, 2, 0, signed=True),
+        Register("present_velocity", 128, 4, 0, signed=True),
+        Register("present_position", 132, 4, 0, signed=True),
+        Register("velocity_trajectory", 136, 4, 0, signed=True),
+        Register("position_trajectory", 140, 4, 0, signed=True),
+        Register("present_input_voltage", 144, 2, None),
+        Register("present_temperature", 146, 1, None),
         *_indirect(x.indirect),
     ]
     if x.current_limit is not None:
-        regs += [_r("current_limit", 38, 2, x.current_limit), _r("goal_current", 102, 2, 0, signed=True),
-                 _r("present_current", 126, 2, 0, signed=True)]
+        regs += [Register("current_limit", 38, 2, x.current_limit), Register("goal_current", 102, 2, 0, signed=True),
+                 Register("present_current", 126, 2, 0, signed=True)]
     else:
-        regs.append(_r("present_load", 126, 2, 0, signed=True))
+        regs.append(Register("present_load", 126, 2, 0, signed=True))
     if x.acceleration_limit:
-        regs.append(_r("acceleration_limit", 40, 4, 32767))
+        regs.append(Register("acceleration_limit", 40, 4, 32767))
     if x.backup_ready:
-        regs.append(_r("backup_ready", 147, 1, 0))
+        regs.append(Register("backup_ready", 147, 1, 0))
     return _table(regs)
 
 
 def _ax_series(number: int) -> Mapping[str, Register]:
     """The Protocol 1.0 AX control table."""
     return _table([
-        _r("model_number", 0, 2, number),
-        _r("firmware_version", 2, 1, None),
-        _r("id", 3, 1, 1),
-        _r("baud_rate", 4, 1, 1),
-        _r("return_delay_time", 5, 1, 250),
-        _r("cw_angle_limit", 6, 2, 0),
-        _r("ccw_angle_limit", 8, 2, 1023),
-        _r("temperature_limit", 11, 1, 70),
-        _r("min_voltage_limit", 12, 1, 60),
-        _r("max_voltage_limit", 13, 1, 140),
-        _r("max_torque", 14, 2, 1023),
-        _r("status_return_level", 16, 1, 2),
-        _r("alarm_led", 17, 1, 36),
-        _r("shutdown", 18, 1, 36),
-        _r("torque_enable", 24, 1, 0),
-        _r("led", 25, 1, 0),
-        _r("cw_compliance_margin", 26, 1, 1),
-        _r("ccw_compliance_margin", 27, 1, 1),
-        _r("cw_compliance_slope", 28, 1, 32),
-        _r("ccw_compliance_slope", 29, 1, 32),
-        _r("goal_position", 30, 2, None),
-        _r("moving_speed", 32, 2, 0),
-        _r("torque_limit", 34, 2, 1023),
-        _r("present_position", 36, 2, 0),
-        _r("present_speed", 38, 2, 0),
-        _r("present_load", 40, 2, 0),
-        _r("present_voltage", 42, 1, None),
-        _r("present_temperature", 43, 1, None),
-        _r("registered", 44, 1, 0),
-        _r("moving", 46, 1, 0),
-        _r("lock", 47, 1, 0),
-        _r("punch", 48, 2, 32),
+        Register("model_number", 0, 2, number),
+        Register("firmware_version", 2, 1, None),
+        Register("id", 3, 1, 1),
+        Register("baud_rate", 4, 1, 1),
+        Register("return_delay_time", 5, 1, 250),
+        Register("cw_angle_limit", 6, 2, 0),
+        Register("ccw_angle_limit", 8, 2, 1023),
+        Register("temperature_limit", 11, 1, 70),
+        Register("min_voltage_limit", 12, 1, 60),
+        Register("max_voltage_limit", 13, 1, 140),
+        Register("max_torque", 14, 2, 1023),
+        Register("status_return_level", 16, 1, 2),
+        Register("alarm_led", 17, 1, 36),
+        Register("shutdown", 18, 1, 36),
+        Register("torque_enable", 24, 1, 0),
+        Register("led", 25, 1, 0),
+        Register("cw_compliance_margin", 26, 1, 1),
+        Register("ccw_compliance_margin", 27, 1, 1),
+        Register("cw_compliance_slope", 28, 1, 32),
+        Register("ccw_compliance_slope", 29, 1, 32),
+        Register("goal_position", 30, 2, None),
+        Register("moving_speed", 32, 2, 0),
+        Register("torque_limit", 34, 2, 1023),
+        Register("present_position", 36, 2, 0),
+        Register("present_speed", 38, 2, 0),
+        Register("present_load", 40, 2, 0),
+        Register("present_voltage", 42, 1, None),
+        Register("present_temperature", 43, 1, None),
+        Register("registered", 44, 1, 0),
+        Register("moving", 46, 1, 0),
+        Register("lock", 47, 1, 0),
+        Register("punch", 48, 2, 32),
     ])
 
 
