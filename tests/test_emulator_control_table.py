@@ -12,10 +12,7 @@ import serial
 dxl = pytest.importorskip("dynamixel_sdk")
 
 from servotween.hardware import protocol as proto  # noqa: E402
-from servotween.hardware import tables  # noqa: E402
-from servotween.sim.emulator import Emulator, ServoSpec  # noqa: E402
-
-X = tables.model("XM430-W350")
+from servotween.sim.emulator import BusSetup, Emulator, ServoSpec, control_table  # noqa: E402
 
 
 @pytest.fixture(autouse=True)
@@ -40,7 +37,7 @@ def test_robotis_indirect_address_example_runs_as_written():
     LEN_INDIRECTDATA_FOR_WRITE, LEN_INDIRECTDATA_FOR_READ, LEN_PRESENT_POSITION, LEN_MOVING = 5, 5, 4, 1
     DXL_ID, BAUDRATE, DXL_MOVING_STATUS_THRESHOLD = 1, 57600, 20
     goals, leds = [1024, 3072], [0, 1]
-    with Emulator([ServoSpec(DXL_ID, "XM430-W350", "base")], realtime=False, baud=BAUDRATE) as emu:
+    with Emulator([ServoSpec(DXL_ID, "XM430-W350", "base")], realtime=False, setup=BusSetup(baud=BAUDRATE)) as emu:
         port, ph = open_sdk(emu, BAUDRATE)
         try:
             sync_write = dxl.GroupSyncWrite(port, ph, ADDR_INDIRECTDATA_FOR_WRITE, LEN_INDIRECTDATA_FOR_WRITE)
@@ -122,7 +119,7 @@ def test_backup_ready_ends_the_table_and_a_read_across_it_answers():
     ("XM430-W350", 168, 224, 56), ("XL430-W250", 168, 224, 56), ("MX-28", 168, 224, 56),
     ("XL330-M288", 168, 208, 20)])
 def test_each_models_indirect_layout_is_the_e_manuals(name, first_address, first_data, count):
-    table = tables.model(name)
+    table = control_table.model(name)
     pairs = table.indirect
     assert len(pairs) == count
     assert (pairs[0][0].address, pairs[0][1].address) == (first_address, first_data)
