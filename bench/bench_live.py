@@ -35,7 +35,7 @@ from pathlib import Path
 import numpy as np
 import yaml
 
-from servotween.controller.cli.bundled import DEFAULT_ROBOT, bundled_path
+from servotween.controller.document.bundled import DEFAULT_ROBOT, bundled_path
 from servotween.sim.emulator import ServoSpec, spawn
 from _common import machine, print_rows
 

@@ -28,10 +28,10 @@ import mujoco
 import numpy as np
 
 from servotween.controller.document.animation import load_animation
-from servotween.controller.cli.bundled import DEFAULT_ROBOT, bundled_path
+from servotween.controller.document.bundled import DEFAULT_ROBOT, bundled_path
 from servotween.controller.document.compile import compile_animation
 from servotween.controller.document.config import load_robot_config
-from servotween.controller.cli.robot import joint_limits, lead_twin, make_lead
+from servotween.controller.session.robot import joint_limits, lead_twin, make_lead
 from servotween.controller.terms import DEG
 from servotween.controller.engine.player import Player
 from servotween.controller.engine.runner import LoopSettings, Pipeline, run
@@ -122,7 +122,7 @@ def main(argv=None) -> int:
         plans.append(plan)
         steps_per_tick = round(steps / stats.ticks)
         t = np.arange(stats.ticks) / RATE
-        setpoints = motion.pose(np.clip(t, *motion.span)) * DEG
+        setpoints = motion.sample(np.clip(t, *motion.span)) * DEG
         bare.append(bare_run(setpoints, steps_per_tick, stats.ticks))
     best = min(range(args.repeat), key=lambda i: ours[i])
     w, b, plan = ours[best], min(bare), plans[best]

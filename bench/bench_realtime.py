@@ -16,10 +16,10 @@ import time
 from pathlib import Path
 
 from servotween.controller.document.animation import load_animation
-from servotween.controller.cli.bundled import DEFAULT_ROBOT, DEMO_ANIMATION, bundled_path
+from servotween.controller.document.bundled import DEFAULT_ROBOT, DEMO_ANIMATION, bundled_path
 from servotween.controller.document.compile import compile_animation
 from servotween.controller.document.config import load_robot_config
-from servotween.controller.cli.robot import joint_limits
+from servotween.controller.session.robot import joint_limits
 from servotween.controller.terms import DEG
 from servotween.controller.engine.player import Player
 from servotween.controller.engine.runner import LoopSettings, Pipeline, StopFlag, run

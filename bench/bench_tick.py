@@ -27,7 +27,7 @@ from servotween.controller.document.motion import Motion
 from servotween.controller.engine.player import Player
 from servotween.controller.engine.safety import SafetyFilter
 from servotween.controller.engine.lead import Lead
-from servotween.controller.cli.robot import model_responses
+from servotween.controller.session.robot import model_responses
 from servotween.sim.twin import Twin
 from servotween.interp import cubic_hermite
 from _common import cpu_model

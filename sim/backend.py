@@ -32,7 +32,8 @@ class MujocoBackend:
     """A simulated robot: position servos on the hinge/slide joints of an MJCF model.
 
     Args:
-        model: ``builtin``, ``builtin:arm``, ``builtin:head`` or an MJCF path (see :mod:`.mjcf`).
+        model: ``builtin``, ``builtin:arm``, ``builtin:head`` or an MJCF path (see :mod:`.mjcf`; a relative path
+            is taken from the working directory: resolve a robot config's with :func:`.mjcf.resolve_model`).
         joints: (config joint name, MJCF joint name) pairs in command order; None drives every joint that has
             a position actuator, under its MJCF name, in model order.
         initial: start positions by config (or MJCF) joint name, SI; they override the MJCF's ``home``
@@ -41,8 +42,7 @@ class MujocoBackend:
             simulated time as fast as possible (:class:`.LockstepClock`).
         viewer: open MuJoCo's interactive window in :meth:`open` (see :attr:`stop_requested`).
         video: a video to record from :meth:`open` to :meth:`close` (:class:`.video.VideoSettings`: the
-            ``.gif``/``.mp4`` file, frame rate, size, camera, whether to overwrite), or None.
-        relative_to: directory a relative model path is taken from (the robot config's directory).
+            ``.gif``/``.mp4`` file, frame rate, size, camera, whether to overwrite, a stamp), or None.
         initial_units: the unit of ``initial`` for hinge joints, ``rad`` (SI, the default) or ``deg`` (a robot
             config's units); slide joints are metres either way.
         reference_gains: per driven joint, the Dynamixel Position (P, I, D) gains its MJCF actuator stands for
@@ -59,10 +59,9 @@ class MujocoBackend:
 
     def __init__(self, model: str | os.PathLike, joints: Sequence[tuple[str, str]] | None = None,
                  initial: Mapping[str, float] | None = None, realtime: bool = False, *,
-                 viewer: bool = False, video: VideoSettings | None = None,
-                 relative_to: str | os.PathLike | None = None, initial_units: Units = "rad",
+                 viewer: bool = False, video: VideoSettings | None = None, initial_units: Units = "rad",
                  reference_gains: Sequence[tuple[int, int, int]] | None = None):
-        self.model, self.model_path = load_model(model, relative_to)
+        self.model, self.model_path = load_model(model)
         self.data = mujoco.MjData(self.model)
         if initial_units not in ("rad", "deg"):
             raise ValueError(f"initial_units must be 'rad' or 'deg', got {initial_units!r}")
@@ -97,6 +96,7 @@ class MujocoBackend:
         self._video = video
         self.viewer: Viewer | None = None
         self.recorder: VideoRecorder | None = None
+        self._frames = 0
         self._powered = np.ones(len(self._drives), dtype=bool)
         self._goals = self._ctrl_view[self._act_idx] / self._gear     # the last goals written (SI)
         self._integral = Integral(effort_limits(self.model, self._drives))
@@ -143,6 +143,7 @@ class MujocoBackend:
         """Finish the video and close the viewer. Safe to call twice."""
         if self.recorder is not None:
             self.stepper.frame_sinks.remove(self.recorder)
+            self._frames = self.recorder.frames
             self.recorder.close()
             self.recorder = None
         if self.viewer is not None:
@@ -260,6 +261,12 @@ class MujocoBackend:
         """Largest torque/force each driven joint's actuator can exert at the joint, shape (n,); inf where
         the actuator is not force-limited."""
         return effort_limits(self.model, self._drives)
+
+    @property
+    def video_frames(self) -> int:
+        """Frames of the video recorded so far (0 without one, or before :meth:`open`); the count stays after
+        :meth:`close`."""
+        return self._frames if self.recorder is None else self.recorder.frames
 
     @property
     def stop_requested(self) -> bool:

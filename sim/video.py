@@ -51,6 +51,7 @@ class VideoSettings:
         camera: one of the model's cameras, or :data:`FREE`; None: :data:`CAMERA` when the model has it, else
             the free camera.
         force: overwrite an existing file.
+        stamp: None, or ``sim time -> text`` drawn on each frame's top left corner (e.g. the animation time).
     """
 
     path: str | os.PathLike
@@ -58,6 +59,7 @@ class VideoSettings:
     size: tuple[int, int] | None = None
     camera: str | None = None
     force: bool = False
+    stamp: Callable[[float], str] | None = None
 
 
 def check_video_path(path: str | os.PathLike, force: bool = False) -> Path:
@@ -124,8 +126,8 @@ class VideoRecorder:
         start: simulated time (s) of the first frame.
 
     Attributes:
-        stamp: None, or ``sim time -> text`` drawn on each frame's top left corner (the caller sets it, e.g.
-            to the animation time).
+        stamp: None, or ``sim time -> text`` drawn on each frame's top left corner (the settings', e.g. the
+            animation time).
 
     Raises:
         UserError: bad settings (see :func:`check_video`); no usable offscreen OpenGL (see
@@ -137,7 +139,7 @@ class VideoRecorder:
         ext = self.path.suffix.lower()
         self.fps = float(settings.fps or FORMATS[ext][0])
         self._renderer: OffscreenRenderer | None = OffscreenRenderer(model, width, height, camera)
-        self.stamp: Callable[[float], str] | None = None
+        self.stamp: Callable[[float], str] | None = settings.stamp
         self._font: Any = None
         if self.path.exists():
             self.path.unlink()  # force was given: replace, never append

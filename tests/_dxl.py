@@ -12,7 +12,7 @@ from pathlib import Path
 
 import yaml
 
-from servotween.controller.cli.bundled import DEFAULT_ROBOT, bundled_path
+from servotween.controller.document.bundled import DEFAULT_ROBOT, bundled_path
 from servotween.hardware import protocol as p
 from servotween.sim.emulator import Emulator, ServoSpec
 

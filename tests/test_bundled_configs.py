@@ -11,7 +11,7 @@ import re
 import pytest
 import yaml
 
-from servotween.controller.cli.bundled import bundled_path, bundled_robots
+from servotween.controller.document.bundled import bundled_path, bundled_robots
 from servotween.controller.cli.main import main
 from servotween.controller.document.animation import load_animation
 from servotween.controller.document.bundled import roots
@@ -196,14 +196,16 @@ def test_play_on_a_bundled_config_says_it_is_not_watched(capsys, tmp_path, monke
     monkeypatch.setattr(watch.DocumentWatch, "__init__", spy)
     nod = tmp_path / "nod.yaml"
     nod.write_text(NOD)
-    code, out, _ = run(capsys, "play", nod, "--robot", "head", "--fast")
+    code, out, _ = run(capsys, "play", nod, "--robot", "head", "--fast")    # lock-step: nothing to watch for
+    assert code == 0 and watched == [] and "live tuning" not in out
+    code, out, _ = run(capsys, "play", nod, "--robot", "head")              # real time: the animation only
     assert code == 0 and watched == [["animation"]]
     assert (f"live tuning: watching {nod}; robot 'head' (bundled) is a read-only template, not watched: to tune it "
             "live, `servotween config head -o my_head.yaml`, then --robot my_head.yaml") in out.splitlines()
     no_installed_path(out)
     copy = tmp_path / "my_head.yaml"
     assert run(capsys, "config", "head", "-o", copy)[0] == 0
-    code, out, _ = run(capsys, "play", nod, "--robot", copy, "--fast")
+    code, out, _ = run(capsys, "play", nod, "--robot", copy)
     assert code == 0 and watched[-1] == ["animation", "config"] and "read-only" not in out
 
 

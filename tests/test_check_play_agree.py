@@ -14,7 +14,7 @@ import re
 import numpy as np
 import pytest
 
-from servotween.controller.cli.bundled import bundled_path
+from servotween.controller.document.bundled import bundled_path
 from servotween.controller.cli.main import main
 
 from _telemetry import read_telemetry

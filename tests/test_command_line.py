@@ -16,7 +16,7 @@ import numpy as np
 import pytest
 from PIL import Image
 
-from servotween.controller.cli.bundled import bundled_path
+from servotween.controller.document.bundled import bundled_path
 from servotween.controller.cli.main import build_parser, main
 
 ROOT = Path(__file__).resolve().parents[1]

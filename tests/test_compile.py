@@ -30,10 +30,10 @@ def test_examples_pass_through_their_keys(path):
     anim = load_animation(path)
     motion = compile_animation(anim)
     for key in anim.keyframes:
-        pose = motion.pose(key.t)
+        pose = motion.sample(key.t)
         for joint, value in key.pose.items():
             assert pose[motion.joints.index(joint)] == pytest.approx(value, abs=1e-9)
-    assert np.all(np.isfinite(motion.pose(np.linspace(*motion.span, 501))))
+    assert np.all(np.isfinite(motion.sample(np.linspace(*motion.span, 501))))
 
 
 def test_spec_example(tmp_path):
@@ -43,7 +43,7 @@ def test_spec_example(tmp_path):
     assert motion.velocity(1.5)[base] == pytest.approx(0, abs=1e-12)
     assert motion.velocity(1.5 - 1e-9)[base] == pytest.approx(0, abs=1e-6)
     # holds before the first key and after the last one
-    assert motion.pose(-1.0)[base] == 0 and motion.pose(10.0)[base] == pytest.approx(0, abs=1e-9)
+    assert motion.sample(-1.0)[base] == 0 and motion.sample(10.0)[base] == pytest.approx(0, abs=1e-9)
     assert motion.velocity(10.0)[base] == 0
     # the unkeyed joints of the joints list are noted, not animated
     assert "gripper" not in motion.joints
@@ -68,7 +68,7 @@ keyframes:
     assert slopes[-1] != 0
     slopes[-1] = 0.0
     b = CubicHermiteSpline(xb, yb, slopes)(np.minimum(t, 2.5))
-    np.testing.assert_allclose(motion.pose(t), np.column_stack([a, b]), atol=1e-12)
+    np.testing.assert_allclose(motion.sample(t), np.column_stack([a, b]), atol=1e-12)
 
 
 def test_key_override_replaces_one_segment(tmp_path):
@@ -88,10 +88,10 @@ keyframes:
 def test_step_mixed_with_linear_holds_each_key(tmp_path):
     motion = compile_animation(load_animation(ANIMATIONS / "violation_demo.yaml"))
     g = motion.joints.index("gripper")
-    assert motion.pose(0.999)[g] == 0
-    assert motion.pose(1.0)[g] == 45
-    assert motion.pose(3.999)[g] == 0
-    assert motion.pose(4.0)[g] == 20 and motion.pose(9.0)[g] == 20
+    assert motion.sample(0.999)[g] == 0
+    assert motion.sample(1.0)[g] == 45
+    assert motion.sample(3.999)[g] == 0
+    assert motion.sample(4.0)[g] == 20 and motion.sample(9.0)[g] == 20
     assert motion.span == (0.0, 4.0)
 
 
@@ -103,7 +103,7 @@ keyframes:
   - {t: 1, pose: {a: 2}, interpolation: linear}
   - {t: 2, pose: {a: 4}}
 """)
-    np.testing.assert_allclose(motion.pose(np.array([0.5, 1.0, 1.5, 2.0, 3.0]))[:, 0], [1, 2, 3, 4, 4])
+    np.testing.assert_allclose(motion.sample(np.array([0.5, 1.0, 1.5, 2.0, 3.0]))[:, 0], [1, 2, 3, 4, 4])
 
 
 @pytest.mark.parametrize("curve", ["sine", "quad", "cubic", "quint", "min_jerk"])
@@ -117,7 +117,7 @@ keyframes:
 """)
     assert motion.velocity(1.3)[0] == pytest.approx(0, abs=1e-9)
     assert motion.velocity(1.3 - 1e-7)[0] == pytest.approx(0, abs=1e-4)
-    assert motion.pose(1.3)[0] == pytest.approx(10)
+    assert motion.sample(1.3)[0] == pytest.approx(10)
     # the free ends keep the linear track's own slope
     assert motion.velocity(1e-9)[0] == pytest.approx(10 / 1.3, rel=1e-6)
 
@@ -173,7 +173,7 @@ rotations:
     plain = motion_of(tmp_path, text.replace(", ease: out", "").replace(", ease: in}", "}"), "plain.yaml")
     assert np.abs(plain.velocity(0.0)).max() > 10.0 and np.abs(plain.velocity(3.5)).max() > 10.0
     for t in (0.0, 1.2, 2.0, 3.5):                                             # the keys are still the keys
-        np.testing.assert_allclose(motion.pose(t), plain.pose(t), atol=1e-9)
+        np.testing.assert_allclose(motion.sample(t), plain.sample(t), atol=1e-9)
 
 
 def test_rotation_channel_realises_its_keys(tmp_path):
@@ -181,14 +181,14 @@ def test_rotation_channel_realises_its_keys(tmp_path):
     motion = compile_animation(anim)
     (gaze,) = anim.rotations
     for key in gaze.keys:
-        angles = motion.pose(key.t)
+        angles = motion.sample(key.t)
         expected = key.euler if key.euler is not None else (0.0, 0.0, 0.0)
         r_got = Rotation.from_euler("ZYX", angles, degrees=True)
         r_want = Rotation.from_euler("ZYX", expected, degrees=True)
         assert (r_got.inv() * r_want).magnitude() < 1e-9
     # continuous: no joint moves more than a few degrees between 1 ms samples
     t = np.linspace(*motion.span, 5501)
-    assert np.max(np.abs(np.diff(motion.pose(t), axis=0))) < 1.0
+    assert np.max(np.abs(np.diff(motion.sample(t), axis=0))) < 1.0
 
 
 def test_rotation_past_180_degrees_does_not_jump(tmp_path):
@@ -203,7 +203,7 @@ rotations:
       - {t: 2, euler: [240, 0, 0]}
 """)
     t = np.linspace(0, 2, 2001)
-    yaw = motion.pose(t)[:, 0]
+    yaw = motion.sample(t)[:, 0]
     assert np.max(np.abs(np.diff(yaw))) < 0.5
     assert yaw[-1] == pytest.approx(240.0)
 

@@ -15,7 +15,7 @@ from contextlib import contextmanager
 import numpy as np
 import pytest
 
-from servotween.controller.cli.bundled import DEFAULT_ROBOT, bundled_path
+from servotween.controller.document.bundled import DEFAULT_ROBOT, bundled_path
 from servotween.controller.cli.main import main
 from servotween.sim.emulator import Emulator, ServoSpec, spawn
 
@@ -121,13 +121,13 @@ def arrived(emu, sid: int, degrees: float) -> bool:
 
 
 def test_port_on_the_bundled_simulated_arm_makes_it_a_dynamixel_robot():
-    from servotween.controller.cli.backends import Options, make_backend
+    from servotween.controller.session.backends import Connection, make_robot
     from servotween.controller.document.config import load_robot_config
     from servotween.hardware.backend import DynamixelBackend
 
     config = load_robot_config(ARM_YAML)                       # backend: sim, unchanged
     assert config.backend == "sim"
-    backend = make_backend(config, Options(port="socket://127.0.0.1:9", rate_hz=100))
+    backend = make_robot(config, Connection(port="socket://127.0.0.1:9", rate_hz=100)).backend
     assert isinstance(backend, DynamixelBackend)
     assert [(j.name, j.servo_id) for j in backend.joints] == [(name, i + 1) for i, name in enumerate(ARM)]
     assert backend._bus.port == "socket://127.0.0.1:9" and backend._bus.baudrate == 1_000_000

@@ -43,4 +43,4 @@ def test_example_passes_check_on_its_robot_and_plays_unfiltered(path, capsys):
     played, err = capsys.readouterr()
     if not violation:                               # feasible as written: the filter never steps in
         assert "warning" not in err, err
-    assert f"robot {robot!r} (bundled) is a read-only template" in played     # not watched, and said so
+    assert "live tuning" not in played              # --fast: nothing is watched (a lock-step run ends first)

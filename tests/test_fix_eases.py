@@ -15,7 +15,7 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from servotween.controller.cli.bundled import bundled_path
+from servotween.controller.document.bundled import bundled_path
 from servotween.controller.cli.main import main
 from servotween.controller.document.animation import Ease, load_animation, parse_animation_text
 from servotween.controller.document.writer import rewrite_eases

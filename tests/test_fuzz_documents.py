@@ -49,7 +49,7 @@ def check_all_loaders(path: Path) -> None:
             doc = load(path)
             if load is load_animation:     # what loads must also compile, or fail as cleanly
                 motion = compile_animation(doc)
-                assert np.all(np.isfinite(motion.pose(np.linspace(*motion.span, 7))))
+                assert np.all(np.isfinite(motion.sample(np.linspace(*motion.span, 7))))
         except UserError as e:
             text = str(e)
             assert "\n" not in text and "\r" not in text, text

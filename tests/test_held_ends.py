@@ -15,8 +15,8 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 from scipy.interpolate import CubicHermiteSpline, CubicSpline, PchipInterpolator
 
-from servotween.controller.cli.bundled import bundled_path
-from servotween.controller.cli.check import assess
+from servotween.controller.document.bundled import bundled_path
+from servotween.controller.session.check import assess
 from servotween.controller.cli.main import main
 from servotween.controller.document import compile as compile_module
 from servotween.controller.document.animation import load_animation
@@ -181,7 +181,7 @@ rotations:
 """)
     yaw = motion.joints.index("neck_yaw")
     assert abs(motion.velocity(1.999)[yaw]) < 1e-3 * abs(motion.velocity(1.0)[yaw])
-    assert motion.pose(2.5)[yaw] == pytest.approx(40.0)
+    assert motion.sample(2.5)[yaw] == pytest.approx(40.0)
 
 
 def test_a_tangent_at_a_held_end_is_noted_as_having_no_effect(tmp_path):
@@ -208,11 +208,11 @@ keyframes:
   - {t: 2, pose: {gripper: 10, base: 10}}
 """)
     assert motion.tracks.span == (0.0, 2.0)
-    assert motion.velocity(2.0)[1] == pytest.approx(5.0) and motion.pose(2.0)[0] == 10.0
+    assert motion.velocity(2.0)[1] == pytest.approx(5.0) and motion.sample(2.0)[0] == 10.0
     found = assess(anim, motion, load_robot_config(ARM))
     assert found.plan.ease_out is not None                   # base still moves at the last key: eased out
     (step,) = [v for v in found.violations if v.jump is not None]   # the gripper's step at its last key
-    assert (step.joint, step.quantity, step.time) == ("gripper", "velocity", 2.0)
+    assert (step.joint, step.kind, step.time) == ("gripper", "velocity", 2.0)
 
 
 # ------------------------------------------------------------------------------------ properties

@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 import yaml
 
-from servotween.controller.cli.bundled import bundled_path
+from servotween.controller.document.bundled import bundled_path
 from servotween.controller.cli.identify import with_leads
 from servotween.controller.cli.main import main
 from servotween.controller.document.config import LeadSettings, load_robot_config

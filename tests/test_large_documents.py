@@ -148,7 +148,7 @@ def same_animation(a, b) -> None:
     assert a.tracks() == b.tracks()
     ma, mb = compile_animation(a), compile_animation(b)
     t = np.linspace(*ma.span, 997)
-    assert np.array_equal(ma.pose(t), mb.pose(t)) and ma.warnings == mb.warnings
+    assert np.array_equal(ma.sample(t), mb.sample(t)) and ma.warnings == mb.warnings
 
 
 # -- same results ---------------------------------------------------------------------------------------

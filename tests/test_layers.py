@@ -5,7 +5,10 @@ import each other in a circle.
     controller.{errors, terms, output}       each other (the basics)
     controller.document                      interp, the basics
     controller.engine                        interp, controller.document, the basics
-    controller.cli (the top)                 everything
+    controller.session                       interp, controller.document, controller.engine, the basics, the
+                                             MJCF twin's type (sim.twin); its backend registry (.backends),
+                                             the only module that makes robots, also sim and hardware
+    controller.cli, servotween (the top)     everything
     sim, hardware                            their own modules, the engine's contract (controller.engine.backend,
                                              .scheduler) and the basics: not each other
 
@@ -23,9 +26,12 @@ from pathlib import Path
 import pytest
 
 ROOT = Path(__file__).resolve().parents[1]
-PACKAGES = ("interp", "controller", "sim", "hardware")
+PACKAGES = ("api", "interp", "controller", "sim", "hardware")
+"""Source folders; ``api/`` is the package ``servotween`` itself (the front door)."""
 BASICS = ("servotween.controller.errors", "servotween.controller.terms", "servotween.controller.output")
 CONTRACT = BASICS + ("servotween.controller.engine.backend", "servotween.controller.engine.scheduler")
+SESSION = ("servotween.interp", "servotween.controller.document", "servotween.controller.engine",
+           "servotween.controller.session") + BASICS
 
 ALLOWED: list[tuple[str, tuple[str, ...]]] = [
     # (module prefix, what it may import of ours), most specific first
@@ -36,11 +42,14 @@ ALLOWED: list[tuple[str, tuple[str, ...]]] = [
     ("servotween.controller.document", ("servotween.interp", "servotween.controller.document") + BASICS),
     ("servotween.controller.engine", ("servotween.interp", "servotween.controller.document",
                                       "servotween.controller.engine") + BASICS),
+    ("servotween.controller.session.backends", SESSION + ("servotween.sim", "servotween.hardware")),
+    ("servotween.controller.session", SESSION + ("servotween.sim.twin",)),
     ("servotween.controller.cli", ("servotween.interp", "servotween.controller", "servotween.sim",
                                    "servotween.hardware")),
     ("servotween.controller", ()),              # the package docstring imports nothing
     ("servotween.sim", ("servotween.sim",) + CONTRACT),
     ("servotween.hardware", ("servotween.hardware",) + CONTRACT),
+    ("servotween", ("servotween.controller",)),  # the front door: re-exports, loaded on first use
 ]
 
 
@@ -51,7 +60,9 @@ def modules() -> list[tuple[str, Path]]:
             parts = list(path.relative_to(ROOT).with_suffix("").parts)
             if parts[-1] == "__init__":
                 parts = parts[:-1]
-            out.append(("servotween." + ".".join(parts), path))
+            if parts[:1] == ["api"]:                 # api/ installs as the package servotween itself
+                parts = parts[1:]
+            out.append((".".join(["servotween"] + parts), path))
     return out
 
 

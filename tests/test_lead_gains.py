@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 import yaml
 
-from servotween.controller.cli.bundled import bundled_path
+from servotween.controller.document.bundled import bundled_path
 from servotween.controller.cli.main import main
 from servotween.controller.engine.lead import Lead, Response
 from servotween.controller.engine.limits import JointLimits
@@ -72,17 +72,18 @@ def test_factory_gains_written_explicitly_play_the_same_telemetry_as_none(tmp_pa
 
 
 def _lead_on_the_arm(tmp_path, gains: str | None):
-    from servotween.controller.cli.backends import Options, apply_gains, make_backend, make_twin
-    from servotween.controller.cli.robot import joint_limits, make_lead
+    from servotween.controller.session.backends import Connection, apply_gains, make_robot, make_twin
+    from servotween.controller.session.robot import joint_limits, make_lead
     from servotween.controller.document.config import load_robot_config
 
     config = load_robot_config(arm_with(tmp_path, gains))
     twin = make_twin(config)
-    backend = make_backend(config, Options(fast=True, rate_hz=100))
+    robot = make_robot(config, Connection(fast=True, rate_hz=100))
+    backend = robot.backend
     backend.open()
     specs = list(backend.joints)
     assert apply_gains(config, backend, pytest.fail) is not None
-    lead, _ = make_lead(config, specs, joint_limits(config, specs), 100.0, "sim", twin, backend)
+    lead, _ = make_lead(config, specs, joint_limits(config, specs), 100.0, "sim", twin, robot.servos)
     return lead, backend
 
 
@@ -215,14 +216,14 @@ def test_gains_tuned_while_playing_the_demo_are_followed_by_the_lead(tmp_path):
 def test_a_lead_that_cannot_follow_new_gains_is_said_once(tmp_path):
     """A lead of fixed responses (a joint's `lead:`, a hardware robot's) and gains edited twice while playing:
     one note that the lag compensation keeps its responses; the gains are written both times."""
-    from servotween.controller.cli.backends import gains_of
-    from servotween.controller.cli.robot import shifted_limits
+    from servotween.controller.session.messages import Messages
+    from servotween.controller.session.robot import shifted_limits
     from servotween.controller.document.config import parse_robot_config
     from servotween.controller.document.source import load_document
     from servotween.controller.engine.backend import JointSpec
     from servotween.controller.engine.player import Player
     from servotween.controller.engine.safety import SafetyFilter
-    from servotween.controller.engine.tuning import LiveTuning
+    from servotween.controller.session.tuning import LiveTuning, Tuned
     from servotween.controller.document.motion import Motion
     from servotween.controller.terms import DEG
     from servotween.interp import quintic_hermite
@@ -247,11 +248,8 @@ def test_a_lead_that_cannot_follow_new_gains_is_said_once(tmp_path):
             written.append((joint, p, i, d))
 
     lead = Lead([Response(0.05)], 0.01, limits)
-    tuning = LiveTuning(player=player, safety=SafetyFilter(limits, np.zeros(1)), backend=Backend(), config=config,
-                        config_tree=root.value, animation_tree=None,
-                        limits_of=lambda c, shift: shifted_limits(c, specs, shift),
-                        gains_of=lambda c: gains_of(c, specs), bind=lambda v: v, say=lambda line: None,
-                        warn=warned.append, lead=lead)
+    run = Tuned(player, SafetyFilter(limits, np.zeros(1)), Backend(), tuple(specs), np.zeros(1), lead)
+    tuning = LiveTuning(run, config, (root.value, None), Messages(info=lambda line: None, warn=warned.append))
     for p in (1200, 1600):
         path.write_text(text + f"    gains: {{p: {p}}}\n")
         root = load_document(path)

@@ -216,8 +216,8 @@ def test_mujoco_gains_scale_stiffness_with_p_and_add_damping_with_d():
 def test_gains_in_the_config_are_dynamixel_register_values(tmp_path):
     from _documents import fails_to_load
 
-    from servotween.controller.cli.backends import gains_of
-    from servotween.controller.cli.robot import config_specs
+    from servotween.controller.session.backends import gains_of
+    from servotween.controller.session.robot import config_specs
     from servotween.controller.document.config import load_robot_config
 
     path = tmp_path / "r.yaml"
@@ -289,12 +289,12 @@ def _offset_run(tmp_path, edits, *, mapped=True, steps=600, edit_at=100, ahead=N
     ``ahead(tuning, new)``: as the watching thread, plans a loaded version (the tuning observed the player 10
     ticks before), and the result is given with it; it may patch what the application then may not call.
     Returns (commands (ticks, 2) in degrees, the player's targets, said lines, warned lines, tuning, events)."""
-    from servotween.controller.cli.backends import offsets_of
-    from servotween.controller.cli.robot import shifted_limits
+    from servotween.controller.session.messages import Messages
+    from servotween.controller.session.robot import shifted_limits
     from servotween.controller.document.config import parse_robot_config
     from servotween.controller.document.source import load_document
     from servotween.controller.engine.backend import JointSpec
-    from servotween.controller.engine.tuning import LiveTuning
+    from servotween.controller.session.tuning import LiveTuning, Tuned
     from servotween.controller.terms import DEG
 
     specs = [JointSpec("base", "hinge", -40 * DEG, 40 * DEG), JointSpec("elbow", "hinge", -3.0, 3.0)]
@@ -313,14 +313,11 @@ def _offset_run(tmp_path, edits, *, mapped=True, steps=600, edit_at=100, ahead=N
     safety = SafetyFilter(limits, np.zeros(2), min_dt=DT, on_event=events.append)
     said, warned = [], []
 
-    class Backend:
+    class Backend:                                  # the run's servos: nothing to write (no gains set)
         joints = specs
 
-    tuning = LiveTuning(player=player, safety=safety, backend=Backend(), config=config, config_tree=root.value,
-                        animation_tree=None, limits_of=lambda c, shift: shifted_limits(c, specs, shift),
-                        gains_of=lambda c: [None, None], bind=lambda v: v, say=said.append, warn=warned.append,
-                        offsets_of=(lambda c: offsets_of(c, specs)) if mapped else (lambda c: None),
-                        units=(np.array([1 / DEG, 1 / DEG]), ("deg", "deg")))
+    run = Tuned(player, safety, Backend(), tuple(specs), np.zeros(2), offsets=mapped)   # type: ignore[arg-type]
+    tuning = LiveTuning(run, config, (root.value, None), Messages(info=said.append, warn=warned.append))
     cmds, targets = [], []
     for k in range(steps):
         if k == edit_at - 10:
@@ -405,11 +402,11 @@ def test_a_shifted_motion_moves_only_the_animated_joints_and_its_extent_is_exact
     bound = Motion(["a", "b"], "rad", curve, [0, 1], key_times=list(t)).bind(["x", "a", "b"], [1, 1, 1],
                                                                               np.array([7.0, 0, 0]))
     moved = bound.shifted(np.array([1.0, 2.0, -3.0]))
-    assert moved.shifted(np.zeros(3)).sample(1.0)[0].tolist() == bound.sample(1.0)[0].tolist()   # not additive
+    assert moved.shifted(np.zeros(3)).state(1.0)[0].tolist() == bound.state(1.0)[0].tolist()   # not additive
     for tt in (0.0, 0.3, 1.2, 3.0):
         assert np.allclose(moved.position(tt), bound.position(tt) + [0.0, 2.0, -3.0])   # x is held
-        p, v, a = moved.sample(tt)
-        p0, v0, a0 = bound.sample(tt)
+        p, v, a = moved.state(tt)
+        p0, v0, a0 = bound.state(tt)
         assert np.allclose(p, p0 + [0, 2, -3]) and np.array_equal(v, v0) and np.array_equal(a, a0)
     s, _, _ = moved.states(np.array([0.5, 2.0]))
     assert np.allclose(s, bound.states(np.array([0.5, 2.0]))[0] + [0, 2, -3])

@@ -155,46 +155,33 @@ def test_an_offset_edit_whose_plan_is_out_of_date_is_applied_in_place(tmp_path):
 
 
 def test_the_check_of_a_new_animation_while_playing_loads_no_model(tmp_path, monkeypatch):
-    """`play` hands live tuning the start check's MJCF twin: checking a new version in the watching thread
+    """A session hands live tuning the start check's MJCF twin: checking a new version in the watching thread
     (torque by inverse dynamics) compiles no model there (MuJoCo's compile would hold the interpreter, and the
     control loop with it)."""
-    from servotween.controller.cli import backends, play
-    from servotween.controller.cli import check as check_module
-    from servotween.controller.cli.main import main
+    import servotween as st
+    from servotween.controller.session import backends, check as check_module, session as session_module
     from servotween.controller.document.animation import load_animation
     from servotween.controller.document.compile import compile_animation
-    from servotween.controller.engine import tuning
 
     anim = tmp_path / "a.yaml"
     anim.write_text("name: a\nkeyframes:\n  - t: 0\n    pose: {base: 0}\n  - t: 0.5\n    pose: {base: 5}\n")
-    captured = {}
+    with st.connect("arm", fast=True) as session:
+        plan = session.prepare(anim)
+        assert plan.report.twin is not None
 
-    class Session:
-        def poll(self):
-            pass
+        def no_model(config):
+            raise AssertionError("a model was loaded while playing")
 
-        def stop(self):
-            pass
-
-    def start_live(path, config, **kwargs):
-        captured.update(kwargs, config=config)
-        return Session()
-
-    monkeypatch.setattr(tuning, "start_live", start_live)
-    assert main(["play", str(anim), "--fast"]) == 0
-
-    def no_model(config):
-        raise AssertionError("a model was loaded while playing")
-
-    for module in (check_module, backends, play):           # wherever a twin could be made from
-        monkeypatch.setattr(module, "make_twin", no_model, raising=False)
-    anim.write_text(anim.read_text().replace("base: 5", "base: 200"))     # beyond the base's limits
-    new = load_animation(anim)
-    with pytest.raises(UserError, match="base"):
-        captured["check"](new, compile_animation(new), captured["config"])
-    anim.write_text(anim.read_text().replace("base: 200", "base: 7"))
-    new = load_animation(anim)
-    assert captured["check"](new, motion := compile_animation(new), captured["config"]) == (new, motion)
+        for module in (check_module, backends, session_module):     # wherever a twin could be made from
+            monkeypatch.setattr(module, "make_twin", no_model, raising=False)
+        check = session._live_check(plan)
+        anim.write_text(anim.read_text().replace("base: 5", "base: 200"))     # beyond the base's limits
+        new = load_animation(anim)
+        with pytest.raises(UserError, match="base"):
+            check(new, compile_animation(new), session.config)
+        anim.write_text(anim.read_text().replace("base: 200", "base: 7"))
+        new = load_animation(anim)
+        assert check(new, motion := compile_animation(new), session.config) == (new, motion)
 
 
 def test_a_loader_runs_with_a_short_thread_switch_interval_which_is_then_set_back(tmp_path):

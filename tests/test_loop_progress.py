@@ -13,6 +13,8 @@ from servotween.controller.cli.terminal import PlainDisplay
 from servotween.controller.document.motion import Motion
 from servotween.controller.engine.limits import JointLimits
 from servotween.controller.engine.player import Player
+from servotween.controller.engine.runner import StopFlag
+from servotween.controller.session.playback import Playback
 from servotween.interp import quintic_hermite
 
 LIMITS = JointLimits.build([-2.0], [2.0], [2.0], [10.0])
@@ -31,11 +33,13 @@ def motion(duration=1.0):
 def test_loops_passed_between_updates_report_their_own_end_times(loops):
     p = Player(motion(), LIMITS, loops=loops)
     p.start(np.zeros(1))
+    playback = Playback(p, StopFlag(), loops)
     out = io.StringIO()
-    display = PlainDisplay(p, "m", loops, out)
+    display = PlainDisplay("m", loops, out)
     for _ in range(350):              # 3.5 s of ticks, then one display update (as --fast does)
         p.step(DT)
-    display.update(None)
+    playback.between_ticks(350, 0)
+    display.update(playback.status)
     lines = out.getvalue().splitlines()
     assert lines == ["loop 1 done at 1.00 s", "loop 2 done at 2.00 s", "loop 3 done at 3.00 s"]
     assert p.loop_end_times == pytest.approx([1.0, 2.0, 3.0], abs=1e-9)

@@ -13,7 +13,7 @@ import numpy as np
 import pytest
 
 from servotween.controller.document.animation import load_animation
-from servotween.controller.cli.bundled import bundled_path
+from servotween.controller.document.bundled import bundled_path
 from servotween.controller.document.compile import compile_animation
 from servotween.controller.document.config import load_robot_config
 from servotween.controller.cli.main import main
@@ -61,7 +61,7 @@ def test_demo_in_lock_step_writes_spec_telemetry(tmp_path, capsys):
     assert rows.shape[0] >= 700                                  # 7 s at 100 Hz
     np.testing.assert_allclose(np.diff(rows[:, 0]), 0.01, atol=1e-6)
     motion = compile_animation(load_animation(DEMO))
-    authored = motion.pose(np.linspace(*motion.span, 2001))      # degrees, as the file says
+    authored = motion.sample(np.linspace(*motion.span, 2001))      # degrees, as the file says
     # Interior extremes are targeted exactly as authored, in the config's degrees.
     base, elbow = motion.joints.index("base"), motion.joints.index("elbow")
     assert rows[:, header.index("base.target")].max() == pytest.approx(authored[:, base].max(), abs=0.1)
@@ -183,24 +183,35 @@ def test_keys_read_a_terminal_in_cbreak_mode_and_restore_it():
         os.close(slave)
 
 
-def test_keys_drive_the_player_like_a_media_player():
+def _playback(duration: float = 7.0):
+    """A real Playback on a real Player of a still pose held for ``duration`` s (started, one tick in)."""
+    from servotween.controller.document.motion import Motion
+    from servotween.controller.engine.limits import JointLimits
+    from servotween.controller.engine.player import Player
     from servotween.controller.engine.runner import StopFlag
+    from servotween.controller.session.playback import Playback
+    from servotween.interp import quintic_hermite
+
+    y = np.zeros((2, 1))
+    motion = Motion(["base"], "rad", quintic_hermite([0.0, duration], y, y, y), [0]).bind(["base"], [1.0], np.zeros(1))
+    player = Player(motion, JointLimits.build([-1.0], [1.0], [2.0], [10.0]), loops=2)
+    player.start(np.zeros(1))
+    player.step(0.01)
+    flag = StopFlag()
+    return Playback(player, flag, 2), player, flag
+
+
+def test_keys_drive_the_playback_like_a_media_player():
     from servotween.controller.cli.terminal import handle_keys
 
-    class P:
-        paused, target_speed = False, 1.0
-
-        def toggle_pause(self):
-            self.paused = not self.paused
-
-        def set_speed(self, s):
-            self.target_speed = s
-
-    p, flag = P(), StopFlag()
-    handle_keys(" ++", p, flag)
-    assert p.paused and p.target_speed == pytest.approx(1.5625) and not flag.requested
-    handle_keys("- q", p, flag)
-    assert not p.paused and p.target_speed == pytest.approx(1.25) and flag.requested and not flag.aborted
+    playback, player, flag = _playback()
+    handle_keys(" ++", playback)
+    playback.between_ticks(1, 0)                      # the controls apply between two ticks
+    assert player.state.paused and player.target_speed == pytest.approx(1.5625) and not flag.requested
+    handle_keys("- q", playback)
+    playback.between_ticks(2, 0)
+    assert not player.state.paused and player.target_speed == pytest.approx(1.25)
+    assert flag.requested and not flag.aborted
 
 
 def test_a_terminal_gets_a_progress_bar_and_a_summary_table(monkeypatch):
@@ -217,22 +228,22 @@ def test_a_terminal_gets_a_progress_bar_and_a_summary_table(monkeypatch):
         def isatty(self):
             return True
 
-    class P:
-        phase, loop, time_in_animation, duration, speed, target_speed = "playing", 1, 1.5, 7.0, 1.0, 1.0
-
+    playback, player, _ = _playback()
+    for _ in range(150):
+        player.step(0.01)
+    playback.between_ticks(151, 0)
     out = Tty()
-    display = make_display(P(), "demo", 2, file=out, keys=True)
+    display = make_display("demo", 2, file=out, keys=True)
     assert isinstance(display, RichDisplay)
-    stats = RunStats(["base"], 100, np.ones(1), ["deg"], 0.002)
-    display.start()
-    display.update(stats)
+    display.start(playback.status)
+    display.update(playback.status)
     display.warn("servotween: warning: joint 'base': [limit]")
     display.finish()
     text = out.getvalue()
-    assert "1.50 / 7.00 s" in text and "loop 1/2" in text and "×1.00" in text and "playing" in text
+    assert "1.51 / 7.00 s" in text and "loop 1/2" in text and "×1.00" in text and "playing" in text
     assert "space: pause/resume" in text and "[limit]" in text
     table = Tty()
-    print_summary(stats, table)
+    print_summary(RunStats(["base"], 100, np.ones(1), ["deg"], 0.002), table)
     assert "lateness p50 / p99 / max" in table.getvalue() and "outcome" in table.getvalue()
 
 

@@ -9,7 +9,7 @@ from pathlib import Path
 import numpy as np
 import yaml
 
-from servotween.controller.cli.bundled import bundled_path
+from servotween.controller.document.bundled import bundled_path
 from servotween.controller.cli.main import main
 
 from _telemetry import read_telemetry

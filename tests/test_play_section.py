@@ -7,7 +7,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from servotween.controller.cli.bundled import bundled_path
+from servotween.controller.document.bundled import bundled_path
 from servotween.controller.cli.main import main
 from servotween.controller.document.animation import load_animation
 from servotween.controller.document.compile import compile_animation
@@ -54,7 +54,7 @@ def test_check_and_play_take_the_section_alone(capsys, two, tmp_path):
     assert "playing two [0.5 to 3 s]: 2.50 s" in out
     motion = compile_animation(load_animation(two))
     got = targets(telemetry)
-    start, end = motion.pose(0.5), motion.pose(3.0)
+    start, end = motion.sample(0.5), motion.sample(3.0)
     np.testing.assert_allclose(got[-1], end, atol=1e-3)               # stops on the pose at T_to
     reached = np.flatnonzero(np.all(np.abs(got - start) < 1e-3, axis=1))
     assert reached.size and reached[0] > 1                            # blended in from rest to the pose at T_from
@@ -62,7 +62,7 @@ def test_check_and_play_take_the_section_alone(capsys, two, tmp_path):
     assert played[:, 0].min() >= start[0] - 1e-3 and played[:, 0].max() <= end[0] + 1e-3   # never past the section
     # on the section's own path: every target after the blend-in is a pose of the curve between the two times
     t = np.linspace(0.5, 3.0, 5001)
-    path = motion.pose(t)
+    path = motion.sample(t)
     nearest = np.abs(played[:, None, 0] - path[None, :, 0]).argmin(axis=1)
     np.testing.assert_allclose(played[:, 1], path[nearest, 1], atol=0.05)
 
@@ -75,7 +75,7 @@ def test_loop_loops_the_section_through_the_join(capsys, two, tmp_path):
     assert out.count("loop 1 done") == 1
     motion = compile_animation(load_animation(two))
     got = targets(telemetry)
-    start, end = motion.pose(1.0), motion.pose(3.0)
+    start, end = motion.sample(1.0), motion.sample(3.0)
     begin = np.flatnonzero(np.all(np.abs(got - start) < 1e-3, axis=1))[0]     # blended in to it, at rest
     np.testing.assert_allclose(got[-1], end, atol=1e-3)                        # eased out on it, at rest
     # in between: the end of the first pass, the join back, the start of the second, each passed by moving (at
@@ -133,7 +133,7 @@ def test_a_rotation_channels_section_plays_within_it(capsys, tmp_path):
     assert code == 0 and "warning" not in err, err
     header, rows, _ = read_telemetry(telemetry)
     cols = [header.index(f"{j}.target") for j in ("neck_yaw", "neck_pitch", "neck_roll")]
-    np.testing.assert_allclose(rows[-1, cols], motion.pose(b), atol=1e-3)
+    np.testing.assert_allclose(rows[-1, cols], motion.sample(b), atol=1e-3)
 
 
 def test_a_section_ending_at_a_step_keeps_the_step():
@@ -143,7 +143,7 @@ def test_a_section_ending_at_a_step_keeps_the_step():
     part = motion.section(t0, t1)
     assert part.span == (t0, t1) and part.key_times.tolist() == motion.key_times[:3].tolist()
     t = np.linspace(t0, t1, 777)
-    np.testing.assert_array_equal(part.pose(t), motion.pose(t))
+    np.testing.assert_array_equal(part.sample(t), motion.sample(t))
     assert part.duration == t1 - t0
     with pytest.raises(ValueError, match="a section needs"):
         motion.section(t1, t0)

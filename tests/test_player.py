@@ -76,7 +76,7 @@ def test_blend_in_from_far_is_within_limits_and_arrives_exactly():
     assert np.all(np.abs(v) <= 0.9 * LIMITS.velocity + 1e-9)
     assert np.all(np.abs(acc) <= 0.9 * LIMITS.acceleration + 0.05)  # finite differences of an exact 90 %
     # The planned curve arrives at the motion's first pose at rest (the motion itself then eases in)...
-    first = motion.sample(0.0)[0]
+    first = motion.state(0.0)[0]
     rest = np.zeros(3)
     blend = plan_transition((start, rest, rest), (first, rest, rest), LIMITS.velocity, LIMITS.acceleration)
     assert blend.span[1] == T
@@ -235,11 +235,11 @@ def test_join_matches_end_and_start_states_of_a_moving_motion():
     p = Player(motion, LIMITS, loops=2)
     p.start(motion.position(0.0))
     lo, hi = motion.span
-    join = plan_transition(motion.sample(hi), motion.sample(lo), LIMITS.velocity, LIMITS.acceleration)
+    join = plan_transition(motion.state(hi), motion.state(lo), LIMITS.velocity, LIMITS.acceleration)
     assert join.span[1] == p.join_duration
-    for nu, want in enumerate(motion.sample(lo)):
+    for nu, want in enumerate(motion.state(lo)):
         assert np.allclose(join(p.join_duration, nu), want, atol=1e-9)
-    for nu, want in enumerate(motion.sample(hi)):
+    for nu, want in enumerate(motion.state(hi)):
         assert np.allclose(join(0.0, nu), want, atol=1e-9)
 
 

@@ -17,7 +17,7 @@ import numpy as np
 import pytest
 from PIL import Image
 
-from servotween.controller.cli.bundled import bundled_path
+from servotween.controller.document.bundled import bundled_path
 from servotween.controller.cli.main import main
 from servotween.controller.cli.preview import preview_figure
 from servotween.controller.cli.preview_plot import BOTTOM, DPI, LEGEND_ROW, ROW_HEIGHT, TOP, WIDTH
@@ -212,8 +212,8 @@ def test_recorded_run_is_overlaid_on_the_animation_time_line(demo_run):
         # Shifted, the target follows the animation (it is feasible: the filter passed it unchanged),
         # to within one tick of its motion, plus the 5 ms the legend's shift (two decimals) may be off.
         inside = (t >= motion.span[0]) & (t <= motion.span[1])
-        planned = motion.pose(t[inside])[:, r]
-        speed = np.abs(motion.pose(t[inside], 1)[:, r]).max()
+        planned = motion.sample(t[inside])[:, r]
+        speed = np.abs(motion.sample(t[inside], 1)[:, r]).max()
         assert np.abs(reference.get_ydata()[inside] - planned).max() <= (0.01 + 0.005) * speed + 1e-3
 
 
@@ -317,7 +317,7 @@ def test_what_playback_adds_is_drawn_as_check_reports_it(tmp_path, capsys):
     (ln,) = out_line
     t, v = ln.get_xydata().T
     assert t.min() < 2.0 and t.max() == pytest.approx(2.0) and v[-1] == pytest.approx(0.0, abs=1e-9)
-    own = compile_animation(load_animation(anim)).pose(np.array([t[0]]), 1)[0, 0]
+    own = compile_animation(load_animation(anim)).sample(np.array([t[0]]), 1)[0, 0]
     assert v[0] == pytest.approx(own, rel=1e-6) and abs(v).max() <= abs(own) + 1e-6   # from the curve's speed
 
     code, out, _ = run(capsys, "check", anim, "--robot", robot, "--loop", "2")

@@ -12,7 +12,7 @@ import pytest
 from scipy.interpolate import CubicSpline, PchipInterpolator
 
 from servotween.controller.cli import record
-from servotween.controller.cli.bundled import robot_config_path
+from servotween.controller.document.config import robot_config_path
 from servotween.controller.cli.main import build_parser, main
 from servotween.controller.document.animation import load_animation
 from servotween.controller.document.compile import compile_animation
@@ -142,7 +142,7 @@ def test_continuous_recording_round_trip_check_and_play(tmp_path, capsys):
     assert 3 <= n <= 20, n                                    # a few keys for a smooth two-stroke move
     motion = compile_animation(anim)
     t = rec.times - rec.times[0]
-    played = motion.pose(t)[:, 0]
+    played = motion.sample(t)[:, 0]
     assert np.abs(played - rec.poses[:, 0] / DEG).max() <= 0.5 + 1e-9
     assert f"wrote {out}: {n} keyframes from {rec.times.size} samples within 0.5 deg" in capsys.readouterr().out
     # It passes check on the robot, and plays back through the recorded poses.
@@ -472,7 +472,7 @@ def test_record_on_dynamixel_servos_over_the_emulator(tmp_path):
     t = rec.times - rec.times[0]
     samples = rec.poses[:, 0] / DEG
     window = t[:, None] + rec.spans[:, None] * np.linspace(0.0, 1.0, 21)[None, :]
-    curve = compile_animation(anim).pose(window.ravel())[:, 0].reshape(window.shape)
+    curve = compile_animation(anim).sample(window.ravel())[:, 0].reshape(window.shape)
     assert np.abs(curve - samples[:, None]).min(axis=1).max() <= 1.0 + 1e-9
     target = rows[:, header.index("elbow.target")]          # (rows only where ticks ran: a loaded machine
     assert np.ptp(target) > 0.7 * np.ptp(samples)           # skips some, and the top may fall between them)

@@ -16,7 +16,7 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from servotween.controller.cli.bundled import bundled_path
+from servotween.controller.document.bundled import bundled_path
 from servotween.controller.cli.main import main
 from servotween.controller.document.animation import load_animation
 from servotween.controller.document.writer import format_time, key_time_marks, rewrite_times

@@ -15,13 +15,13 @@ import numpy as np
 import pytest
 import yaml
 
-from servotween.controller.cli.bundled import bundled_path
-from servotween.controller.cli.check import assess
+from servotween.controller.document.bundled import bundled_path
+from servotween.controller.session.check import assess
 from servotween.controller.cli.main import main
 from servotween.controller.document.animation import load_animation
 from servotween.controller.document.compile import compile_animation
 from servotween.controller.document.config import load_robot_config
-from servotween.controller.engine.feasibility import torque_violations
+from servotween.controller.engine.feasibility import TorqueModel, torque_violations
 
 from _telemetry import read_telemetry
 
@@ -51,8 +51,8 @@ def peak_torque(anim: Path, config: Path) -> float:
     assert found.ok, found.lines()
     twin = found.twin
     assert twin is not None
-    worst = torque_violations(found.motion, found.names, found.scale, twin.start, twin.required_effort,
-                              np.zeros(len(found.names)))          # limit 0: each joint's worst sample
+    zero = TorqueModel(twin.start, twin.required_effort, np.zeros(len(found.names)))  # limit 0: each worst sample
+    worst = torque_violations(found.motion, found.names, found.scale, zero)
     assert [v.joint for v in worst] == ["base"]
     return abs(worst[0].value)
 

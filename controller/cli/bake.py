@@ -61,7 +61,7 @@ def write_csv(out: IO[str], motion, rate_hz: float) -> None:
     row = ",".join(["%.10g"] * (1 + len(motion.joints))) + "\n"
     for start in range(0, total, CHUNK):
         t = sample_times(motion.span, rate_hz, start, start + CHUNK, motion.key_times)
-        block = np.column_stack([t, motion.pose(t)])
+        block = np.column_stack([t, motion.sample(t)])
         # what np.savetxt(fmt="%.10g", delimiter=",") writes, formatted in one call instead of row by row
         out.write((row * block.shape[0]) % tuple(block.ravel().tolist()))
 

@@ -15,7 +15,7 @@ from servotween.controller.terms import DEG
 from servotween.controller.document.config import RobotConfig, load_robot_config
 from servotween.controller.errors import EXIT_INTERRUPTED, EXIT_OK, UserError
 
-from .bundled import robot_of
+from servotween.controller.document.config import robot_of
 
 DEFAULT_MODEL = "XM430-W350"
 """The model of a joint whose config names none (the bundled arm's servos)."""

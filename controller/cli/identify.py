@@ -32,9 +32,10 @@ from servotween.controller.engine.runner import StopFlag
 from servotween.controller.errors import EXIT_HARDWARE, EXIT_INTERRUPTED, EXIT_OK, UserError
 from servotween.controller.terms import DEG, unit_factors
 
-from .backends import Options, apply_gains, config_errors, make_backend, make_twin
-from .bundled import bundled_robot_name, copy_hint, describe_robot, robot_of
-from .robot import joint_limits
+from servotween.controller.session.backends import Connection, apply_gains, config_errors, make_robot, make_twin
+from servotween.controller.document.bundled import bundled_robot_name
+from servotween.controller.document.config import copy_hint, describe_robot, robot_of
+from servotween.controller.session.robot import joint_limits
 from .terminal import frozen_heap, stop_on_signals
 
 SLIDE_PER_DEGREE = 0.001
@@ -52,7 +53,7 @@ def run(args: argparse.Namespace) -> int:
     twin = make_twin(config)                            # the model's gravity and inertia, before a bus is open
     holding = twin.holding_effort if twin is not None else None
     inertia = twin.servo_dynamics()[2] if twin is not None else None
-    backend = make_backend(config, Options(fast=args.fast, port=args.port, rate_hz=rate))
+    backend = make_robot(config, Connection(fast=args.fast, port=args.port, rate_hz=rate)).backend
     try:
         with config_errors(config):
             backend.open()

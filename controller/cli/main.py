@@ -17,7 +17,7 @@ from servotween.controller.document.config import MAX_RATE_HZ, MAX_SPEED
 from servotween.controller.terms import TORQUE_POLICIES
 from servotween.controller.errors import EXIT_BAD_INPUT, EXIT_HARDWARE, EXIT_INTERRUPTED, EXIT_OK, UserError
 
-from .bundled import NO_ROBOT, robot_config_path
+from servotween.controller.document.config import NO_ROBOT, robot_config_path
 
 
 class _Parser(argparse.ArgumentParser):
@@ -97,7 +97,7 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("--force", action="store_true", help="overwrite an existing output file")
 
     s = sub.add_parser("config", help="list the bundled robots, or write an editable copy of one")
-    from .bundled import add_arguments as config_arguments
+    from .config import add_arguments as config_arguments
     config_arguments(s)
 
     s = sub.add_parser("record", help="teach mode: poses given to a compliant robot become keyframes")
@@ -184,7 +184,7 @@ def _playback_flags(s: argparse.ArgumentParser) -> None:
                    "filter, which limits every command")
 
 
-_COMMANDS = {"demo": "play", "play": "play", "bake": "bake", "check": "check", "config": "bundled",
+_COMMANDS = {"demo": "play", "play": "play", "bake": "bake", "check": "check", "config": "config",
              "emulate": "emulate", "preview": "preview", "scan": "scan", "identify": "identify", "record": "record"}
 
 

@@ -44,11 +44,11 @@ from servotween.controller.errors import EXIT_OK, UserError
 from servotween.controller.output import claim_output, open_output
 from servotween.controller.terms import to_si, unit_factors
 
-from .backends import make_twin
-from .bundled import NO_ROBOT
-from .check import assess
+from servotween.controller.session.backends import make_twin
+from servotween.controller.document.config import NO_ROBOT
+from servotween.controller.session.check import assess
 from .preview_plot import DPI, Key, Mark, Overlay, Played, Preview, Row, Segment, render
-from .robot import check_joints, config_specs, joint_limits
+from servotween.controller.session.robot import check_joints, config_specs, joint_limits
 
 if TYPE_CHECKING:
     from matplotlib.figure import Figure
@@ -143,7 +143,7 @@ def _build(animation, robot, telemetry, loops: int, file_robot: bool) -> tuple[P
         bound = motion.bind(robot_joints, scale, twin.start if twin is not None else np.zeros(len(specs)))
         for v in found:
             r = robot_joints.index(v.joint)
-            marks[v.joint].append(_mark(v, 1.0 if v.quantity == "torque" else to_units[r], unit_names[r],
+            marks[v.joint].append(_mark(v, 1.0 if v.kind == "torque" else to_units[r], unit_names[r],
                                         kinds[r]))
         alarm = bool(found)
         verdict = f"{_count(len(found), 'limit violation')}" if found else "within limits"
@@ -162,7 +162,7 @@ def _build(animation, robot, telemetry, loops: int, file_robot: bool) -> tuple[P
             played[j] = _played(plan, bound, robot_joints.index(j), factor[c] / scale[robot_joints.index(j)], t1)
 
     def planned(t):
-        return motion.pose(t) * factor
+        return motion.sample(t) * factor
 
     shift, note = 0.0, ""
     time_range = (t0, t1) if t1 > t0 else (t0 - 0.5, t1 + 0.5)
@@ -177,7 +177,7 @@ def _build(animation, robot, telemetry, loops: int, file_robot: bool) -> tuple[P
     time_range = (time_range[0] - pad, time_range[1] + pad)
     t = _sample_times(time_range, motion.key_times)
     position = planned(t)
-    velocity = motion.pose(t, 1) * factor
+    velocity = motion.sample(t, 1) * factor
     tq_t = tq = None
     if twin is not None:
         tq_t = _torque_times(t, motion.key_times)
@@ -227,7 +227,7 @@ def _keys_and_segments(anim: Animation, motion: Motion, factor: np.ndarray):
                                    for a, b, m in zip(tr.times[:-1], tr.times[1:], tr.segments))
     for rot in anim.rotations:
         times = np.array([k.t for k in rot.keys])
-        values = motion.pose(times)
+        values = motion.sample(times)
         for j in rot.joints:
             c = motion.joints.index(j)
             keys[j] = tuple(Key(float(t), float(v) * factor[c]) for t, v in zip(times, values[:, c]))
@@ -261,12 +261,12 @@ def _on_played(mark: Mark, played: Sequence[Played]) -> Mark:
     line = next((p for p in played if p.kind == phase), None)
     if line is None or mark.jump:
         return mark
-    if mark.quantity == "position" and line.position is not None:
+    if mark.kind == "position" and line.position is not None:
         i = int(np.argmin(np.abs(line.position - mark.value)))
         return replace(mark, point=(float(line.t[i]), float(line.position[i])))
-    if mark.quantity == "velocity":
+    if mark.kind == "velocity":
         i = int(np.argmin(np.abs(line.velocity - mark.value)))
-    elif mark.quantity == "acceleration":
+    elif mark.kind == "acceleration":
         i = int(np.argmax(np.abs(np.gradient(line.velocity, line.t)))) if line.t.size > 2 else 0
     else:
         return mark
@@ -285,16 +285,16 @@ def method_label(spec: MethodSpec) -> str:
 def _mark(v: Violation, to_units: float, unit: str, kind: str) -> Mark:
     """A violation as the figure describes it: one short line in display units."""
     per = {"position": unit, "velocity": f"{unit}/s", "acceleration": f"{unit}/s²",
-           "torque": "N" if kind == "slide" else "N·m"}[v.quantity]
+           "torque": "N" if kind == "slide" else "N·m"}[v.kind]
     if v.jump is not None:
-        what = {"velocity": ("position", unit), "acceleration": ("velocity", f"{unit}/s")}[v.quantity]
-        return Mark(v.quantity, v.time, v.value, f"{what[0]} jumps {_num(v.jump * to_units)} {what[1]} at "
-                    f"{v.time:.2f} s (∞ {v.quantity})", jump=True)
+        what = {"velocity": ("position", unit), "acceleration": ("velocity", f"{unit}/s")}[v.kind]
+        return Mark(v.kind, v.time, v.value, f"{what[0]} jumps {_num(v.jump * to_units)} {what[1]} at "
+                    f"{v.time:.2f} s (∞ {v.kind})", jump=True)
     side = "max" if v.value > v.limit else "min"
     value = v.value * to_units
     where = f"in the loop join after {v.time:.2f} s" if v.phase == "loop join" else (
         f"at {v.time:.2f} s{' ' + v.phase if v.phase else ''}")
-    return Mark(v.quantity, v.time, value, f"{v.quantity} {_num(value)} {per} {where}: beyond "
+    return Mark(v.kind, v.time, value, f"{v.kind} {_num(value)} {per} {where}: beyond "
                 f"{side} {_num(v.limit * to_units)}", phase=v.phase)
 
 
@@ -323,7 +323,7 @@ def _torque(motion: Motion, t: np.ndarray, required: Callable, hold: np.ndarray,
     q = np.tile(np.asarray(hold, dtype=float), (t.size, 1))
     qd, qdd = np.zeros_like(q), np.zeros_like(q)
     for nu, arr in ((0, q), (1, qd), (2, qdd)):
-        arr[:, cols] = motion.pose(t, nu) * scale[cols]
+        arr[:, cols] = motion.sample(t, nu) * scale[cols]
     return required(q, qd, qdd)
 
 

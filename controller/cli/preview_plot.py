@@ -88,7 +88,7 @@ class Mark:
     """A violation on this row, display units.
 
     Attributes:
-        quantity: ``position``, ``velocity``, ``acceleration`` or ``torque``; acceleration is drawn on the
+        kind: ``position``, ``velocity``, ``acceleration`` or ``torque``; acceleration is drawn on the
             velocity axis.
         time: when (s); value: the worst value (±inf for a jump at a key); text: one short line.
         jump: True for a jump at a key (an infinite velocity or acceleration).
@@ -97,7 +97,7 @@ class Mark:
             adds (the loop join runs after the last key) or, for acceleration, on the velocity curve.
     """
 
-    quantity: str
+    kind: str
     time: float
     value: float
     text: str
@@ -415,23 +415,23 @@ def _marks(axes: Sequence[Axes], row: Row, torque: bool, size: tuple[float, floa
     """Each violation: a red cross at its worst point (a red line for a jump) and its line of text."""
     texts: dict[int, list[str]] = {}
     for m in row.marks:
-        c = {"position": 0, "velocity": 1, "acceleration": 1, "torque": 2}[m.quantity]
+        c = {"position": 0, "velocity": 1, "acceleration": 1, "torque": 2}[m.kind]
         if c == 2 and not torque:
             continue
         ax = axes[c]
         texts.setdefault(c, []).append(m.text)
         if m.jump:
             ax.axvline(m.time, color=VIOLATION_COLOUR, lw=1.6, alpha=0.8, zorder=4,
-                       gid=f"violation:{m.quantity}")
+                       gid=f"violation:{m.kind}")
             continue
         if m.point is not None:
             x, y = m.point
-        elif m.quantity == "acceleration":   # where the velocity changes too fast: mark the velocity curve
+        elif m.kind == "acceleration":   # where the velocity changes too fast: mark the velocity curve
             x, y = m.time, float(np.interp(m.time, row.t, row.velocity))
         else:
             x, y = m.time, m.value
         ax.plot([x], [y], ls="none", marker="X", ms=9, mfc=VIOLATION_COLOUR, mec="white", mew=0.8,
-                zorder=8, gid=f"violation:{m.quantity}")
+                zorder=8, gid=f"violation:{m.kind}")
     for c, lines in texts.items():
         ax = axes[c]
         x, y, ha, va = _free_corner(ax, lines, size)

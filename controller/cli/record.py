@@ -40,9 +40,10 @@ from servotween.controller.errors import EXIT_HARDWARE, EXIT_INTERRUPTED, EXIT_O
 from servotween.controller.output import claim_output, open_output
 from servotween.controller.terms import unit_factors
 
-from .backends import Options, config_errors, make_backend
-from .bundled import bundled_robot_name, robot_of
-from .robot import joint_limits
+from servotween.controller.session.backends import Connection, config_errors, make_robot
+from servotween.controller.document.bundled import bundled_robot_name
+from servotween.controller.document.config import robot_of
+from servotween.controller.session.robot import joint_limits
 from .terminal import Keys
 
 CAPTURE, QUIT = "capture", "quit"
@@ -330,7 +331,8 @@ def run(args: argparse.Namespace, source: InputSource | None = None,
     rate = args.rate or config.rate_hz
     if args.continuous is not None and args.continuous > rate:
         raise UserError(f"--continuous {args.continuous:g}: at most the control rate, {rate:g} Hz")
-    backend = make_backend(config, Options(fast=args.fast, viewer=args.viewer, port=args.port, rate_hz=rate))
+    robot = make_robot(config, Connection(fast=args.fast, viewer=args.viewer, port=args.port, rate_hz=rate))
+    backend = robot.backend
     flag = StopFlag()
     try:
         with config_errors(config):

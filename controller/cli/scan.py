@@ -17,7 +17,7 @@ import sys
 from servotween.controller.document.config import BAUDRATES, PROTOCOLS, load_robot_config
 from servotween.controller.errors import EXIT_HARDWARE, EXIT_OK, UserError
 
-from .backends import scan_bus
+from servotween.controller.session.backends import scan_bus
 
 HEADER = ("ID", "model", "firmware", "baud", "protocol")
 _WIDTHS = (4, 12, 9, 9, 8)

@@ -23,11 +23,12 @@ import select
 import signal
 import sys
 import threading
+import time
 from contextlib import contextmanager
-from typing import IO, Iterator, Protocol
+from typing import IO, Any, Iterator, Protocol
 
 from servotween.controller.engine.runner import StopFlag
-from servotween.controller.engine.stats import RunStats
+from servotween.controller.session.playback import PlaybackStatus
 
 SPEED_STEP = 1.25
 SPEED_RANGE = (0.1, 10.0)
@@ -35,17 +36,15 @@ SPEED_RANGE = (0.1, 10.0)
 KEY_HELP = "space: pause/resume   + / -: speed   q: stop"
 
 
-class _Player(Protocol):
-    phase: object          # an Enum whose value is the phase's name
-    loop: int              # 1-based
-    time_in_animation: float
-    duration: float
-    speed: float           # the speed now (0 while paused)
-    target_speed: float    # the requested speed
-    loop_end_times: tuple[float, ...]   # run time (s) at which each completed loop ended
+class _Controls(Protocol):
+    """What the keys control: a playback under way (:class:`~servotween.controller.session.playback.Playback`)."""
+
+    @property
+    def target_speed(self) -> float: ...
 
     def toggle_pause(self) -> None: ...
     def set_speed(self, speed: float) -> None: ...
+    def stop(self) -> None: ...
 
 
 class Keys:
@@ -100,55 +99,55 @@ class Keys:
         return "".join(chars)
 
 
-def handle_keys(keys: str, player: _Player, flag: StopFlag) -> None:
-    """Apply pressed keys: space toggles pause, +/= and - change the speed, q (or Q) requests a stop."""
+def handle_keys(keys: str, playback: _Controls) -> None:
+    """Apply pressed keys: space toggles pause, +/= and - change the speed, q (or Q) stops smoothly."""
     lo, hi = SPEED_RANGE
     for key in keys:
         if key == " ":
-            player.toggle_pause()
+            playback.toggle_pause()
         elif key in "+=":
-            player.set_speed(min(hi, player.target_speed * SPEED_STEP))
+            playback.set_speed(min(hi, playback.target_speed * SPEED_STEP))
         elif key in "-_":
-            player.set_speed(max(lo, player.target_speed / SPEED_STEP))
+            playback.set_speed(max(lo, playback.target_speed / SPEED_STEP))
         elif key in "qQ":
-            flag.request()
+            playback.stop()
 
 
 class Display(Protocol):
-    def start(self) -> None: ...
-    def update(self, stats: RunStats) -> None: ...
+    def start(self, status: PlaybackStatus) -> None: ...
+    def update(self, status: PlaybackStatus) -> None: ...
     def warn(self, message: str) -> None: ...
     def info(self, message: str) -> None: ...
     def finish(self) -> None: ...
 
 
-def make_display(player: _Player, title: str, loops: int, file: IO[str] | None = None,
-                 keys: bool = False) -> Display:
+REDRAW_S = 0.1
+"""The progress bar is redrawn at most this often (s): updates come every few ticks."""
+
+
+def make_display(title: str, loops: int, file: IO[str] | None = None, keys: bool = False) -> Display:
     """A :class:`RichDisplay` if ``file`` (default stdout) is a terminal, else a :class:`PlainDisplay`."""
     file = sys.stdout if file is None else file
     if file.isatty():
-        return RichDisplay(player, title, loops, file, keys)
-    return PlainDisplay(player, title, loops, file)
+        return RichDisplay(title, loops, file, keys)
+    return PlainDisplay(title, loops, file)
 
 
-def _loops_text(player: _Player, loops: int) -> str:
-    return f"loop {player.loop}/{loops}" if loops else f"loop {player.loop}/∞"
-
-
-def _phase(player: _Player) -> str:
-    return str(getattr(player.phase, "value", player.phase))
+def _loops_text(status: PlaybackStatus, loops: int) -> str:
+    return f"loop {status.loop}/{loops}" if loops else f"loop {status.loop}/∞"
 
 
 class RichDisplay:
-    """A rich progress bar, redrawn only by :meth:`update` (no refresh thread)."""
+    """A rich progress bar, redrawn only by :meth:`update` (no refresh thread), at most every :data:`REDRAW_S`."""
 
-    def __init__(self, player: _Player, title: str, loops: int, file: IO[str], keys: bool):
+    def __init__(self, title: str, loops: int, file: IO[str], keys: bool):
         from rich.console import Console
         from rich.progress import BarColumn, Progress, TextColumn
 
-        self._player = player
+        self._title = title
         self._loops = loops
         self._keys = keys
+        self._next = 0.0
         self._progress = Progress(
             TextColumn("[bold]{task.description}"),
             BarColumn(),
@@ -160,23 +159,26 @@ class RichDisplay:
             console=Console(file=file), auto_refresh=False, transient=False,
             redirect_stdout=True, redirect_stderr=True,
         )
-        self._task = self._progress.add_task(title, total=max(player.duration, 1e-9), **self._fields(None))
+        self._task: Any = None
 
-    def _fields(self, stats: RunStats | None) -> dict:
-        p = self._player
-        return {"clock": f"{p.time_in_animation:6.2f} / {p.duration:.2f} s",
-                "loop": _loops_text(p, self._loops),
-                "late": 0 if stats is None else stats.late_ticks,
-                "speed": p.target_speed, "phase": _phase(p)}
+    def _fields(self, status: PlaybackStatus) -> dict:
+        return {"clock": f"{status.time_in_animation:6.2f} / {status.duration:.2f} s",
+                "loop": _loops_text(status, self._loops), "late": status.late_ticks,
+                "speed": status.target_speed, "phase": status.phase}
 
-    def start(self) -> None:
+    def start(self, status: PlaybackStatus) -> None:
+        self._task = self._progress.add_task(self._title, total=max(status.duration, 1e-9), **self._fields(status))
         self._progress.start()
         if self._keys:
             self._progress.console.print(f"[dim]{KEY_HELP}")
         self._progress.refresh()
 
-    def update(self, stats: RunStats) -> None:
-        self._progress.update(self._task, completed=self._player.time_in_animation, **self._fields(stats))
+    def update(self, status: PlaybackStatus) -> None:
+        now = time.monotonic()
+        if now < self._next and not status.done:
+            return
+        self._next = now + REDRAW_S
+        self._progress.update(self._task, completed=status.time_in_animation, **self._fields(status))
         self._progress.refresh()
 
     def warn(self, message: str) -> None:
@@ -191,28 +193,27 @@ class RichDisplay:
         self._progress.console.print(Text(message))
 
     def finish(self) -> None:
-        self._progress.refresh()
+        if self._task is not None:
+            self._progress.refresh()
         self._progress.stop()
 
 
 class PlainDisplay:
     """Plain lines for pipes and logs: a start line, then one line per completed loop."""
 
-    def __init__(self, player: _Player, title: str, loops: int, file: IO[str]):
-        self._player = player
+    def __init__(self, title: str, loops: int, file: IO[str]):
         self._title = title
         self._loops = loops
         self._file = file
         self._loop = 1
 
-    def start(self) -> None:
-        p = self._player
+    def start(self, status: PlaybackStatus) -> None:
         loops = f"{self._loops} loop(s)" if self._loops else "looping until stopped"
-        print(f"playing {self._title}: {p.duration:.2f} s, {loops}, speed {p.target_speed:g}", file=self._file,
-              flush=True)
+        print(f"playing {self._title}: {status.duration:.2f} s, {loops}, speed {status.target_speed:g}",
+              file=self._file, flush=True)
 
-    def update(self, stats: RunStats) -> None:
-        ends = self._player.loop_end_times
+    def update(self, status: PlaybackStatus) -> None:
+        ends = status.loop_end_times
         while len(ends) >= self._loop:                # several may pass between updates (--fast)
             print(f"loop {self._loop} done at {ends[self._loop - 1]:.2f} s", file=self._file, flush=True)
             self._loop += 1

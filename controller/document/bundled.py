@@ -11,6 +11,10 @@ from __future__ import annotations
 from importlib import resources
 from pathlib import Path
 
+DEMO_ANIMATION = "animations/demo.yaml"
+"""The bundled demo (``servotween demo``)."""
+DEFAULT_ROBOT = "robots/arm.yaml"
+"""The robot a command uses when neither ``--robot`` nor the animation names one."""
 ROBOTS = "robots"
 """Folder of the bundled robot configs: ``robots/NAME.yaml`` is the robot ``--robot NAME`` (or ``robot: NAME`` in
 an animation) names."""

@@ -20,15 +20,18 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Literal, Mapping, TypeAlias, Union, cast
+from typing import TYPE_CHECKING, Literal, Mapping, TypeAlias, Union, cast
 
 from servotween.controller.errors import UserError
 from servotween.controller.terms import (DEFAULT_FAULT_POLICY, FAULT_POLICIES, FAULTS, LEAD_MODES,
                                          MAX_LEAD_ACCELERATION, MAX_LEAD_TIME, TORQUE_POLICIES, UNITS, FaultPolicy,
                                          LeadMode, TorquePolicy, Units)
 
-from .bundled import shown
-from .source import Field, load_document
+from .bundled import DEFAULT_ROBOT, bundled_path, bundled_robot_name, bundled_robots, find_robot, shown
+from .source import Field, load_document, suggest
+
+if TYPE_CHECKING:
+    from .animation import Animation
 
 BackendName = Literal["sim", "dynamixel"]
 BACKENDS: tuple[BackendName, ...] = ("sim", "dynamixel")
@@ -504,3 +507,53 @@ def reload_playback(path: str | Path, previous: PlaybackSettings
         raise root.expected("a mapping")
     except UserError as e:
         return previous, e
+
+
+# ------------------------------------------------------------------ which robot, and how messages name it
+NO_ROBOT = "none"
+"""``--robot none`` (check, preview): the animation file alone, no robot."""
+
+
+def robot_config_path(value: str) -> str:
+    """What ``--robot VALUE`` names: a file as given, else the bundled config of that short name.
+
+    A file wins over a bundled name (``--robot arm`` reads ``./arm`` when there is such a file).
+
+    Raises:
+        UserError: neither a file nor a bundled robot (one line listing the bundled names).
+    """
+    found = find_robot(value)
+    if found is not None:
+        return value if Path(value).is_file() else str(found)
+    names = bundled_robots()
+    raise UserError(f"--robot {value!r}: no such file, and not a bundled robot{suggest(value, names)}; "
+                    f"bundled robots: {', '.join(names)}")
+
+
+def describe_robot(name: str, path: str | Path) -> str:
+    """How messages name a robot: ``robot 'arm' (bundled)``, or ``robot 'myarm' (robots/myarm.yaml)`` with the
+    config's path as the user gave it."""
+    return f"robot {name!r} ({'bundled' if bundled_robot_name(path) is not None else path})"
+
+
+def copy_hint(path: str | Path) -> str:
+    """For a bundled robot config: the command that writes an editable copy of it and how to use the copy,
+    ``servotween config arm -o my_arm.yaml, then --robot my_arm.yaml``."""
+    name = bundled_robot_name(path) or "arm"
+    return f"`servotween config {name} -o my_{name}.yaml`, then --robot my_{name}.yaml"
+
+
+def robot_of(flag: str | None, anim: Animation | None = None) -> str:
+    """The robot config a command uses: ``--robot`` (``flag``, as :func:`robot_config_path` resolved it), else
+    the one the animation names (``robot:``), else the bundled arm."""
+    if flag:
+        return flag
+    if anim is not None and anim.robot is not None:
+        return str(anim.robot.path)
+    return str(bundled_path(DEFAULT_ROBOT))
+
+
+def robot_arg(path: str | Path) -> str:
+    """``--robot`` as a command to run would name the robot config at ``path``: a bundled robot's short name,
+    else the path."""
+    return bundled_robot_name(path) or str(path)

@@ -114,8 +114,9 @@ class Motion:
         """Time from the first to the last key (s)."""
         return self.span[1] - self.span[0]
 
-    def pose(self, t, nu: int = 0) -> np.ndarray:
-        """Positions (nu=0), velocities (1) or accelerations (2), in file units (per s, per s²).
+    def sample(self, t, nu: int = 0) -> np.ndarray:
+        """Positions (nu=0), velocities (1) or accelerations (2), in file units (per s, per s²), in the order of
+        :attr:`joints`.
 
         Args:
             t: a scalar or times of shape (m,), seconds.
@@ -132,10 +133,10 @@ class Motion:
         return out[0] if np.ndim(t) == 0 else out
 
     def velocity(self, t) -> np.ndarray:
-        return self.pose(t, 1)
+        return self.sample(t, 1)
 
     def acceleration(self, t) -> np.ndarray:
-        return self.pose(t, 2)
+        return self.sample(t, 2)
 
     @staticmethod
     def _rotation(r: RotationDrive, tt: np.ndarray, nu: int, h: float = 1e-4) -> np.ndarray:
@@ -284,19 +285,19 @@ class BoundMotion:
         out = [np.tile(self._hold, (tt.size, 1)), np.zeros((tt.size, self._hold.size)),
                np.zeros((tt.size, self._hold.size))]
         for nu, arr in enumerate(out):
-            arr[:, self._cols] = self.motion.pose(tt, nu) * self._scale
+            arr[:, self._cols] = self.motion.sample(tt, nu) * self._scale
         if self._shift is not None:
             out[0][:, self._cols] += self._shift
         return out[0], out[1], out[2]
 
-    def sample(self, t: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    def state(self, t: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Position, velocity and acceleration at time t, each shape (r,), SI (per s, per s²)."""
         pos = self._hold.copy()
         vel = np.zeros_like(pos)
         acc = np.zeros_like(pos)
         m = self.motion
         for nu, out in ((0, pos), (1, vel), (2, acc)):
-            out[self._cols] = m.pose(t, nu) * self._scale
+            out[self._cols] = m.sample(t, nu) * self._scale
         if self._shift is not None:
             pos[self._cols] += self._shift
         return pos, vel, acc

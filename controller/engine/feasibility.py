@@ -33,12 +33,28 @@ QUANTITIES = ("position", "velocity", "acceleration", "torque")
 
 
 @dataclass(frozen=True)
+class TorqueModel:
+    """A robot's dynamics as the torque checks need them (SI, robot joint order, n joints).
+
+    Attributes:
+        hold: shape (n,), the pose of the robot joints the motion does not animate.
+        required: ``(q, qd, qdd) -> effort``, arrays of shape (m, n): the torque or force each joint's actuator
+            must give (the robot's inverse dynamics).
+        limit: shape (n,), the largest |effort| per joint (inf for none).
+    """
+
+    hold: np.ndarray
+    required: Callable[[np.ndarray, np.ndarray, np.ndarray], np.ndarray]
+    limit: np.ndarray
+
+
+@dataclass(frozen=True)
 class Violation:
     """One limit a motion exceeds, in SI (rad, m, per s, per s², N·m or N).
 
     Attributes:
         joint: robot joint name.
-        quantity: one of :data:`QUANTITIES`.
+        kind: what is exceeded, one of :data:`QUANTITIES`.
         value: the worst value reached (±inf for a jump at a key).
         limit: the limit it exceeds (signed: the bound on that side).
         time: when, seconds on the animation's time line.
@@ -48,7 +64,7 @@ class Violation:
     """
 
     joint: str
-    quantity: str
+    kind: str
     value: float
     limit: float
     time: float
@@ -59,7 +75,7 @@ class Violation:
     def retimable(self) -> bool:
         """Whether slowing the motion down can remove it: a finite velocity, acceleration or torque excess of
         the motion itself (not a position, not a jump at a key, not the loop join)."""
-        return self.quantity != "position" and self.jump is None and self.phase != "loop join"
+        return self.kind != "position" and self.jump is None and self.phase != "loop join"
 
 
 def corners(motion: Motion, joints: Sequence[str], scale: np.ndarray, limits: JointLimits,
@@ -163,41 +179,38 @@ def _rotation_violations(motion, drive, index, scale, limits) -> list[Violation]
                 out.append(Violation(name, quantity, float(np.copysign(np.inf, jump)), float("nan"),
                                      float(inner[k]), jump=jump))
                 continue
-            values = motion.pose(t, nu)[:, col] * scale[r]
+            values = motion.sample(t, nu)[:, col] * scale[r]
             out.extend(_sampled(name, quantity, t, values, *bounds[quantity]))
     return out
 
 
-def torque_violations(motion: Motion, joints: Sequence[str], scale: np.ndarray, hold: np.ndarray,
-                      required_effort: Callable, effort_limit: np.ndarray, speed: float = 1.0) -> list[Violation]:
+def torque_violations(motion: Motion, joints: Sequence[str], scale: np.ndarray, torque: TorqueModel,
+                      speed: float = 1.0) -> list[Violation]:
     """Joints whose actuators cannot produce the torque the motion needs (sampled inverse dynamics).
 
     Args:
-        hold: shape (n,), SI pose of robot joints the motion does not animate.
-        required_effort: ``(q, qd, qdd) -> effort``, arrays of shape (m, n), SI (the backend's inverse
-            dynamics).
-        effort_limit: shape (n,), the largest |effort| per joint (inf for none).
+        motion, joints, scale: as for :func:`limit_violations`.
+        torque: the robot's dynamics.
         speed: playback speed (velocities × speed, accelerations × speed²).
     """
     t = sample_times(motion.span, avoid=motion.key_times)
     index = {name: i for i, name in enumerate(joints)}
     cols = np.array([index[j] for j in motion.joints], dtype=int)
-    q = np.tile(np.asarray(hold, dtype=float), (t.size, 1))
+    q = np.tile(np.asarray(torque.hold, dtype=float), (t.size, 1))
     qd = np.zeros_like(q)
     qdd = np.zeros_like(q)
     for nu, arr in ((0, q), (1, qd), (2, qdd)):
-        arr[:, cols] = motion.pose(t, nu) * scale[cols] * speed ** nu
-    effort = required_effort(q, qd, qdd)
+        arr[:, cols] = motion.sample(t, nu) * scale[cols] * speed ** nu
+    effort = torque.required(q, qd, qdd)
     out = []
     for r in cols:
-        lim = effort_limit[r]
+        lim = torque.limit[r]
         out.extend(_sampled(joints[r], "torque", t, effort[:, r], -lim, lim))
     return out
 
 
 def playback_violations(motion: BoundMotion, plan: PlaybackPlan, joints: Sequence[str], limits: JointLimits,
-                        required_effort: Callable | None = None, effort_limit: np.ndarray | None = None,
-                        speed: float = 1.0) -> list[Violation]:
+                        torque: TorqueModel | None = None, speed: float = 1.0) -> list[Violation]:
     """The limits what playback adds to the motion exceeds: its ease-in, ease-out and loop join.
 
     Args:
@@ -205,7 +218,7 @@ def playback_violations(motion: BoundMotion, plan: PlaybackPlan, joints: Sequenc
         plan: the player's plan for it (:func:`~servotween.controller.engine.transition.plan_playback`, made
             with the limits divided by speed and speed²).
         joints: robot joint names, length n.
-        required_effort, effort_limit: as for :func:`torque_violations`; None skips torque.
+        torque: the robot's dynamics (see :func:`torque_violations`); None skips torque.
         speed: playback speed.
 
     The warps run along the motion's own path (no new positions), so they are checked for velocity,
@@ -217,13 +230,13 @@ def playback_violations(motion: BoundMotion, plan: PlaybackPlan, joints: Sequenc
     out: list[Violation] = []
     for warp in (plan.ease_in, plan.ease_out):
         if warp is not None:
-            out += _warp_violations(motion, warp, joints, limits, required_effort, effort_limit, speed)
+            out += _warp_violations(motion, warp, joints, limits, torque, speed)
     if plan.join is not None:
-        out += _join_violations(motion, plan.join, joints, limits, required_effort, effort_limit, speed)
+        out += _join_violations(motion, plan.join, joints, limits, torque, speed)
     return out
 
 
-def _warp_violations(motion, warp: Warp, joints, limits, required_effort, effort_limit, speed) -> list[Violation]:
+def _warp_violations(motion, warp: Warp, joints, limits, torque: TorqueModel | None, speed) -> list[Violation]:
     from .transition import WARP_SAMPLES
 
     m = max(WARP_SAMPLES, min(MAX_SAMPLES, int(np.ceil(warp.duration / SAMPLE_DT)) + 1))
@@ -236,14 +249,14 @@ def _warp_violations(motion, warp: Warp, joints, limits, required_effort, effort
         bounds = _bounds(limits, r)
         for quantity, values in (("velocity", qd[:, r]), ("acceleration", qdd[:, r])):
             found += _sampled(joints[r], quantity, tau, values, *bounds[quantity])
-    if required_effort is not None:
-        effort = required_effort(q, qd, qdd)
+    if torque is not None:
+        effort = torque.required(q, qd, qdd)
         for r in motion.animated:
-            found += _sampled(joints[r], "torque", tau, effort[:, r], -effort_limit[r], effort_limit[r])
+            found += _sampled(joints[r], "torque", tau, effort[:, r], -torque.limit[r], torque.limit[r])
     return [replace(v, phase=phase) for v in found]
 
 
-def _join_violations(motion, join, joints, limits, required_effort, effort_limit, speed) -> list[Violation]:
+def _join_violations(motion, join, joints, limits, torque: TorqueModel | None, speed) -> list[Violation]:
     t_end = float(motion.span[1])
     found: list[Violation] = []
     for r in motion.animated:
@@ -255,13 +268,13 @@ def _join_violations(motion, join, joints, limits, required_effort, effort_limit
             v = _exceeds(joints[r], quantity, e.min[0] * k, t_end, e.max[0] * k, t_end, lo, hi)
             if v is not None:
                 found.append(v)
-    if required_effort is not None:
+    if torque is not None:
         T = join.span[1]
         u = np.linspace(0.0, T, max(33, min(MAX_SAMPLES, int(np.ceil(T / SAMPLE_DT)) + 1)))
-        effort = required_effort(join(u), join(u, 1) * speed, join(u, 2) * speed * speed)
+        effort = torque.required(join(u), join(u, 1) * speed, join(u, 2) * speed * speed)
         for r in motion.animated:
-            found += _sampled(joints[r], "torque", np.full(u.size, t_end), effort[:, r], -effort_limit[r],
-                              effort_limit[r])
+            found += _sampled(joints[r], "torque", np.full(u.size, t_end), effort[:, r], -torque.limit[r],
+                              torque.limit[r])
     return [replace(v, phase="loop join") for v in found]
 
 
@@ -274,8 +287,8 @@ def _at_speed(limits: JointLimits, speed: float) -> JointLimits:
 
 def _from_speed(v: Violation, speed: float) -> Violation:
     """A violation found against :func:`_at_speed` limits, in the robot's terms."""
-    k = {"position": 1.0, "velocity": speed, "acceleration": speed * speed}.get(v.quantity, 1.0)
-    jump_k = {"velocity": 1.0, "acceleration": speed}.get(v.quantity, 1.0)   # a position step stays a step
+    k = {"position": 1.0, "velocity": speed, "acceleration": speed * speed}.get(v.kind, 1.0)
+    jump_k = {"velocity": 1.0, "acceleration": speed}.get(v.kind, 1.0)   # a position step stays a step
     return replace(v, value=v.value * k, limit=v.limit * k, jump=None if v.jump is None else v.jump * jump_k)
 
 

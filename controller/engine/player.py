@@ -162,9 +162,9 @@ def prepare_motion(snapshot: Snapshot, motion: BoundMotion, limits: JointLimits 
     t0, t1 = (float(x) for x in motion.span)
     plan = plan_playback(motion, velocity, acceleration, loops=snapshot.loops)
     last_pass = snapshot.loops != 0 and snapshot.loop >= snapshot.loops
-    curve, length, to = _onto_motion(snapshot.motion.sample(at), motion, at, plan.ease_out if last_pass else None,
+    curve, length, to = _onto_motion(snapshot.motion.state(at), motion, at, plan.ease_out if last_pass else None,
                                      velocity, acceleration)
-    return PreparedMotion(snapshot.motion, limits, s, snapshot.loop, at, motion, plan, motion.sample(t0),
+    return PreparedMotion(snapshot.motion, limits, s, snapshot.loop, at, motion, plan, motion.state(t0),
                           (t0, t1), curve, length, to)
 
 
@@ -179,7 +179,7 @@ def _onto_motion(state: tuple[np.ndarray, np.ndarray, np.ndarray], motion: Bound
     t0, t1 = (float(x) for x in motion.span)
     end = ease_out.start if ease_out is not None else t1
     end = max(t0, end)
-    curve, length = plan_retarget(state, lambda T: motion.sample(min(max(at + T, t0), end)), velocity,
+    curve, length = plan_retarget(state, lambda T: motion.state(min(max(at + T, t0), end)), velocity,
                                   acceleration)
     return curve, length, ("motion", min(max(at + length, t0), end))
 
@@ -306,7 +306,7 @@ class Player:
         s = float(speed)
         plan = plan_playback(motion, limits.velocity / s, limits.acceleration / (s * s), loops=int(loops))
         self.state = PlayerState(
-            motion=motion, start=t0, end=t1, duration=t1 - t0, first_state=motion.sample(t0), limits=limits,
+            motion=motion, start=t0, end=t1, duration=t1 - t0, first_state=motion.state(t0), limits=limits,
             inverse_acceleration=(1.0 / limits.acceleration).tolist(), plan=plan, join_length=_join_length(plan),
             loops=int(loops), target_speed=s, ramp_rate_cap=1.0 / ramp_time if ramp_time > 0 else math.inf,
             position=np.empty(motion.n_joints))
@@ -334,7 +334,7 @@ class Player:
         st.motion = motion
         st.start, st.end = (float(x) for x in motion.span)
         st.duration = st.end - st.start
-        st.first_state = motion.sample(st.start)
+        st.first_state = motion.state(st.start)
         self._plan()
 
     def _plan(self, prepared: PreparedLimits | None = None) -> None:
@@ -501,7 +501,7 @@ class Player:
         zero = np.zeros_like(st.first_state[0])
         kind = st.retarget_to[0] if seg == _RETARGET else None
         if seg == _EASE_OUT or kind == "end":
-            return (motion.sample(st.end)[0], zero, zero), ("end", 0.0)
+            return (motion.state(st.end)[0], zero, zero), ("end", 0.0)
         if seg == _BLEND or (kind == "pass" and st.loop == 1):
             return (st.first_state[0], zero, zero), ("pass", 0.0)
         return st.first_state, ("pass", 0.0)            # a join, or a transition into one
@@ -579,7 +579,7 @@ class Player:
         st = self.state
         seg, u = st.segment, st.time_in_segment
         if seg == _MOTION:
-            return st.motion.sample(st.stretch_start + u)
+            return st.motion.state(st.stretch_start + u)
         if seg in (_EASE_IN, _EASE_OUT):
             warp = st.plan.ease_in if seg == _EASE_IN else st.plan.ease_out
             assert warp is not None
@@ -632,7 +632,7 @@ class Player:
         st.seek_to = None
         zero = np.zeros_like(st.position)
         here = self._kinematics() if st.segment == _SEEK else (st.position.copy(), zero, zero)
-        curve = plan_transition(here, (st.motion.sample(tau)[0], zero, zero), st.limits.velocity,
+        curve = plan_transition(here, (st.motion.state(tau)[0], zero, zero), st.limits.velocity,
                                 st.limits.acceleration)
         st.retarget, st.retarget_to, st.retarget_from = curve, ("motion", tau), tau
         st.retarget_length = curve.span[1] if curve is not None else 0.0

@@ -18,7 +18,7 @@ import numpy as np
 
 from servotween.controller.document.motion import Motion
 
-from .feasibility import Violation, sample_times
+from .feasibility import TorqueModel, Violation, sample_times
 from .limits import JointLimits
 
 AIM = 0.97
@@ -33,8 +33,7 @@ MAX_STRETCH = 100.0
 
 def segment_needs(motion: Motion, joints: Sequence[str], scale: np.ndarray, limits: JointLimits,
                   keys: np.ndarray, fixable: Sequence[Violation], speed: float = 1.0,
-                  hold: np.ndarray | None = None, required_effort: Callable | None = None,
-                  effort_limit: np.ndarray | None = None) -> np.ndarray:
+                  torque: TorqueModel | None = None) -> np.ndarray:
     """Per segment between consecutive ``keys`` (shape (k,), s), the stretch factor its excess needs:
     1 for none, inf where no stretch helps (gravity alone beyond the actuator), shape (k − 1,).
 
@@ -42,30 +41,30 @@ def segment_needs(motion: Motion, joints: Sequence[str], scale: np.ndarray, limi
         motion: the compiled animation (file units); joints, scale, limits as for
             :func:`~.feasibility.limit_violations`; speed the playback speed.
         fixable: the exact violations found (their segments get at least what their ratio needs).
-        hold, required_effort, effort_limit: as for :func:`~.feasibility.torque_violations`; None skips torque.
+        torque: the robot's dynamics (:class:`~.feasibility.TorqueModel`); None skips torque.
     """
     index = {n: i for i, n in enumerate(joints)}
     cols = np.array([index[j] for j in motion.joints], dtype=int)
     k = scale[cols]
     t = sample_times(motion.span, avoid=keys)
     need = np.ones(t.size)
-    qd = motion.pose(t, 1) * k * speed
-    qdd = motion.pose(t, 2) * k * speed * speed
+    qd = motion.sample(t, 1) * k * speed
+    qdd = motion.sample(t, 2) * k * speed * speed
     rv = np.abs(qd) / limits.velocity[cols]
     ra = np.abs(qdd) / limits.acceleration[cols]
     need = np.maximum(need, np.where(rv > 1, rv / AIM, 1.0).max(axis=1, initial=1.0))
     need = np.maximum(need, np.where(ra > 1, np.sqrt(ra / AIM), 1.0).max(axis=1, initial=1.0))
-    if required_effort is not None and effort_limit is not None:
+    if torque is not None:
         n = len(joints)
-        q = np.tile(np.zeros(n) if hold is None else hold, (t.size, 1))
+        q = np.tile(torque.hold if torque.hold is not None else np.zeros(n), (t.size, 1))
         v = np.zeros_like(q)
         a = np.zeros_like(q)
-        q[:, cols] = motion.pose(t) * k
+        q[:, cols] = motion.sample(t) * k
         v[:, cols] = qd
         a[:, cols] = qdd
-        effort = required_effort(q, v, a)[:, cols]
-        gravity = required_effort(q, np.zeros_like(q), np.zeros_like(q))[:, cols]
-        limit = effort_limit[cols]
+        effort = torque.required(q, v, a)[:, cols]
+        gravity = torque.required(q, np.zeros_like(q), np.zeros_like(q))[:, cols]
+        limit = torque.limit[cols]
         over = np.abs(effort) > limit
         if over.any():
             target = np.where(np.abs(gravity) < AIM * limit, AIM * limit, limit)
@@ -78,7 +77,7 @@ def segment_needs(motion: Motion, joints: Sequence[str], scale: np.ndarray, limi
     np.maximum.at(out, seg, need)
     for viol in fixable:                           # the exact extrema, which samples may straddle
         r = abs(viol.value / viol.limit) if viol.limit else math.inf
-        f = r / AIM if viol.quantity == "velocity" else math.sqrt(r / AIM)
+        f = r / AIM if viol.kind == "velocity" else math.sqrt(r / AIM)
         if viol.phase == "easing in":            # the segment the motion (a section of it) starts in
             hit = [int(np.clip(np.searchsorted(keys, motion.span[0], side="right") - 1, 0, keys.size - 2))]
         elif viol.phase == "easing out":         # the one it ends in

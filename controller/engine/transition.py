@@ -292,7 +292,7 @@ def plan_playback(motion: BoundMotion, velocity: np.ndarray, acceleration: np.nd
     ease_out = plan_warp(motion, "out", velocity, acceleration, fraction, dur) if loops != 0 else None
     join = None
     if loops != 1:
-        join = plan_transition(motion.sample(t1), motion.sample(t0), velocity, acceleration, fraction)
+        join = plan_transition(motion.state(t1), motion.state(t0), velocity, acceleration, fraction)
     if loops == 1 and ease_in is not None and ease_out is not None and ease_in.cover + ease_out.cover > dur:
         peak = dur / (ease_in.cover + ease_out.cover)
         ease_in = Warp("in", t0, ease_in.duration, peak)

@@ -1,7 +1,7 @@
-"""Files shipped with servotween, as the command line names them (``--robot NAME``, the default robot and demo,
-how messages name a robot), and ``servotween config``: the bundled robots, and an editable copy of one.
+"""``servotween config``: the bundled robots, and an editable copy of one.
 
-Where bundled files live: :mod:`servotween.controller.document.bundled`. They are read-only templates: they live
+Where bundled files live and how they are named: :mod:`servotween.controller.document.bundled`. They are
+read-only templates: they live
 wherever servotween is installed, so editing one changes the installation (and is lost on reinstall).
 ``config NAME -o FILE`` writes a copy to edit, tune live and store ``identify --write`` results in: the
 template's text as it is (its comments included) under a first comment line saying where it came from; without
@@ -17,70 +17,12 @@ import argparse
 import importlib.metadata
 import sys
 from pathlib import Path
-from typing import TYPE_CHECKING
 
-from servotween.controller.document.bundled import (ROBOTS, bundled_path, bundled_robot_name, bundled_robots,
-                                                    find_robot)
+from servotween.controller.document.bundled import DEFAULT_ROBOT, ROBOTS, bundled_path, bundled_robots
 from servotween.controller.document.config import load_robot_config, parse_robot_config
 from servotween.controller.document.source import Field, Mark, parse_text, read_text, suggest
 from servotween.controller.errors import EXIT_OK, UserError
 from servotween.controller.output import claim_output, open_output
-
-if TYPE_CHECKING:
-    from servotween.controller.document.animation import Animation
-
-DEMO_ANIMATION = "animations/demo.yaml"
-DEFAULT_ROBOT = "robots/arm.yaml"
-NO_ROBOT = "none"
-"""``--robot none`` (check, preview): the animation file alone, no robot."""
-
-
-def robot_config_path(value: str) -> str:
-    """What ``--robot VALUE`` names: a file as given, else the bundled config of that short name.
-
-    A file wins over a bundled name (``--robot arm`` reads ``./arm`` when there is such a file).
-
-    Raises:
-        UserError: neither a file nor a bundled robot (one line listing the bundled names).
-    """
-    found = find_robot(value)
-    if found is not None:
-        return value if Path(value).is_file() else str(found)
-    names = bundled_robots()
-    raise UserError(f"--robot {value!r}: no such file, and not a bundled robot{suggest(value, names)}; "
-                    f"bundled robots: {', '.join(names)}")
-
-
-def describe_robot(name: str, path: str | Path) -> str:
-    """How messages name a robot: ``robot 'arm' (bundled)``, or ``robot 'myarm' (robots/myarm.yaml)`` with the
-    config's path as the user gave it."""
-    return f"robot {name!r} ({'bundled' if bundled_robot_name(path) is not None else path})"
-
-
-def copy_hint(path: str | Path) -> str:
-    """For a bundled robot config: the command that writes an editable copy of it and how to use the copy,
-    ``servotween config arm -o my_arm.yaml, then --robot my_arm.yaml``."""
-    name = bundled_robot_name(path) or "arm"
-    return f"`servotween config {name} -o my_{name}.yaml`, then --robot my_{name}.yaml"
-
-
-def robot_of(flag: str | None, anim: Animation | None = None) -> str:
-    """The robot config a command uses: ``--robot`` (``flag``, as :func:`robot_config_path` resolved it), else
-    the one the animation names (``robot:``), else the bundled arm."""
-    if flag:
-        return flag
-    if anim is not None and anim.robot is not None:
-        return str(anim.robot.path)
-    return str(bundled_path(DEFAULT_ROBOT))
-
-
-def robot_arg(path: str | Path) -> str:
-    """``--robot`` as a command to run would name the robot config at ``path``: a bundled robot's short name,
-    else the path."""
-    return bundled_robot_name(path) or str(path)
-
-
-# ------------------------------------------------------------------------------- servotween config
 
 def add_arguments(s: argparse.ArgumentParser) -> None:
     s.add_argument("name", nargs="?", help="a bundled robot: arm, head (without: list them)")

@@ -8,11 +8,10 @@ into the config file's line.
 
 from __future__ import annotations
 
-import os
 import sys
 from contextlib import contextmanager
 from dataclasses import dataclass
-from typing import TYPE_CHECKING, Any, Callable, Iterator, Sequence
+from typing import TYPE_CHECKING, Callable, Iterator, Protocol, Sequence
 
 import numpy as np
 
@@ -27,54 +26,105 @@ if TYPE_CHECKING:
 
 
 @dataclass(frozen=True)
-class Options:
-    """What the command line adds to a robot config.
+class Video:
+    """A video of a simulated robot to record.
+
+    Attributes:
+        path: the ``.gif`` or ``.mp4`` file (the caller has made sure it may be written).
+        size: (width, height) in pixels (None: per format).
+        camera: the camera it shows: one of the MJCF's, or ``free`` (None: ``overview``, else free).
+        stamp: draw the animation time on each frame.
+        overwrite: replace an existing file (else one is an error).
+    """
+
+    path: str
+    size: tuple[int, int] | None = None
+    camera: str | None = None
+    stamp: bool = False
+    overwrite: bool = False
+
+
+@dataclass(frozen=True)
+class Connection:
+    """How to reach the robot a config describes.
 
     Attributes:
         fast: simulation only: lock-step clock (else real time).
         viewer: simulation only: open MuJoCo's window.
-        video: simulation only: a .gif/.mp4 to record (its path already claimed by the caller).
-        video_size: the video's (width, height) in pixels (None: per format).
-        camera: the camera the video shows: one of the MJCF's, or ``free`` (None: ``overview``, else free).
+        video: simulation only: a video to record.
         port: the Dynamixel bus's port (overrides ``dynamixel.port``); on a ``backend: sim`` config it selects
             the Dynamixel backend, so a simulated robot's config drives its real twin.
-        rate_hz: the control rate the run will use.
+        rate_hz: the control rate the run will use (None: the config's).
     """
 
-    fast: bool = True
+    fast: bool = False
     viewer: bool = False
-    video: str | None = None
-    video_size: tuple[int, int] | None = None
-    camera: str | None = None
+    video: Video | None = None
     port: str | None = None
     rate_hz: float | None = None
 
 
-def _sim(config: RobotConfig, options: Options) -> Backend:
-    if options.video:
-        os.environ.setdefault("MUJOCO_GL", "egl")   # headless rendering, before mujoco is first imported
+class ServoModel(Protocol):
+    """A simulated robot's position servos as they are now (what the ``auto`` lag compensation models)."""
+
+    def actuator_gains(self, joint: int) -> tuple[float, float]:
+        """(kp, kv) of joint ``joint``'s actuator, in actuator units."""
+        ...
+
+    def integral_gain(self, joint: int) -> float:
+        """The integral gain at joint ``joint`` (0 without an I gain)."""
+        ...
+
+
+@dataclass
+class Robot:
+    """An unopened robot and what the session may ask of it beyond the Backend contract.
+
+    Attributes:
+        backend: the robot (open it before use; close it after).
+        kind: the backend it is: ``sim`` or ``dynamixel``.
+        servos: a simulated robot's servos (their gains in force), None on hardware.
+        stop_requested: whether the robot's own interface asked for a stop (a viewer window closed).
+        video_frames: frames of the video recorded so far (None without a video).
+    """
+
+    backend: Backend
+    kind: str
+    servos: ServoModel | None = None
+    stop_requested: Callable[[], bool] = lambda: False
+    video_frames: Callable[[], int] | None = None
+
+
+Say = Callable[[str], None]
+"""Where a backend's lines for people go: one line each (``servotween: warning: ...``)."""
+
+
+def _sim(config: RobotConfig, connection: Connection, say: Say, stamp: Callable[[float], str] | None) -> Robot:
     from servotween.sim.backend import MujocoBackend
+    from servotween.sim.mjcf import resolve_model
     from servotween.sim.video import VideoSettings
 
     assert config.sim.model is not None             # a sim config always has a model (builtin by default)
-    video = (VideoSettings(options.video, size=options.video_size, camera=options.camera, force=True)
-             if options.video else None)
-    return MujocoBackend(config.sim.model, joints=[(j.name, j.mujoco) for j in config.joints],
-                         initial=config.sim.initial, initial_units=config.units, realtime=not options.fast,
-                         viewer=options.viewer, video=video,
-                         relative_to=config.source.parent,
-                         reference_gains=[factory_gains(j.model) for j in config.joints])
+    video = connection.video
+    settings = (VideoSettings(video.path, size=video.size, camera=video.camera, force=True,
+                              stamp=stamp if video.stamp else None) if video is not None else None)
+    backend = MujocoBackend(resolve_model(config.sim.model, config.source.parent),
+                            joints=[(j.name, j.mujoco) for j in config.joints], initial=config.sim.initial,
+                            initial_units=config.units, realtime=not connection.fast, viewer=connection.viewer,
+                            video=settings, reference_gains=[factory_gains(j.model) for j in config.joints])
+    return Robot(backend, "sim", backend, lambda: backend.stop_requested,
+                 (lambda: backend.video_frames) if video is not None else None)
 
 
-def _dynamixel(config: RobotConfig, options: Options) -> Backend:
+def _dynamixel(config: RobotConfig, connection: Connection, say: Say, stamp: Callable[[float], str] | None
+               ) -> Robot:
     source = config.file
-    sim_only = [flag for flag, on in (("--viewer", options.viewer), ("--video", options.video),
-                                      ("--video-size", options.video_size), ("--camera", options.camera)) if on]
+    video = connection.video
+    sim_only = [flag for flag, on in (("--viewer", connection.viewer), ("--video", video is not None)) if on]
     if sim_only:
         raise UserError(f"{', '.join(sim_only)}: only for a simulated robot (not with --port or backend: dynamixel)",
-                        source,
-                        config.lines.get("backend"))
-    port = options.port or config.dynamixel.port
+                        source, config.lines.get("backend"))
+    port = connection.port or config.dynamixel.port
     if not port:
         raise UserError("no serial port for the Dynamixel bus: give --port PORT, or dynamixel.port in the config",
                         source, config.line_of(section="dynamixel.port") or config.lines.get("backend"))
@@ -90,32 +140,45 @@ def _dynamixel(config: RobotConfig, options: Options) -> Backend:
     d = config.dynamixel
     bus = BusSettings(port, d.baudrate, d.protocol, d.return_delay_us, d.latency_ms, d.reboot_on_error,
                       no_reply_s=d.no_reply_ms / 1000.0)
-    rate = options.rate_hz or config.rate_hz
-    return DynamixelBackend(joints, bus, rate, rate_from_flag=rate != config.rate_hz,
-                            warn=lambda m: print(f"servotween: warning: {m}", file=sys.stderr),
-                            info=lambda m: print(f"servotween: {m}", file=sys.stderr))
+    rate = connection.rate_hz or config.rate_hz
+    backend = DynamixelBackend(joints, bus, rate, rate_from_flag=rate != config.rate_hz,
+                               warn=lambda m: say(f"servotween: warning: {m}"), info=lambda m: say(f"servotween: {m}"))
+    return Robot(backend, "dynamixel")
 
 
-BACKENDS: dict[str, Callable[[RobotConfig, Options], Backend]] = {"sim": _sim, "dynamixel": _dynamixel}
-"""Backend name (a robot config's ``backend``) → factory of an unopened backend."""
+BACKENDS: dict[str, Callable[[RobotConfig, Connection, Say, Callable[[float], str] | None], Robot]] = {
+    "sim": _sim, "dynamixel": _dynamixel}
+"""Backend name (a robot config's ``backend``) → factory of an unopened robot."""
 
 
-def backend_name(config: RobotConfig, options: Options | None = None) -> str:
-    """The backend a run uses: the config's, except that ``--port`` drives a simulated robot's real twin
-    (the same joints and IDs on Dynamixel servos)."""
-    if options is not None and options.port and config.backend == "sim":
+def backend_name(config: RobotConfig, connection: Connection | None = None) -> str:
+    """The backend a run uses: the config's, except that a port drives a simulated robot's real twin (the same
+    joints and IDs on Dynamixel servos)."""
+    if connection is not None and connection.port and config.backend == "sim":
         return "dynamixel"
     return config.backend
 
 
-def make_backend(config: RobotConfig, options: Options | None = None) -> Backend:
+def make_robot(config: RobotConfig, connection: Connection | None = None, say: Say | None = None,
+               stamp: Callable[[float], str] | None = None) -> Robot:
     """The robot the config describes, not yet opened.
+
+    Args:
+        config: the robot config.
+        connection: how to reach it (default: a simulated robot in real time, or the config's Dynamixel bus).
+        say: where the backend's lines for people go (default: standard error).
+        stamp: the text a recorded video's frames show, given the simulated time (with ``video.stamp``).
 
     Raises:
         UserError: the config asks for what the backend cannot do, with the config's file and line.
     """
+    connection = connection or Connection()
     with config_errors(config):
-        return BACKENDS[backend_name(config, options)](config, options or Options())
+        return BACKENDS[backend_name(config, connection)](config, connection, say or _stderr, stamp)
+
+
+def _stderr(line: str) -> None:
+    print(line, file=sys.stderr)
 
 
 def scan_bus(port: str, baudrates: Sequence[int], protocols: Sequence[int], *, latency_ms: float | None = None,
@@ -175,8 +238,7 @@ def gains_of(config: RobotConfig, specs: Sequence[JointSpec]) -> list[tuple[int,
     return out
 
 
-def apply_gains(config: RobotConfig, backend: Any,
-                warn: Callable[[str], None]) -> list[tuple[int, int, int] | None] | None:
+def apply_gains(config: RobotConfig, backend: Backend, warn: Say) -> list[tuple[int, int, int] | None] | None:
     """Write the config's ``gains`` to the open backend's servos (what ``play`` and ``identify`` run with).
     ``warn`` is given a one-line warning when the backend cannot change them.
 

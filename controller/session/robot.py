@@ -15,7 +15,7 @@ and stored in its config.
 from __future__ import annotations
 
 import dataclasses
-from typing import TYPE_CHECKING, Any, Callable, Sequence
+from typing import TYPE_CHECKING, Callable, Sequence
 
 import numpy as np
 
@@ -28,8 +28,8 @@ from servotween.controller.engine.limits import JointLimits
 from servotween.controller.errors import UserError
 from servotween.controller.terms import DEG, MAX_LEAD_ACCELERATION, MAX_LEAD_TIME, unit_factors
 
-from .backends import make_twin
-from .bundled import describe_robot
+from .backends import ServoModel, make_twin
+from servotween.controller.document.config import describe_robot
 
 if TYPE_CHECKING:
     from servotween.sim.twin import Twin
@@ -123,23 +123,20 @@ def shifted_limits(config: RobotConfig, specs: Sequence[JointSpec], shift: np.nd
     return joint_limits(config, moved).shifted(shift)
 
 
-def servo_gains(servos: Any, n: int) -> tuple[list[tuple[float, float]], list[float]] | None:
+def servo_gains(servos: ServoModel | None, n: int) -> tuple[list[tuple[float, float]], list[float]] | None:
     """A simulated robot's actuators as their gains are now: per joint (kp, kv) in actuator units and the
-    integral gain at the joint (0 without an I gain); None when ``servos`` (an open backend) does not report
-    them."""
-    actuator = getattr(servos, "actuator_gains", None)
-    integral = getattr(servos, "integral_gain", None)
-    if actuator is None or integral is None:
+    integral gain at the joint (0 without an I gain); None without a simulated robot's servos."""
+    if servos is None:
         return None
-    return [actuator(i) for i in range(n)], [integral(i) for i in range(n)]
+    return [servos.actuator_gains(i) for i in range(n)], [servos.integral_gain(i) for i in range(n)]
 
 
-def model_responses(twin: Twin, servos: Any = None) -> list[Response]:
+def model_responses(twin: Twin, servos: ServoModel | None = None) -> list[Response]:
     """The responses of a model's position servos, in the twin's joint order (SI): at the gains the simulated
     robot ``servos`` (an open backend, same joints) has now, else at the MJCF's own. A servo with an integral
     term (an I gain) keeps its compliance and gets ``integral`` = ki / kp: the lead then keeps the integral off
     its own share of the goal (see :mod:`~servotween.controller.engine.lead`; the README measures the choice)."""
-    gains = servo_gains(servos, len(twin.joints)) if servos is not None else None
+    gains = servo_gains(servos, len(twin.joints))
     stiffness, damping, inertia = twin.servo_dynamics(gains[0] if gains is not None else None)
     integral = gains[1] if gains is not None else [0.0] * len(stiffness)
     return [Response(min(float(c / k), MAX_LEAD_TIME), min(float(m / k), MAX_LEAD_ACCELERATION),
@@ -153,7 +150,7 @@ def to_response(lead: LeadSettings, to_units: float) -> Response:
 
 
 def joint_responses(config: RobotConfig, specs: Sequence[JointSpec], twin: Twin | None, simulated: bool,
-                    servos: Any = None) -> list[Response | None]:
+                    servos: ServoModel | None = None) -> list[Response | None]:
     """Each joint's response (SI) in the backend's order, None where it is not led (module docstring);
     ``simulated``: the run is on the simulated robot (not its real twin through ``--port``), ``servos`` that
     robot's open backend (its gains in force)."""
@@ -188,7 +185,7 @@ def lead_twin(config: RobotConfig, backend: str = "sim") -> Twin | None:
 
 
 def make_lead(config: RobotConfig, specs: Sequence[JointSpec], limits: JointLimits, rate_hz: float,
-              backend: str = "sim", twin: Twin | None = None, servos: Any = None
+              backend: str = "sim", twin: Twin | None = None, servos: ServoModel | None = None
               ) -> tuple[Lead | None, list[str]]:
     """The run's lag compensation (None when no joint is led) and the joints left without one on hardware
     whose ``lead`` is ``auto`` (the caller suggests ``servotween identify``).
@@ -197,8 +194,8 @@ def make_lead(config: RobotConfig, specs: Sequence[JointSpec], limits: JointLimi
         backend: the backend the run uses (``sim``, or ``dynamixel`` also for a simulated robot's config
             played through ``--port``).
         twin: the robot's MJCF twin (see :func:`lead_twin`), or None.
-        servos: the open backend, its gains already written (:func:`~.backends.apply_gains`): on a simulated
-            robot the ``auto`` responses are its servos' at those gains, and follow them when they change
+        servos: a simulated robot's open servos, their gains already written (:func:`~.backends.apply_gains`):
+            the ``auto`` responses are its servos' at those gains, and follow them when they change
             (:meth:`Lead.remodel <servotween.controller.engine.lead.Lead.remodel>`).
     """
     if config.playback.lead == "off":
@@ -209,18 +206,17 @@ def make_lead(config: RobotConfig, specs: Sequence[JointSpec], limits: JointLimi
              if not simulated and config.playback.lead == "auto" else [])
     if all(r is None for r in responses):
         return None, unled
-    follows = (simulated and twin is not None and config.playback.lead == "auto"
-               and servo_gains(servos, len(specs)) is not None)
+    follows = simulated and twin is not None and config.playback.lead == "auto" and servos is not None
     holding = None
     if twin is not None and (follows or any(r is not None and r.compliance > 0 for r in responses)):
         if [j.name for j in twin.joints] != [s.name for s in specs]:
             raise ValueError("the twin's joints are not the backend's, in the same order")
         holding = twin.holding_effort
-    remodel = _remodel(config, specs, twin, servos) if follows else None
+    remodel = _remodel(config, specs, twin, servos) if follows and servos is not None else None
     return Lead(responses, 1.0 / rate_hz, limits, holding, remodel), unled
 
 
-def _remodel(config: RobotConfig, specs: Sequence[JointSpec], twin: Twin | None, servos: Any
+def _remodel(config: RobotConfig, specs: Sequence[JointSpec], twin: Twin | None, servos: ServoModel
              ) -> Callable[[], tuple[list[Response | None], list[int]]]:
     """The responses of a simulated robot's servos at their gains now, and the joints whose integral gain
     changed since the last call (the servo restarts its integral then)."""

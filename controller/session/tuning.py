@@ -44,17 +44,29 @@ from __future__ import annotations
 
 import dataclasses
 import time
-from typing import Any, Callable, Sequence
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any, Callable, Sequence, TypeAlias
 
 import numpy as np
 
+from servotween.controller.document.animation import Animation
 from servotween.controller.document.config import RobotConfig
 from servotween.controller.document.diff import Change, diff
+from servotween.controller.document.motion import BoundMotion, Motion
+from servotween.controller.document.watch import DocumentWatch, Rejected
+from servotween.controller.engine.backend import Backend, GainControl, JointSpec
+from servotween.controller.engine.lead import Lead
+from servotween.controller.engine.limits import JointLimits
+from servotween.controller.engine.player import (Player, PreparedLimits, PreparedMotion, prepare_limits,
+                                                 prepare_motion)
+from servotween.controller.engine.safety import SafetyFilter
 from servotween.controller.errors import UserError
+from servotween.controller.terms import to_si, unit_factors
 
-from .backend import GainControl
-from .limits import JointLimits
-from .player import PreparedLimits, PreparedMotion, prepare_limits, prepare_motion
+from .backends import gains_of, offsets_of
+from .messages import Messages
+from .robot import shifted_limits
 
 
 @dataclasses.dataclass(frozen=True)
@@ -71,7 +83,7 @@ class Ahead:
             them (else None).
     """
 
-    bound: Any
+    bound: BoundMotion
     shift: np.ndarray
     config: RobotConfig | None
     limits: JointLimits | None
@@ -108,61 +120,88 @@ def is_live(change: Change, joints: Sequence[str]) -> bool:
     return (len(parts) >= 3 and parts[0] == "joints" and parts[1] in joints and parts[2] in LIVE_JOINT_FIELDS)
 
 
+@dataclass(frozen=True)
+class Tuned:
+    """The run live tuning changes, and what it needs to know of it.
+
+    Attributes:
+        player, safety, lead: the run's pipeline (``lead``: its lag compensation, whose final filter takes new
+            limits too; None without one).
+        backend: the open backend (a :class:`~servotween.controller.engine.backend.GainControl` if it can change
+            gains while running).
+        specs: its joints, in command order.
+        hold: shape (n,), SI: where the joints an animation does not key are held (binding new versions).
+        offsets: the backend maps the config's offsets to servo ticks (Dynamixel); on a simulated robot an
+            offset changes nothing.
+    """
+
+    player: Player
+    safety: SafetyFilter
+    backend: Backend
+    specs: tuple[JointSpec, ...]
+    hold: np.ndarray
+    lead: Lead | None = None
+    offsets: bool = False
+
+    def limits_of(self, config: RobotConfig, shift: np.ndarray) -> JointLimits:
+        """The limits the engine enforces (SI, backend order) under ``config`` when the backend's offsets lag the
+        config's by ``shift`` (SI, (n,): the config's position limits move by it, the backend's own range does
+        not). Raises UserError."""
+        return shifted_limits(config, self.specs, shift)
+
+    def offsets_of(self, config: RobotConfig) -> np.ndarray | None:
+        """Per joint the config's offset as the backend takes it (SI), or None where offsets map nothing."""
+        return offsets_of(config, self.specs) if self.offsets else None
+
+    def bind(self, version: Version) -> BoundMotion:
+        """A loaded animation version's motion on this robot (SI, backend order)."""
+        _, anim, motion = version
+        return motion.bind([s.name for s in self.specs], to_si([s.kind for s in self.specs], anim.units),
+                           self.hold)
+
+
+Version: TypeAlias = "tuple[Any, Animation, Motion]"
+"""A loaded animation version: (its parsed document, the Animation, its compiled Motion)."""
+
+
 class LiveTuning:
     """Applies new versions to a running player, safety filter and backend.
 
     Args:
-        player: has ``set_speed``, ``set_limits``, ``replace_motion``.
-        safety: has ``set_limits``.
-        lead: the run's lag compensation (:class:`~.lead.Lead`), whose final filter takes the new limits too;
-            None without one.
-        backend: the open backend (a :class:`~.backend.GainControl` if it can change gains).
-        config: the robot config in force; ``config_tree`` its parsed document (for diffs).
-        animation_tree: the animation's parsed document.
-        limits_of: (config, shift) -> the limits the engine enforces (SI, backend order) when the backend's
-            offsets lag the config's by ``shift`` (SI, shape (n,): the config's position limits move by it, the
-            backend's own range does not); raises UserError.
-        gains_of: config -> per backend joint, the (P, I, D) gains to write, or None where the config sets none.
-        bind: a loaded animation version -> the BoundMotion to play.
-        say: prints an applied change (one line).
-        warn: prints a rejection or a restart notice (one line).
-        offsets_of: config -> per backend joint, its offset as the backend takes it (SI), or None when the
-            backend maps no offsets (a simulated robot: an offset changes nothing there).
-        units: (per backend joint the factor from SI to the config's units, and each unit's name), for messages.
+        run: what it tunes (:class:`Tuned`).
+        config: the robot config in force.
+        trees: the parsed documents of the config and of the animation as they started (for diffs; None where
+            a file could not be read again).
+        messages: ``info`` for an applied change (one line), ``warn`` for a rejection or a restart notice.
         prepare_wait: how long (s) the watching thread's plans wait for the player to be where they can be made
             (see :data:`PREPARE_WAIT`).
     """
 
-    def __init__(self, *, player: Any, safety: Any, backend: Any, config: RobotConfig, config_tree: Any,
-                 animation_tree: Any, limits_of: Callable[[RobotConfig, np.ndarray], JointLimits],
-                 gains_of: Callable[[RobotConfig], Sequence[tuple[int, int, int] | None]],
-                 bind: Callable[[Any], Any], say: Callable[[str], None], warn: Callable[[str], None],
-                 lead: Any = None, offsets_of: Callable[[RobotConfig], np.ndarray | None] = lambda c: None,
-                 units: tuple[Sequence[float], Sequence[str]] | None = None, prepare_wait: float = PREPARE_WAIT):
-        self.player, self.safety, self.backend, self.lead = player, safety, backend, lead
+    def __init__(self, run: Tuned, config: RobotConfig, trees: tuple[Any, Any], messages: Messages,
+                 prepare_wait: float = PREPARE_WAIT):
+        self.run = run
+        self.player, self.safety, self.backend, self.lead = run.player, run.safety, run.backend, run.lead
         self.config = config
-        self._started_tree = self._config_tree = config_tree
-        self._animation_tree = animation_tree
-        self._limits_of, self._gains_of, self._bind = limits_of, gains_of, bind
-        self._say, self._warn = say, warn
+        self._started_tree = self._config_tree = trees[0]
+        self._animation_tree = trees[1]
+        self._say, self._warn = messages.info, messages.warn
         self._restart_said: set[str] = set()
         self._gains_warned = False
         self._lead_warned = False
         self._offsets_warned = False
-        self._gains = list(gains_of(config))
-        self._offsets_of = offsets_of
-        self._start_offsets = offsets_of(config)
-        self._bound = player.motion                 # the animation as bound, before any offset's shift
+        self._gains = list(gains_of(config, run.specs))
+        self._start_offsets = run.offsets_of(config)
+        self._bound = run.player.motion              # the animation as bound, before any offset's shift
         self.shift = np.zeros(self._bound.n_joints)
         """How far (SI, backend order) the motion played is moved from the animation: the config's offsets
         minus those the backend started with."""
-        self._units = units
+        self._units = unit_factors([s.kind for s in run.specs], config.units)
         self.applied = 0
         """How many versions took effect."""
         self.prepared = 0
         """How many of them took effect through a plan made in the watching thread (the rest were planned in
         place, between two ticks)."""
-        self.snapshot = player.snapshot()
+        self.snapshot = run.player.snapshot()
         """Where the player was at the last :meth:`observe` (read by the watching thread)."""
         self._prepare_wait = prepare_wait
 
@@ -171,10 +210,10 @@ class LiveTuning:
         self.snapshot = self.player.snapshot()
 
     # ------------------------------------------------------------------------- planned off the control loop
-    def prepare_animation(self, version: Any) -> Ahead | None:
+    def prepare_animation(self, version: Version) -> Ahead | None:
         """Plan a loaded animation version's motion change (in the watching thread; reads, changes nothing)."""
         try:
-            bound, shift = self._bind(version), self.shift
+            bound, shift = self.run.bind(version), self.shift
             return Ahead(bound, shift, None, None, self._ahead(self._moved(bound, shift), None))
         except Exception:      # noqa: BLE001 - only a head start: applied in place (and reported) without it
             return None
@@ -187,7 +226,7 @@ class LiveTuning:
             config, bound = self.config, self._bound
             effective = self._effective(new, config)
             shift = self._shift_of(effective)
-            limits = self._limits_of(effective, shift)
+            limits = self.run.limits_of(effective, shift)
             if np.array_equal(shift, self.shift):
                 if limits.same(self.player.limits):
                     return None
@@ -196,7 +235,7 @@ class LiveTuning:
         except Exception:      # noqa: BLE001 - only a head start: applied in place (and reported) without it
             return None
 
-    def _ahead(self, motion: Any, limits: JointLimits | None) -> PreparedMotion | None:
+    def _ahead(self, motion: BoundMotion, limits: JointLimits | None) -> PreparedMotion | None:
         """The player's plan for ``motion`` from the latest snapshot, waiting up to :data:`PREPARE_WAIT` for
         one where it can be made."""
         waited = 0.0
@@ -207,7 +246,8 @@ class LiveTuning:
             time.sleep(PREPARE_POLL)
             waited += PREPARE_POLL
 
-    def _commit(self, ahead: Ahead | None, bound: Any, shift: np.ndarray, limits: JointLimits | None) -> bool:
+    def _commit(self, ahead: Ahead | None, bound: BoundMotion, shift: np.ndarray, limits: JointLimits | None
+                ) -> bool:
         """Schedule ``ahead``'s plan if it was made for exactly this change; False: plan in place."""
         if ahead is None or ahead.motion is None or ahead.bound is not bound or not np.array_equal(ahead.shift,
                                                                                                    shift):
@@ -235,8 +275,8 @@ class LiveTuning:
         effective = self._effective(new)
         shift = self._shift_of(effective)
         try:
-            limits = self._limits_of(effective, shift)
-            gains = list(self._gains_of(effective))
+            limits = self.run.limits_of(effective, shift)
+            gains = list(gains_of(effective, self.run.specs))
             self._check_offsets(effective, shift, limits)
         except UserError as e:
             self._warn(f"servotween: {e} (not applied: playing on with the last good version)")
@@ -279,7 +319,7 @@ class LiveTuning:
 
     def _shift_of(self, config: RobotConfig) -> np.ndarray:
         """The motion's shift under ``config``'s offsets (zero where the backend maps none)."""
-        offsets = self._offsets_of(config)
+        offsets = self.run.offsets_of(config)
         if offsets is None or self._start_offsets is None:
             return np.zeros_like(self.shift)
         return np.asarray(offsets, dtype=float) - self._start_offsets
@@ -293,27 +333,26 @@ class LiveTuning:
             return
         lo, hi = self._bound.extent()
         own = limits.shifted(-shift)
-        joints = getattr(self.backend, "joints", None)
-        names = [s.name for s in joints] if joints is not None else [j.name for j in self.config.joints]
+        names = [s.name for s in self.run.specs]
         for i in moved.tolist():
             low, high = own.lower[i], own.upper[i]
             slack = 1e-9 * max(1.0, abs(low), abs(high))
             if low - slack <= lo[i] and hi[i] <= high + slack:
                 continue
             j = config.joint(names[i])
-            k, unit = (self._units[0][i], f" {self._units[1][i]}") if self._units is not None else (1.0, "")
+            k, unit = self._units[0][i], f" {self._units[1][i]}"
             value, side, limit = (lo[i], "min", low) if lo[i] < low - slack else (hi[i], "max", high)
             raise UserError(f"joints.{j.name}.offset: {j.offset:g} would put the animation outside the joint's "
                             f"limits: it reaches {value * k:.6g}{unit}, beyond {side} {limit * k:.6g}{unit} with "
                             "this offset", config.file, j.offset_line or j.line,
                             j.offset_column if j.offset_line else j.column)
 
-    def _played(self, bound: Any) -> Any:
+    def _played(self, bound: BoundMotion) -> BoundMotion:
         """What the player plays for an animation bound as ``bound``: moved by the offsets' shift."""
         return self._moved(bound, self.shift)
 
     @staticmethod
-    def _moved(bound: Any, shift: np.ndarray) -> Any:
+    def _moved(bound: BoundMotion, shift: np.ndarray) -> BoundMotion:
         return bound.shifted(shift) if np.any(shift) else bound
 
     def _write_gains(self, gains: list[tuple[int, int, int] | None]) -> None:
@@ -344,14 +383,14 @@ class LiveTuning:
                        "it leads less than these gains need until playback restarts")
 
     # --------------------------------------------------------------------------------------- animation
-    def animation_version(self, tree: Any, version: Any, ahead: Ahead | None = None) -> None:
+    def animation_version(self, tree: Any, version: Version, ahead: Ahead | None = None) -> None:
         """A new animation (its parsed document and what ``bind`` turns into the motion to play; ``ahead``: its
         motion change as :meth:`prepare_animation` planned it, if it did)."""
         changes = diff(self._animation_tree, tree)
         self._animation_tree = tree
         if not changes:
             return
-        self._bound = ahead.bound if ahead is not None else self._bind(version)
+        self._bound = ahead.bound if ahead is not None else self.run.bind(version)
         if not self._commit(ahead, self._bound, self.shift, None):
             self.player.replace_motion(self._played(self._bound))
         self.applied += 1
@@ -371,12 +410,10 @@ class LiveSession:
     ends the watch. Made by :func:`start_live`.
     """
 
-    def __init__(self, watch: Any, tuning: LiveTuning, warn: Callable[[str], None]):
+    def __init__(self, watch: DocumentWatch, tuning: LiveTuning, warn: Callable[[str], None]):
         self.watch, self.tuning, self._warn = watch, tuning, warn
 
     def poll(self) -> None:
-        from servotween.controller.document.watch import Rejected
-
         for item in self.watch.poll():
             if isinstance(item, Rejected):
                 self._warn(f"servotween: {item.error} (not applied: playing on with the last good version)")
@@ -385,7 +422,7 @@ class LiveSession:
                 self.tuning.config_version(tree, config, ahead)
             else:
                 tree, anim, motion, ahead = item.value
-                for note in getattr(motion, "warnings", ()):
+                for note in motion.warnings:
                     self._warn(f"servotween: warning: {note}")
                 self.tuning.animation_version(tree, (tree, anim, motion), ahead)
         self.tuning.observe()
@@ -394,59 +431,48 @@ class LiveSession:
         self.watch.stop()
 
 
-def start_live(animation_path: str, config: RobotConfig, *, player: Any, safety: Any, backend: Any,
-               check: Callable[[Any, Any, RobotConfig], tuple[Any, Any]],
-               limits_of: Callable[[RobotConfig, np.ndarray], JointLimits],
-               gains_of: Callable[[RobotConfig], Sequence[tuple[int, int, int] | None]],
-               bind: Callable[[Any, Any], Any], say: Callable[[str], None],
-               warn: Callable[[str], None], lead: Any = None,
-               offsets_of: Callable[[RobotConfig], np.ndarray | None] = lambda c: None,
-               units: tuple[Sequence[float], Sequence[str]] | None = None, watch_config: bool = True) -> LiveSession:
+def start_live(animation_path: str | Path, run: Tuned, config: RobotConfig, check: Check, messages: Messages,
+               watch_config: bool = True) -> LiveSession:
     """Watch ``config``'s file (unless not ``watch_config``: a read-only bundled config) and the animation file,
-    and tune the playback with what they become.
+    and tune the playback ``run`` with what they become.
 
     Args:
         check: (animation, motion, config) -> the (animation, motion) to play, raising UserError when the
             animation does not fit the robot (a joint it lacks, a limit it would exceed); it may return a
             retimed version.
-        bind: (animation, motion) -> the BoundMotion to play.
-        limits_of, gains_of, say, warn, offsets_of, units: as for :class:`LiveTuning`.
+        messages: as for :class:`LiveTuning`.
 
     A new config version is (parsed document, RobotConfig, Ahead or None); a new animation version is (parsed
     document, Animation, Motion, Ahead or None), compiled, checked against the robot, bound and planned in the
     watching thread.
     """
-    from pathlib import Path
-
     from servotween.controller.document.animation import parse_animation
     from servotween.controller.document.config import parse_robot_config
     from servotween.controller.document.source import load_document
-    from servotween.controller.document.watch import DocumentWatch
 
     def load_config(path: Path) -> tuple[Any, RobotConfig, Ahead | None]:
         root = load_document(path)
         new = parse_robot_config(root, path)
         return root.value, new, tuning.prepare_config(new)
 
-    def load_animation(path: Path) -> tuple[Any, Any, Any, Ahead | None]:
+    def load_animation(path: Path) -> tuple[Any, Animation, Motion, Ahead | None]:
         root = load_document(path)
         anim, motion = check(*_compiled(parse_animation(root, path)), tuning.config)   # the limits in force
         return root.value, anim, motion, tuning.prepare_animation((root.value, anim, motion))
 
-    config_tree = _tree(config.source)
-    animation_tree = _tree(animation_path)
     files: dict[str, tuple[Any, Callable[[Path], Any]]] = {"animation": (animation_path, load_animation)}
     if watch_config:
         files["config"] = (config.source, load_config)
     watch = DocumentWatch(files)
     watch.start()
     if watch.failure is not None:
-        warn(f"servotween: warning: live tuning is off: cannot watch the files ({watch.failure})")
-    tuning = LiveTuning(player=player, safety=safety, backend=backend, config=config, config_tree=config_tree,
-                        animation_tree=animation_tree, limits_of=limits_of, gains_of=gains_of,
-                        bind=lambda version: bind(version[1], version[2]), say=say, warn=warn, lead=lead,
-                        offsets_of=offsets_of, units=units)
-    return LiveSession(watch, tuning, warn)
+        messages.warn(f"servotween: warning: live tuning is off: cannot watch the files ({watch.failure})")
+    tuning = LiveTuning(run, config, (_tree(config.source), _tree(animation_path)), messages)
+    return LiveSession(watch, tuning, messages.warn)
+
+
+Check = Callable[["Animation", "Motion", RobotConfig], "tuple[Animation, Motion]"]
+"""A new animation version's check: (animation, motion, config in force) -> what to play, or UserError."""
 
 
 def _compiled(anim: Any) -> tuple[Any, Any]:
