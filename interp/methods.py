@@ -79,7 +79,7 @@ def get_method(name: str) -> Method:
             f"unknown interpolation method {name!r}; valid: {', '.join(METHODS)}") from None
 
 
-def build(method: str, x, y, *, slopes=None, rest=(False, False), **options) -> PPoly:
+def build(method: str, x, y, *, slopes=None, slopes_in=None, rest=(False, False), **options) -> PPoly:
     """Build a track with a registered method.
 
     Args:
@@ -88,6 +88,8 @@ def build(method: str, x, y, *, slopes=None, rest=(False, False), **options) -> 
         y: key values, shape (n,) or (n, D).
         slopes: ``hermite`` only: value per second, shape like ``y``, NaN where a key takes its
             Catmull-Rom slope.
+        slopes_in: ``hermite`` only: broken tangents, the slope arriving at each key (NaN: the key's
+            ``slopes`` one); see :func:`~servotween.interp.tangents.hermite_track`.
         rest: (start, end): the track leaves its first key / arrives at its last key at rest (zero
             velocity), by the method's own rule (module docstring).
         **options: the method's options (see ``METHODS[method].options``); missing ones take defaults.
@@ -101,10 +103,11 @@ def build(method: str, x, y, *, slopes=None, rest=(False, False), **options) -> 
         valid = ", ".join(m.options) if m.options else "none"
         raise InterpolationError(
             f"unknown option {unknown[0]!r} for interpolation method {m.name!r}; valid options: {valid}")
-    if slopes is not None:
-        if not m.takes_slopes:
-            raise InterpolationError(f"explicit slopes (tangent) only apply to 'hermite', not {m.name!r}")
-        options = {**options, "slopes": slopes}
+    for name, given in (("slopes", slopes), ("slopes_in", slopes_in)):
+        if given is not None:
+            if not m.takes_slopes:
+                raise InterpolationError(f"explicit slopes (tangent) only apply to 'hermite', not {m.name!r}")
+            options = {**options, name: given}
     start, end = bool(rest[0]), bool(rest[1])
     if m.rest == "constructor" and (start or end):
         options = {**options, "rest": (start, end)}

@@ -183,29 +183,44 @@ def pchip(x, y, rest=(False, False)) -> PPoly:
     return cubic_hermite(x, y, at_rest(pchip_slopes(x, y), rest))
 
 
-def hermite_track(x, y, slopes=None, rest=(False, False)) -> PPoly:
+def hermite_track(x, y, slopes=None, rest=(False, False), slopes_in=None) -> PPoly:
     """Cubic Hermite track with explicit slopes per key; a NaN (or missing) slope takes the Catmull-Rom one.
 
     Args:
         x: key times (s), shape (n,), n >= 1; y: key values, shape (n,) or (n, D).
         slopes: value per second, shape like ``y`` (or (n,) broadcast over channels), NaN where the key
-            has no tangent; None means every key takes its Catmull-Rom slope.
+            has no tangent; None means every key takes its Catmull-Rom slope. The segment leaving key i
+            starts with ``slopes[i]``.
         rest: (start, end): slope 0 at the first / last key, whatever ``slopes`` says there.
+        slopes_in: broken tangents: the slope arriving at each key (same shapes), NaN where it equals the
+            key's slope (``slopes``, or its Catmull-Rom slope); the segment arriving at key i ends with it. A
+            key whose arriving and leaving slopes differ is a corner (C0), as Blender's free handles and
+            glTF's CUBICSPLINE in/out tangents make.
     """
     x, y = _keys(x, y)
     if x.size == 1:
         return constant(x[0], y[0])
     m = catmull_rom_slopes(x, y)
     if slopes is not None:
-        s = real_array(slopes, "slopes")
-        if s.ndim == 1 and s.shape == (x.size,):
-            s = np.broadcast_to(s[:, None], y.shape)
-        if s.shape != y.shape:
-            raise InterpolationError(f"slopes must have shape {y.shape} (or ({x.size},)), got {s.shape}")
-        if np.any(np.isinf(s)):
-            raise InterpolationError("slopes must be finite numbers or NaN (NaN: take the Catmull-Rom slope)")
-        m = np.where(np.isnan(s), m, s)
-    return cubic_hermite(x, y, at_rest(m, rest))
+        given = _explicit(slopes, x.size, y.shape)
+        m = np.where(np.isnan(given), m, given)
+    m_in = m.copy()
+    if slopes_in is not None:
+        given = _explicit(slopes_in, x.size, y.shape)
+        m_in = np.where(np.isnan(given), m_in, given)
+    return cubic_hermite(x, y, at_rest(m, rest), at_rest(m_in, rest))
+
+
+def _explicit(slopes, n: int, shape: tuple[int, ...]) -> np.ndarray:
+    """Explicit slopes as shape (n, D): finite numbers or NaN."""
+    s = real_array(slopes, "slopes")
+    if s.ndim == 1 and s.shape == (n,):
+        s = np.broadcast_to(s[:, None], shape)
+    if s.shape != shape:
+        raise InterpolationError(f"slopes must have shape {shape} (or ({n},)), got {s.shape}")
+    if np.any(np.isinf(s)):
+        raise InterpolationError("slopes must be finite numbers or NaN (NaN: take the Catmull-Rom slope)")
+    return s
 
 
 def at_rest(m: np.ndarray, rest) -> np.ndarray:

@@ -372,7 +372,25 @@ def test_tangent_for_unposed_joint(tmp_path):
 
 
 def test_tangent_not_a_number(tmp_path):
-    fails(tmp_path, KEYS + "    tangent:\n      a: fast\n", 7, "keyframes[1].tangent.a: expected a number")
+    fails(tmp_path, KEYS + "    tangent:\n      a: fast\n", 7,
+          "keyframes[1].tangent.a: expected a slope (units/s) or a broken tangent [in, out], got 'fast'")
+
+
+def test_broken_tangent_is_arriving_then_leaving(tmp_path):
+    anim = load_animation(write(tmp_path, KEYS + "    tangent: {a: [2, -1.5], b: 4}\n"))
+    assert anim.keyframes[1].tangent == {"a": (2.0, -1.5), "b": 4.0}
+    assert anim.tracks()[0].tangents == (None, (2.0, -1.5))
+
+
+@pytest.mark.parametrize("value, line, fragment", [
+    ("[1, 2, 3]", 6, "keyframes[1].tangent.a: expected a slope (units/s) or a broken tangent [in, out], got 3 items"),
+    ("[1]", 6, "got 1 items"),
+    ("[1, .nan]", 6, "keyframes[1].tangent.a[1]: expected a finite number"),
+    ("[1, fast]", 6, "keyframes[1].tangent.a[1]: expected a number, got 'fast'"),
+    ("{in: 1, out: 2}", 6, "keyframes[1].tangent.a: expected a slope (units/s) or a broken tangent [in, out], got a mapping"),
+])
+def test_bad_broken_tangent(tmp_path, value, line, fragment):
+    fails(tmp_path, KEYS + f"    tangent: {{a: {value}}}\n", line, fragment)
 
 
 # -- joints ----------------------------------------------------------------------------------------

@@ -34,7 +34,7 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from servotween.controller.document.animation import Animation, load_animation, parse_animation_text
+from servotween.controller.document.animation import Animation, Keyframe, load_animation, parse_animation_text
 from servotween.controller.document.compile import compile_animation
 from servotween.controller.document.config import RobotConfig, load_robot_config
 from servotween.controller.document.key_ease import Corner, KeyEase, key_eases
@@ -50,7 +50,7 @@ from servotween.controller.engine.retime import MAX_ROUNDS, MAX_STRETCH, segment
 from servotween.controller.engine.transition import PlaybackPlan, plan_playback
 from servotween.controller.errors import EXIT_OK, EXIT_VIOLATIONS, UserError
 from servotween.controller.output import claim_output, open_output
-from servotween.controller.terms import to_si, unit_factors
+from servotween.controller.terms import to_si, unit_factors, unit_name
 
 from .backends import make_twin
 from .robot import check_joints, config_specs, joint_limits
@@ -114,8 +114,15 @@ class Feasibility:
         for v in self.violations:
             key = self.anim.key_of(v.joint, self.anim.span[1] if v.phase == "loop join" else v.time)
             line = None if key is None else key.line
-            ease = by_line.get(line) if v.jump is not None and v.quantity == "acceleration" else None
-            out.append((line, describe(v, to_units[names.index(v.joint)], unit[names.index(v.joint)], ease)))
+            corner = v.jump is not None and v.quantity == "acceleration"
+            ease = by_line.get(line) if corner else None
+            broken = key.tangent.get(v.joint) if corner and isinstance(key, Keyframe) else None
+            written = None
+            if isinstance(broken, tuple):        # as the file writes it: its units per second
+                kind = self.specs[names.index(v.joint)].kind
+                written = f"[{broken[0]:g}, {broken[1]:g}] {unit_name(kind, self.anim.units)}/s"
+            out.append((line, describe(v, to_units[names.index(v.joint)], unit[names.index(v.joint)], ease,
+                                       written)))
         return out
 
     def lines(self) -> list[str]:
@@ -351,9 +358,11 @@ def when(v: Violation, digits: int = 3) -> str:
     return f"at t = {t} ({TIME_BASE}{', ' + v.phase if v.phase else ''})"
 
 
-def describe(v: Violation, to_units: float, unit: str, ease: KeyEase | None = None) -> str:
+def describe(v: Violation, to_units: float, unit: str, ease: KeyEase | None = None,
+             broken: str | None = None) -> str:
     """One line, in the config's units: what exceeds which limit, where; for a jump in velocity, the ease on
-    the key that removes it."""
+    the key that removes it, and the key's broken tangent as the file writes it (``[20, -5] deg/s``) when the
+    key has one."""
     suffix = {"position": unit, "velocity": f"{unit}/s", "acceleration": f"{unit}/s²",
               "torque": "N·m" if unit != "m" else "N"}[v.quantity]
     k = 1.0 if v.quantity == "torque" else to_units
@@ -362,6 +371,8 @@ def describe(v: Violation, to_units: float, unit: str, ease: KeyEase | None = No
         per = {"velocity": unit, "acceleration": f"{unit}/s"}[v.quantity]
         fix = (f"`{ease.entry}` on this key removes it (check --fix writes it), or only the safety filter can "
                "play it: --clamp" if ease is not None else "only the safety filter can play it: --clamp")
+        if broken is not None:
+            fix = f"the key's tangent is broken on purpose, [in, out] = {broken}: one slope for both removes it; {fix}"
         return f"joint {v.joint!r}: {what} jumps by {v.jump * k:.4g} {per} {when(v)} (infinite {v.quantity}; {fix})"
     side = "max" if v.value > v.limit else "min"
     value, limit = _distinct(v.value * k, v.limit * k)

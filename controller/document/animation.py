@@ -52,6 +52,9 @@ EASE_CURVES = tuple(curve.EASE_CURVES)
 DEFAULT_EASE_CURVE = "min_jerk"
 """Curve of an ``ease`` given as a bare type: 10u³ − 15u⁴ + 6u⁵, zero velocity and acceleration at the key."""
 
+Tangent = float | tuple[float, float]
+"""A key's slope (units/s), or (in, out): a broken tangent, arriving and leaving with different slopes."""
+
 RotationMethod = Literal["slerp", "squad"]
 ROTATION_METHODS = tuple(curve.ROTATION_METHODS)
 
@@ -133,7 +136,8 @@ class Keyframe:
             is expanded to every joint of ``pose``); empty when the key has no ease.
         interpolation: joint -> method of the segment of that joint's track that starts here (only joints
             in ``pose``; a bare method on the key is expanded to every joint of ``pose``).
-        tangent: joint -> slope (units/s) at this key for ``hermite`` (only joints in ``pose``).
+        tangent: joint -> slope (units/s) at this key for ``hermite`` (only joints in ``pose``): one number,
+            or (in, out) for a broken tangent (the slope arriving at the key, the slope leaving it).
         line, column: where the key's mapping starts.
         pose_marks: joint -> (line, column) of its name in ``pose`` (for errors about that joint).
     """
@@ -142,7 +146,7 @@ class Keyframe:
     pose: Mapping[str, float]
     ease: Mapping[str, Ease] = field(default_factory=dict)
     interpolation: Mapping[str, MethodSpec] = field(default_factory=dict)
-    tangent: Mapping[str, float] = field(default_factory=dict)
+    tangent: Mapping[str, Tangent] = field(default_factory=dict)
     line: int | None = field(default=None, compare=False)
     column: int | None = field(default=None, compare=False)
     pose_marks: Mapping[str, tuple[int, int]] = field(default_factory=dict, compare=False)
@@ -213,7 +217,8 @@ class Track:
         times, values: the keys that pose this joint, shape (n,), s and file units.
         segments: method of segment i (times[i] .. times[i+1]), length n − 1: the key's override, else
             ``method``. Never a whole-track method unless it is ``method`` itself.
-        tangents: explicit slope per key (units/s) or None, length n.
+        tangents: explicit slope per key (units/s): a number, (in, out) for a broken tangent, or None;
+            length n.
         eases: ease per key or None, length n.
         keys: the keyframe each key comes from (for error positions), length n.
     """
@@ -223,7 +228,7 @@ class Track:
     times: tuple[float, ...]
     values: tuple[float, ...]
     segments: tuple[MethodSpec, ...]
-    tangents: tuple[float | None, ...]
+    tangents: tuple[Tangent | None, ...]
     eases: tuple[Ease | None, ...]
     keys: tuple[Keyframe, ...]
 
@@ -763,14 +768,25 @@ def _parse_key(kf: Field, previous: Keyframe | None, previous_field: Field | Non
         else:
             raise f.expected("a method for every joint of the key, or a mapping joint -> method")
 
-    tangent: dict[str, float] = {}
+    tangent: dict[str, Tangent] = {}
     if "tangent" in entries:
         for joint, tf in entries["tangent"].mapping().items():
             _require_posed(tf, joint, pose, "tangent")
-            tangent[joint] = tf.number()
+            tangent[joint] = parse_tangent(tf)
     key = Keyframe(t, pose, ease, interpolation, tangent, kf.line, kf.column,
                    {j: (pf.key_mark.line, pf.key_mark.column) for j, pf in pose_fields.items()})
     return key, pose_fields, method_fields
+
+
+def parse_tangent(f: Field) -> Tangent:
+    """A key's tangent for one joint: a slope (units/s), or ``[in, out]`` (a broken tangent: the slope arriving
+    at the key and the slope leaving it)."""
+    if isinstance(f.value, list):
+        slopes = _numbers(f, 2, "a slope (units/s) or a broken tangent [in, out]")
+        return slopes[0], slopes[1]
+    if isinstance(f.value, bool) or not isinstance(f.value, (int, float)):
+        raise f.expected("a slope (units/s) or a broken tangent [in, out]")
+    return f.number()
 
 
 def _require_posed(f: Field, joint: str, pose: Mapping[str, float], what: str) -> None:

@@ -22,7 +22,7 @@ from servotween.interp import InterpolationError, PPoly, RotationCurve, quat_fro
 from servotween.interp.easing import apply_ease
 from servotween.interp.methods import build
 
-from .animation import Animation, MethodSpec, Rotation, Track
+from .animation import Animation, MethodSpec, Rotation, Tangent, Track
 from servotween.controller.errors import UserError
 from servotween.controller.terms import DEG
 from .motion import Motion, RotationDrive
@@ -85,7 +85,8 @@ def _held_tangent_notes(anim: Animation, tr: Track) -> list[str]:
         return []
     out = []
     for held, k, side in zip(held_ends(anim, tr.times), (0, -1), ("leaves", "arrives at")):
-        if held and tr.tangents[k] not in (None, 0.0):
+        arriving, leaving = _slopes(tr.tangents[k])
+        if held and (leaving if k == 0 else arriving) not in (None, 0.0):   # the side next to the hold
             key = tr.keys[k]
             out.append(f"{anim.source}:{key.line}: joint {tr.joint!r}: tangent at t = {tr.times[k]:g} s has no "
                        f"effect: the track holds {'before' if k == 0 else 'after'} this key, so it {side} it "
@@ -157,13 +158,17 @@ def _build(anim: Animation, tr: Track, spec: MethodSpec, notes: list[str], array
     x = _times(tr, arrays)
     kept = tr.__dict__.get("_arrays")
     y = kept[1] if kept is not None else np.asarray(tr.values, dtype=float)
-    slopes = None
+    slopes = slopes_in = None
     if spec.name == "hermite":
-        slopes = np.array([math.nan if m is None else m for m in tr.tangents])
+        arriving, leaving = zip(*map(_slopes, tr.tangents))
+        slopes = np.array([math.nan if m is None else m for m in leaving])
+        if arriving != leaving:
+            slopes_in = np.array([math.nan if m is None else m for m in arriving])
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always")
         try:
-            curve = build(spec.name, x, y, slopes=slopes, rest=held_ends(anim, x), **spec.options)
+            curve = build(spec.name, x, y, slopes=slopes, slopes_in=slopes_in, rest=held_ends(anim, x),
+                          **spec.options)
         except InterpolationError as e:
             line, column = (spec.line, spec.column) if spec.line is not None else (tr.keys[0].line, None)
             raise UserError(f"joint {tr.joint!r}, method {spec.name}: {e}", **_where(anim, line, column)) from None
@@ -171,6 +176,11 @@ def _build(anim: Animation, tr: Track, spec: MethodSpec, notes: list[str], array
         where = f"{anim.source}:{spec.line or tr.keys[0].line}"
         notes.append(f"{where}: joint {tr.joint!r}: {w.message}")
     return curve
+
+
+def _slopes(tangent: Tangent | None) -> tuple[float | None, float | None]:
+    """(arriving, leaving) slope of a key's tangent: a broken tangent's two, else its one slope twice."""
+    return tangent if isinstance(tangent, tuple) else (tangent, tangent)
 
 
 def _compile_track(anim: Animation, tr: Track, notes: list[str], arrays: dict[int, np.ndarray]) -> PPoly:
