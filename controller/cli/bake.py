@@ -1,4 +1,5 @@
-"""`servotween bake`: the sampled setpoints of an animation as CSV (README, "Commands")."""
+"""An animation written out in another form (README, "Commands"): `servotween bake`, its sampled setpoints as
+CSV, and `servotween import`, a glTF scene's animation as an animation file."""
 
 from __future__ import annotations
 
@@ -8,8 +9,8 @@ import sys
 
 import numpy as np
 
-from servotween.controller.document.animation import load_animation
 from servotween.controller.document.compile import compile_animation
+from servotween.controller.document.gltf import animation_text, import_gltf, read_animation
 from servotween.controller.errors import EXIT_OK
 from servotween.controller.output import open_output
 
@@ -67,7 +68,7 @@ def write_csv(out: IO[str], motion, rate_hz: float) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    anim = load_animation(args.animation)
+    anim = read_animation(args.animation, args.map, args.clip)
     motion = compile_animation(anim)
     for w in motion.warnings:
         print(f"servotween: warning: {w}", file=sys.stderr)
@@ -76,4 +77,24 @@ def run(args: argparse.Namespace) -> int:
             write_csv(f, motion, args.rate)
     else:
         write_csv(sys.stdout, motion, args.rate)
+    return EXIT_OK
+
+
+def run_import(args: argparse.Namespace) -> int:
+    """``servotween import``: the animation file of a glTF animation, what became of each joint on stderr."""
+    done = import_gltf(args.scene, args.map, args.clip)
+    for line in done.report:
+        print(f"servotween: {line}", file=sys.stderr)
+    for note in done.notes:
+        print(f"servotween: warning: {note}", file=sys.stderr)
+    header = [f"Imported by `servotween import` from {args.scene} (glTF animation {done.clip!r}) with the map "
+              f"{args.map}."]
+    text = animation_text(done.animation, header)
+    if args.output:
+        with open_output(args.output, args.force, "animation") as f:
+            f.write(text)
+        print(f"{args.output}: wrote {done.animation.name!r}: {len(done.animation.joints)} joints, "
+              f"{len(done.animation.keyframes)} keyframes, {done.animation.duration:.3f} s")
+    else:
+        sys.stdout.write(text)
     return EXIT_OK

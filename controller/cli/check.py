@@ -35,6 +35,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from servotween.controller.document.animation import Animation, Keyframe, load_animation, parse_animation_text
+from servotween.controller.document.gltf import GLTF_SUFFIXES, read_animation
 from servotween.controller.document.compile import compile_animation
 from servotween.controller.document.config import RobotConfig, load_robot_config
 from servotween.controller.document.key_ease import Corner, KeyEase, key_eases
@@ -109,20 +110,22 @@ class Feasibility:
         to_units, unit = unit_factors([s.kind for s in self.specs], self.config.units)
         names = self.names
         eases = self.eases if any(v.jump is not None for v in self.violations) else {}
-        by_line = {e.line: e for e in eases.values()}
+        frames: dict[int, KeyPath] = {id(k): ("keyframes", i) for i, k in enumerate(self.anim.keyframes)}
+        frames.update((id(k), ("rotations", r.name, i)) for r in self.anim.rotations for i, k in enumerate(r.keys))
+        imported = str(self.anim.source).lower().endswith(GLTF_SUFFIXES)
         out = []
         for v in self.violations:
             key = self.anim.key_of(v.joint, self.anim.span[1] if v.phase == "loop join" else v.time)
             line = None if key is None else key.line
             corner = v.jump is not None and v.quantity == "acceleration"
-            ease = by_line.get(line) if corner else None
+            ease = eases.get(frames.get(id(key), ())) if corner else None
             broken = key.tangent.get(v.joint) if corner and isinstance(key, Keyframe) else None
             written = None
             if isinstance(broken, tuple):        # as the file writes it: its units per second
                 kind = self.specs[names.index(v.joint)].kind
                 written = f"[{broken[0]:g}, {broken[1]:g}] {unit_name(kind, self.anim.units)}/s"
             out.append((line, describe(v, to_units[names.index(v.joint)], unit[names.index(v.joint)], ease,
-                                       written)))
+                                       written, imported)))
         return out
 
     def lines(self) -> list[str]:
@@ -192,7 +195,10 @@ def run(args: argparse.Namespace) -> int:
         raise UserError("check: --fix needs -o FILE (where to write the retimed animation)")
     if output and not fix:
         raise UserError("check: -o is for --fix (the retimed animation)")
-    anim = load_animation(args.animation)
+    if fix and args.animation.lower().endswith(GLTF_SUFFIXES):
+        raise UserError("check --fix rewrites an animation file: import the scene first (servotween import "
+                        "SCENE --map MAP -o ANIM.yaml) and fix that file", args.animation)
+    anim = read_animation(args.animation, getattr(args, "map", None), getattr(args, "clip", None))
     motion = compile_animation(anim)
     for w in motion.warnings:
         print(f"servotween: warning: {w}", file=sys.stderr)
@@ -359,18 +365,20 @@ def when(v: Violation, digits: int = 3) -> str:
 
 
 def describe(v: Violation, to_units: float, unit: str, ease: KeyEase | None = None,
-             broken: str | None = None) -> str:
+             broken: str | None = None, imported: bool = False) -> str:
     """One line, in the config's units: what exceeds which limit, where; for a jump in velocity, the ease on
     the key that removes it, and the key's broken tangent as the file writes it (``[20, -5] deg/s``) when the
-    key has one."""
+    key has one. ``imported``: the animation comes from a glTF scene, so the ease goes in its imported file."""
     suffix = {"position": unit, "velocity": f"{unit}/s", "acceleration": f"{unit}/s²",
               "torque": "N·m" if unit != "m" else "N"}[v.quantity]
     k = 1.0 if v.quantity == "torque" else to_units
     if v.jump is not None:
         what = {"velocity": "position", "acceleration": "velocity"}[v.quantity]
         per = {"velocity": unit, "acceleration": f"{unit}/s"}[v.quantity]
-        fix = (f"`{ease.entry}` on this key removes it (check --fix writes it), or only the safety filter can "
-               "play it: --clamp" if ease is not None else "only the safety filter can play it: --clamp")
+        where = ("in the file `servotween import` writes (check --fix on that file writes it)" if imported
+                 else "(check --fix writes it)")
+        fix = (f"`{ease.entry}` on this key removes it {where}, or only the safety filter can play it: --clamp"
+               if ease is not None else "only the safety filter can play it: --clamp")
         if broken is not None:
             fix = f"the key's tangent is broken on purpose, [in, out] = {broken}: one slope for both removes it; {fix}"
         return f"joint {v.joint!r}: {what} jumps by {v.jump * k:.4g} {per} {when(v)} (infinite {v.quantity}; {fix})"

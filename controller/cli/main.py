@@ -72,6 +72,7 @@ def build_parser() -> argparse.ArgumentParser:
 
     s = sub.add_parser("play", help="play an animation")
     s.add_argument("animation")
+    _scene_flags(s)
     s.add_argument("--robot", help="robot config file, or a bundled robot: arm (default), head")
     s.add_argument("--port", help="play on the Dynamixel servos at this serial port or pyserial URL (overrides "
                    "dynamixel.port; with a simulated robot's config, drives its real twin)")
@@ -79,12 +80,14 @@ def build_parser() -> argparse.ArgumentParser:
 
     s = sub.add_parser("bake", help="write the sampled setpoints as CSV")
     s.add_argument("animation")
+    _scene_flags(s)
     s.add_argument("--rate", type=_positive_float, default=100.0, help="samples per second (default 100)")
     s.add_argument("-o", "--output", help="CSV file (default: standard output)")
     s.add_argument("--force", action="store_true", help="overwrite an existing output file")
 
     s = sub.add_parser("check", help="validate an animation (and its feasibility on a robot)")
     s.add_argument("animation")
+    _scene_flags(s)
     s.add_argument("--robot", help="robot config file or bundled robot (arm, head) to check limits against")
     s.add_argument("--loop", type=_count, default=1, help="check it played N times, as play --loop (0: until "
                    "stopped): the loop join, and the ease-out of a finite run")
@@ -92,6 +95,13 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("--fix", action="store_true", help="with --robot and -o: write the animation retimed so it "
                    "passes (only the segments beyond a velocity, acceleration or torque limit are slowed)")
     s.add_argument("-o", "--output", metavar="FILE", help="where --fix writes the retimed animation")
+    s.add_argument("--force", action="store_true", help="overwrite an existing output file")
+
+    s = sub.add_parser("import", help="convert a glTF animation (Blender's export) into an animation file")
+    s.add_argument("scene", metavar="SCENE.gltf|.glb")
+    s.add_argument("--map", required=True, metavar="MAP.yaml", help="which node (and axis) drives each joint")
+    s.add_argument("-o", "--output", metavar="ANIM.yaml", help="the animation file (default: standard output)")
+    s.add_argument("--animation", dest="clip", metavar="NAME", help="the glTF animation (default: the first)")
     s.add_argument("--force", action="store_true", help="overwrite an existing output file")
 
     s = sub.add_parser("record", help="teach mode: poses given to a compliant robot become keyframes")
@@ -108,6 +118,7 @@ def build_parser() -> argparse.ArgumentParser:
 
     s = sub.add_parser("preview", help="draw position, velocity (and limits, torque) per joint as a PNG")
     s.add_argument("animation")
+    _scene_flags(s)
     s.add_argument("-o", "--output", required=True, metavar="FILE.png", help="the PNG to write")
     s.add_argument("--robot", help="robot config: its units, limits, violations and torque")
     s.add_argument("--telemetry", metavar="FILE.csv", help="overlay a recorded run (needs --robot)")
@@ -126,6 +137,12 @@ def build_parser() -> argparse.ArgumentParser:
                    help="store the result in the robot config (after printing the diff)")
 
     return p
+
+
+def _scene_flags(s: argparse.ArgumentParser) -> None:
+    s.add_argument("--map", metavar="MAP.yaml", help="for a glTF scene (.gltf, .glb): which node drives each joint")
+    s.add_argument("--animation", dest="clip", metavar="NAME", help="with --map: the glTF animation (default: "
+                   "the first)")
 
 
 def _playback_flags(s: argparse.ArgumentParser) -> None:
@@ -148,7 +165,9 @@ def _playback_flags(s: argparse.ArgumentParser) -> None:
 
 
 _COMMANDS = {"demo": "play", "play": "play", "bake": "bake", "check": "check", "emulate": "emulate",
-             "preview": "preview", "scan": "scan", "identify": "identify", "record": "record"}
+             "preview": "preview", "scan": "scan", "identify": "identify", "record": "record",
+             "import": "bake:run_import"}
+"""Command -> the module (and its function, ``run`` unless named after a colon) that runs it."""
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -162,8 +181,9 @@ def main(argv: list[str] | None = None) -> int:
         args = parser.parse_args(argv)
         if getattr(args, "robot", None) is not None:       # every command's --robot: a file or a short name
             args.robot = robot_config_path(args.robot)
-        module = importlib.import_module(f".{_COMMANDS[args.command]}", __package__)
-        return module.run(args)
+        name, _, function = _COMMANDS[args.command].partition(":")
+        module = importlib.import_module(f".{name}", __package__)
+        return getattr(module, function or "run")(args)
     except UserError as e:
         print(f"servotween: {e}", file=sys.stderr)
         return EXIT_BAD_INPUT

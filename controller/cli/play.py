@@ -25,7 +25,7 @@ from __future__ import annotations
 import argparse
 import sys
 
-from servotween.controller.document.animation import load_animation
+from servotween.controller.document.gltf import GLTF_SUFFIXES, read_animation
 from .bundled import DEFAULT_ROBOT, DEMO_ANIMATION, bundled_path
 from servotween.controller.document.compile import compile_animation
 from servotween.controller.document.config import load_robot_config
@@ -49,7 +49,7 @@ def run(args: argparse.Namespace) -> int:
     """Play an animation (``play``) or the bundled demo (``demo``); returns the exit code."""
     anim_path = getattr(args, "animation", None) or str(bundled_path(DEMO_ANIMATION))
     robot_path = getattr(args, "robot", None) or str(bundled_path(DEFAULT_ROBOT))
-    anim = load_animation(anim_path)
+    anim = read_animation(anim_path, getattr(args, "map", None), getattr(args, "clip", None))
     config = load_robot_config(robot_path)
     check_joints(anim, config)
     motion = compile_animation(anim)
@@ -244,7 +244,10 @@ def _start_live(args, anim_path, config, backend, player, safety, lead, specs, h
         line, text = found.located()[0] if found.violations else (None, found.summary())
         raise UserError(f"{text} ({found.summary()}; --retime or --clamp would play it)", str(anim.source), line)
 
-    return start_live(anim_path, config, player=player, safety=safety, backend=backend, check=check,
+    scene = anim_path.lower().endswith(GLTF_SUFFIXES)
+    if scene:
+        display.info("live tuning watches the robot config only: a glTF scene is not read again while playing")
+    return start_live(None if scene else anim_path, config, player=player, safety=safety, backend=backend, check=check,
                       limits_of=lambda c, shift: shifted_limits(c, specs, shift),
                       gains_of=lambda c: gains_of(c, specs),
                       bind=lambda anim, motion: motion.bind(names, to_si(kinds, anim.units), hold),

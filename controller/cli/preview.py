@@ -32,6 +32,7 @@ from typing import TYPE_CHECKING, Callable, Sequence
 import numpy as np
 
 from servotween.controller.document.animation import METHODS, Animation, MethodSpec, load_animation
+from servotween.controller.document.gltf import read_animation
 from servotween.controller.document.compile import compile_animation
 from servotween.controller.document.config import load_robot_config
 from servotween.controller.document.motion import Motion
@@ -66,7 +67,8 @@ def run(args: argparse.Namespace) -> int:
     out = _output(args.output, args.force)
     if args.telemetry and not args.robot:
         raise UserError("--telemetry needs --robot: the robot config gives the recording's joints and units")
-    preview, notes = build_preview(args.animation, args.robot, args.telemetry, loops=getattr(args, "loop", 1))
+    anim = read_animation(args.animation, getattr(args, "map", None), getattr(args, "clip", None))
+    preview, notes = build_preview(anim, args.robot, args.telemetry, loops=getattr(args, "loop", 1))
     for w in notes:
         print(f"servotween: warning: {w}", file=sys.stderr)
     fig = render(preview)
@@ -91,9 +93,10 @@ def _output(path: str, force: bool) -> Path:
 
 # ------------------------------------------------------------------------------------------ the data
 
-def build_preview(animation: str | Path, robot: str | Path | None = None,
+def build_preview(animation: str | Path | Animation, robot: str | Path | None = None,
                   telemetry: str | Path | None = None, loops: int = 1) -> tuple[Preview, list[str]]:
-    """Everything the figure shows, in display units, and the compilation's warnings.
+    """Everything the figure shows, in display units, and the compilation's warnings; ``animation`` is a file
+    or an animation already read (a glTF scene through its map).
 
     ``loops`` is the number of times it is played (0: until stopped), as ``play --loop``: the ease-out and
     the loop join depend on it."""
@@ -102,7 +105,7 @@ def build_preview(animation: str | Path, robot: str | Path | None = None,
 
 
 def _build(animation, robot, telemetry, loops: int) -> tuple[Preview, list[str]]:
-    anim = load_animation(animation)
+    anim = animation if isinstance(animation, Animation) else load_animation(animation)
     motion = compile_animation(anim)
     joints = motion.joints
     n = len(joints)

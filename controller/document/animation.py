@@ -249,6 +249,8 @@ class Animation:
         source: the file it was read from.
         unkeyed: joints the ``joints:`` list names but no key sets -> the line that lists them; they are
             not animated (the robot holds them) and not in ``joints``.
+        notes: what reading it noted beyond the file format (a glTF import's warnings, one line each); the
+            compiled Motion's warnings start with them.
     """
 
     name: str
@@ -260,6 +262,7 @@ class Animation:
     rotations: tuple[Rotation, ...]
     source: Path
     unkeyed: Mapping[str, int | None] = field(default_factory=dict)
+    notes: tuple[str, ...] = field(default=(), compare=False)
 
     def method(self, joint: str) -> MethodSpec:
         """The default method of ``joint``'s track: its own, else the file's."""
@@ -832,7 +835,7 @@ def _parse_rotations(f: Field) -> tuple[Rotation, ...]:
             if j in owner:
                 raise jf.error(f"joint {j!r} is already driven by rotation {owner[j].name!r} "
                                f"(line {owner[j].line}); a joint belongs to one rotation at most")
-        order = _parse_order(entries["order"])
+        order = parse_order(entries["order"])
         method = entries["interpolation"].choice(ROTATION_METHODS, "rotation interpolation") \
             if "interpolation" in entries else "slerp"
         keys: list[RotationKey] = []
@@ -852,7 +855,8 @@ def _parse_rotations(f: Field) -> tuple[Rotation, ...]:
     return tuple(rotations)
 
 
-def _parse_order(f: Field) -> str:
+def parse_order(f: Field) -> str:
+    """A rotation channel's ``order``: an Euler sequence in scipy's convention (e.g. ``ZYX``)."""
     order = f.value
     ok = (isinstance(order, str) and len(order) == 3
           and (set(order) <= set("xyz") or set(order) <= set("XYZ"))

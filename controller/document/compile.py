@@ -50,8 +50,9 @@ def held_ends(anim: Animation, times) -> tuple[bool, bool]:
 
 
 def _compile(anim: Animation) -> Motion:
-    notes = [f"{anim.source}:{line}: joint {j!r} is listed but never keyed: it is not animated (the robot "
-             "holds it where it is)" for j, line in anim.unkeyed.items()]
+    notes = list(anim.notes)        # what reading it noted (a glTF import's warnings)
+    notes += [f"{anim.source}:{line}: joint {j!r} is listed but never keyed: it is not animated (the robot "
+              "holds it where it is)" for j, line in anim.unkeyed.items()]
     tracks = anim.tracks()
     for tr in tracks:  # a key's method applies to the segment that starts there; none starts at the last
         spec = tr.keys[-1].interpolation.get(tr.joint)

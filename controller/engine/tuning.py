@@ -394,7 +394,7 @@ class LiveSession:
         self.watch.stop()
 
 
-def start_live(animation_path: str, config: RobotConfig, *, player: Any, safety: Any, backend: Any,
+def start_live(animation_path: str | None, config: RobotConfig, *, player: Any, safety: Any, backend: Any,
                check: Callable[[Any, Any, RobotConfig], tuple[Any, Any]],
                limits_of: Callable[[RobotConfig, np.ndarray], JointLimits],
                gains_of: Callable[[RobotConfig], Sequence[tuple[int, int, int] | None]],
@@ -405,6 +405,8 @@ def start_live(animation_path: str, config: RobotConfig, *, player: Any, safety:
     """Watch ``config``'s file and the animation file, and tune the playback with what they become.
 
     Args:
+        animation_path: the animation file, or None to watch the config alone (an animation that is not an
+            animation file, such as a glTF scene read through its map).
         check: (animation, motion, config) -> the (animation, motion) to play, raising UserError when the
             animation does not fit the robot (a joint it lacks, a limit it would exceed); it may return a
             retimed version.
@@ -433,8 +435,11 @@ def start_live(animation_path: str, config: RobotConfig, *, player: Any, safety:
         return root.value, anim, motion, tuning.prepare_animation((root.value, anim, motion))
 
     config_tree = _tree(config.source)
-    animation_tree = _tree(animation_path)
-    watch = DocumentWatch({"config": (config.source, load_config), "animation": (animation_path, load_animation)})
+    animation_tree = None if animation_path is None else _tree(animation_path)
+    files: dict[str, tuple[Any, Callable[[Path], Any]]] = {"config": (config.source, load_config)}
+    if animation_path is not None:
+        files["animation"] = (animation_path, load_animation)
+    watch = DocumentWatch(files)
     watch.start()
     if watch.failure is not None:
         warn(f"servotween: warning: live tuning is off: cannot watch the files ({watch.failure})")
