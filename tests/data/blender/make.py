@@ -11,8 +11,9 @@ It writes, beside this script:
   below (no sampling: Bézier keys become CUBICSPLINE, linear LINEAR, constant STEP);
 - ``map.yaml``: the map from the bones to the bundled arm's joints (the axis of each, in the bone's frame);
 - ``blender_pose.json``: per action, every quarter frame, each bone's rotation as Blender evaluates it
-  (``scene.frame_set`` then the pose bone's ``rotation_quaternion``, normalised: w, x, y, z), and the
-  exporter's and Blender's versions.
+  (``scene.frame_set`` then the pose bone's ``rotation_quaternion``, normalised: w, x, y, z); the F-curves'
+  keys as Blender holds them (per bone and quaternion component: frame, value, left and right handle, the
+  interpolation), so a test can evaluate them independently; and the exporter's and Blender's versions.
 
 The bones stand in a vertical chain, as the arm at its zero pose: Blender's bone frame has Y along the bone, so
 a bone standing up (+Z) has local X = world X, local Y = world Z, local Z = world −Y. Each joint turns its bone
@@ -167,7 +168,10 @@ def evaluate(rig, action, step: float = 0.25) -> dict:
         for b in BONES:
             q = rig.pose.bones[b].rotation_quaternion.normalized()
             bones[b].append([q.w, q.x, q.y, q.z])
-    return {"times": times, "bones": bones}
+    curves = {b: [[[kp.co[0], kp.co[1], *kp.handle_left, *kp.handle_right, kp.interpolation]
+                   for kp in action.fcurves.find(f'pose.bones["{b}"].rotation_quaternion', index=c).keyframe_points]
+                  for c in range(4)] for b in BONES}
+    return {"times": times, "bones": bones, "fcurves": curves}
 
 
 def main() -> None:
@@ -182,7 +186,7 @@ def main() -> None:
     pose = {"blender": bpy.app.version_string, "exporter": ".".join(map(str, io_scene_gltf2.bl_info["version"])),
             "fps": FPS, "axes": {b: [round(x, 12) + 0.0 for x in a] for b, a in axes.items()},
             "actions": {name: evaluate(rig, action) for name, action in actions.items()}}
-    (HERE / "blender_pose.json").write_text(json.dumps(pose, indent=1) + "\n")
+    (HERE / "blender_pose.json").write_text(json.dumps(pose) + "\n")
     lines = ["# The map from make.py's armature (arm.glb) to servotween's bundled arm: each bone turns about the",
              "# arm's joint axis, written in the bone's own frame (Y along the bone).", "units: deg", "joints:"]
     for b, a in axes.items():
