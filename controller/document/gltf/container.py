@@ -245,6 +245,8 @@ def _load(path: Path) -> pygltflib.GLTF2:
     except FileNotFoundError:
         raise UserError("no such file", str(path)) from None
     except OSError as e:
+        if e.errno is None:                         # pygltflib's own: not a GLB
+            raise UserError(f"not a glTF 2.0 file: {e}", str(path)) from None
         raise UserError(f"cannot read: {e.strerror or e}", str(path)) from None
     except (ValueError, KeyError, TypeError, AttributeError, UnicodeDecodeError, struct.error,
             json.JSONDecodeError) as e:
