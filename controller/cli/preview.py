@@ -79,7 +79,7 @@ def run(args: argparse.Namespace) -> int:
     return EXIT_OK
 
 
-def preview_figure(animation: str | Path, robot: str | Path | None = None,
+def preview_figure(animation: str | Path | Animation, robot: str | Path | None = None,
                    telemetry: str | Path | None = None, dpi: float = DPI, loops: int = 1) -> Figure:
     """The figure ``servotween preview`` writes (for tests and scripts); UserError on bad input."""
     return render(build_preview(animation, robot, telemetry, loops=loops)[0], dpi=dpi)
