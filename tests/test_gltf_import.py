@@ -298,3 +298,17 @@ def test_import_without_output_writes_to_standard_output(tmp_path, capsys):
     assert out.splitlines()[1:4] == ['name: "move"', "units: deg", "joints:"]
     assert "  - {t: 0.5, pose: {base: 9.999999971}}" in out                   # 10° through a float32 quaternion
     assert math.isclose(float(out.split("t: 2.0, pose: {base: ")[1].split("}")[0]), 10.0, abs_tol=1e-6)
+
+
+def test_a_channel_of_one_key_holds_it(tmp_path):
+    one = np.array([0.5])
+    q = axis_quat([0, 0, 1], np.radians([30]))
+    path = scene(tmp_path, [Track(2, "rotation", "CUBICSPLINE", one, q, np.zeros((1, 4)), np.zeros((1, 4))),
+                            Track(3, "rotation", "CUBICSPLINE", one, q, np.zeros((1, 4)), np.zeros((1, 4))),
+                            Track(1, "translation", "CUBICSPLINE", one, np.full((1, 3), 0.1), np.zeros((1, 3)),
+                                  np.zeros((1, 3)))])
+    anim = load_gltf_animation(path, mapping(tmp_path, "joints:\n  arm: {node: Arm, axis: [0, 0, 1]}\n"
+                                                       "  slide: {node: Slider, translation: x}\n" + EULER))
+    (key,) = anim.keyframes
+    assert key.t == 0.5 and key.pose == pytest.approx({"arm": 30, "slide": 0.1, "yaw": 30, "pitch": 0, "roll": 0})
+    assert compile_animation(anim).pose(0.5) == pytest.approx([30, 0.1, 30, 0, 0])

@@ -98,7 +98,7 @@ def import_gltf(scene: str | Path, map_path: str | Path, animation: str | None =
     for jm in gmap.joints:
         ch = _channel(sc, clip, jm, jm.node, jm.path)
         keys, line, warnings = _joint_keys(sc, gmap, jm, ch)
-        tracks.append((jm, keys, _METHOD[ch.interpolation]))
+        tracks.append((jm, keys, _method(ch)))
         report.append(line)
         notes += warnings
     for rm in gmap.rotations:
@@ -109,7 +109,7 @@ def import_gltf(scene: str | Path, map_path: str | Path, animation: str | None =
                           f"({rm.order}, slerp), {ch.times.size} keys, exact")
             continue
         keys, line = _euler_keys(sc, gmap, rm, ch)
-        tracks.append((rm, keys, _METHOD[ch.interpolation]))
+        tracks.append((rm, keys, _method(ch)))
         report.append(line)
     used = {(m.node, m.path) for m in gmap.joints} | {(m.node, "rotation") for m in gmap.rotations}
     unused = [f"{sc.node_label(c.node)} {c.path}" for c in clip.channels if (c.node, c.path) not in used]
@@ -117,6 +117,11 @@ def import_gltf(scene: str | Path, map_path: str | Path, animation: str | None =
         report.append(f"not mapped (left out): {', '.join(unused)}")
     anim = _animation(sc, gmap, clip, tracks, channels, notes)
     return GltfImport(anim, clip.name, tuple(report), anim.notes)
+
+
+def _method(ch: Channel) -> str:
+    """The track method of a channel: its interpolation's (a channel of one key holds it: ``step``)."""
+    return _METHOD[ch.interpolation] if ch.times.size > 1 else "step"
 
 
 def _channel(sc: Scene, clip: Clip, m: JointMap | RotationMap, node: int, path: str) -> Channel:
@@ -146,12 +151,12 @@ def _joint_keys(sc: Scene, gmap: GltfMap, jm: JointMap, ch: Channel) -> tuple[Ke
         if ch.interpolation == "CUBICSPLINE":
             assert ch.in_tangents is not None and ch.out_tangents is not None
             keys = Keys(ch.times, ch.values[:, c:c + 1], ch.in_tangents[:, c:c + 1], ch.out_tangents[:, c:c + 1])
-        line = (f"{label} {ch.path}.{'xyz'[c]}, {ch.interpolation} → {_METHOD[ch.interpolation]}, "
+        line = (f"{label} {ch.path}.{'xyz'[c]}, {ch.interpolation} → {_method(ch)}, "
                 f"{ch.times.size} keys, exact")
         return _scaled(keys, jm.direction * jm.scale, jm.offset), line, notes
     keys, off = _hinge(ch, jm.axis, math.radians(gmap.tolerance))
     unit = _unit(gmap)
-    line = f"{label} rotation about {_vector(jm.axis)}, {ch.interpolation} → {_METHOD[ch.interpolation]}, "
+    line = f"{label} rotation about {_vector(jm.axis)}, {ch.interpolation} → {_method(ch)}, "
     if keys.inserted is not None:
         added = int(keys.inserted.sum())
         line += (f"{ch.times.size} keys + {added} added, within {math.degrees(keys.distance):.2g}° of the glTF "
@@ -160,10 +165,11 @@ def _joint_keys(sc: Scene, gmap: GltfMap, jm: JointMap, ch: Channel) -> tuple[Ke
         line += f"{ch.times.size} keys, exact about the axis"
     line += f"; off the axis by up to {math.degrees(off):.3g}°"
     if math.degrees(off) > OFF_AXIS_WARNING_DEG:
-        notes.append(f"{jm.mark.file if jm.mark else gmap.source}:{jm.mark.line if jm.mark else '?'}: joint "
-                     f"{jm.joint!r}: node {sc.node_label(jm.node)} turns off the axis {_vector(jm.axis)} by up to "
-                     f"{math.degrees(off):.3g}° (above {OFF_AXIS_WARNING_DEG:g}°); only its angle about the axis "
-                     "is kept: check the axis, or map the node's rotation to three joints (rotations:)")
+        assert jm.mark is not None
+        notes.append(f"{jm.mark.file}:{jm.mark.line}: joint {jm.joint!r}: node {sc.node_label(jm.node)} turns off "
+                     f"the axis {_vector(jm.axis)} by up to {math.degrees(off):.3g}° (above "
+                     f"{OFF_AXIS_WARNING_DEG:g}°); only its angle about the axis is kept: check the axis, or map "
+                     "the node's rotation to three joints (rotations:)")
     if keys.distance > math.radians(gmap.tolerance):
         notes.append(f"{sc.source}: joint {jm.joint!r}: its curve turns too fast between keys to follow within "
                      f"{gmap.tolerance:g}°: it stays within {math.degrees(keys.distance):.3g}°")
@@ -175,7 +181,7 @@ def _hinge(ch: Channel, axis: np.ndarray, tolerance: float) -> tuple[Keys, float
     q = ch.values
     off = float(np.max(_off_axis(q, axis)))
     angles = np.unwrap(_twist(q, axis))
-    if ch.interpolation != "CUBICSPLINE":
+    if ch.interpolation != "CUBICSPLINE" or ch.times.size == 1:
         return Keys(ch.times, angles[:, None]), off
     grids = _grids(ch, lambda p: _twist(p, axis)[:, None], lambda a, ref: np.unwrap(np.vstack([ref, a]), axis=0)[1:],
                    angles[0:1])
@@ -237,8 +243,9 @@ def _euler_keys(sc: Scene, gmap: GltfMap, rm: RotationMap, ch: Channel) -> tuple
     wxyz = lambda p: p[:, [3, 0, 1, 2]]          # noqa: E731  glTF's (x, y, z, w) as (w, x, y, z)
     angles = unwrap(euler_from_quat(wxyz(ch.values), rm.order), rm.order)
     line = f"{rm.name}: node {sc.node_label(rm.node)}'s rotation as {rm.order} angles of {', '.join(rm.joints)}, "
-    if ch.interpolation == "STEP":
-        return _scaled(Keys(ch.times, angles), _unit(gmap), 0.0), line + f"STEP → step, {ch.times.size} keys, exact"
+    if ch.interpolation == "STEP" or ch.times.size == 1:
+        return (_scaled(Keys(ch.times, angles), _unit(gmap), 0.0),
+                line + f"{ch.interpolation} → {_method(ch)}, {ch.times.size} keys, exact")
     grids = _grids(ch, lambda p: euler_from_quat(wxyz(p), rm.order),
                    lambda a, ref: unwrap(a, rm.order, ref), angles[0])
 
@@ -311,7 +318,7 @@ def _animation(sc: Scene, gmap: GltfMap, clip: Clip, tracks, channels, notes: li
                          "(servotween's rule for held ends), where glTF's slerp would move on at its own speed")
     order = [j for m, _, _ in tracks for j in ([m.joint] if isinstance(m, JointMap) else m.joints)]
     order += [j for rm, _ in channels for j in rm.joints]
-    by_map = [j for jm in gmap.joints for j in [jm.joint]] + [j for rm in gmap.rotations for j in rm.joints]
+    by_map = [jm.joint for jm in gmap.joints] + [j for rm in gmap.rotations for j in rm.joints]
     joints = tuple(sorted(order, key=by_map.index))
     default = MethodSpec(DEFAULT_METHOD, {o: spec.default for o, spec in METHODS[DEFAULT_METHOD].items()})
     return Animation(name=gmap.name or clip.name, units=gmap.units, interpolation=default, joints=joints,
