@@ -312,3 +312,11 @@ def test_a_channel_of_one_key_holds_it(tmp_path):
     (key,) = anim.keyframes
     assert key.t == 0.5 and key.pose == pytest.approx({"arm": 30, "slide": 0.1, "yaw": 30, "pitch": 0, "roll": 0})
     assert compile_animation(anim).pose(0.5) == pytest.approx([30, 0.1, 30, 0, 0])
+
+
+def test_an_empty_map_and_an_output_that_is_not_yaml_are_refused(tmp_path, capsys):
+    path = scene(tmp_path, [Track(2, "rotation", "STEP", T, axis_quat([0, 0, 1], T))])
+    fails(lambda: load_gltf_animation(path, mapping(tmp_path, "joints: {}\n")), "the map drives no joint", line=1)
+    m = mapping(tmp_path, "joints:\n  base: {node: Arm, axis: [0, 0, 1]}\n")
+    assert main(["import", str(path), "--map", str(m), "-o", str(tmp_path / "a.json")]) == 2
+    assert "expected a .yaml file name: import writes an animation file in YAML" in capsys.readouterr().err

@@ -4,14 +4,15 @@ CSV, and `servotween import`, a glTF scene's animation as an animation file."""
 from __future__ import annotations
 
 import argparse
-from typing import IO
 import sys
+from pathlib import Path
+from typing import IO
 
 import numpy as np
 
 from servotween.controller.document.compile import compile_animation
 from servotween.controller.document.gltf import animation_text, import_gltf, read_animation
-from servotween.controller.errors import EXIT_OK
+from servotween.controller.errors import EXIT_OK, UserError
 from servotween.controller.output import open_output
 
 
@@ -82,6 +83,8 @@ def run(args: argparse.Namespace) -> int:
 
 def run_import(args: argparse.Namespace) -> int:
     """``servotween import``: the animation file of a glTF animation, what became of each joint on stderr."""
+    if args.output and Path(args.output).suffix.lower() not in (".yaml", ".yml"):
+        raise UserError("expected a .yaml file name: import writes an animation file in YAML", args.output)
     done = import_gltf(args.scene, args.map, args.clip)
     for line in done.report:
         print(f"servotween: {line}", file=sys.stderr)

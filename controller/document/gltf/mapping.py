@@ -154,6 +154,9 @@ def parse_map(root: Field, source: Path, scene: Scene) -> GltfMap:
             names.append(item.value)
         rotations.append(RotationMap(channel, _node(entries["node"], scene), cast(tuple[str, str, str], tuple(names)),
                                      parse_order(entries["order"]), rf.key_mark))
+    if not joints and not rotations:
+        raise root.error("the map drives no joint: expected at least one joint under 'joints' "
+                         "(joint -> {node: NAME, axis: [x, y, z]}) or 'rotations'")
     return GltfMap(source, units, name, tuple(joints), tuple(rotations), tolerance)
 
 
