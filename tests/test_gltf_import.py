@@ -320,3 +320,21 @@ def test_an_empty_map_and_an_output_that_is_not_yaml_are_refused(tmp_path, capsy
     m = mapping(tmp_path, "joints:\n  base: {node: Arm, axis: [0, 0, 1]}\n")
     assert main(["import", str(path), "--map", str(m), "-o", str(tmp_path / "a.json")]) == 2
     assert "expected a .yaml file name: import writes an animation file in YAML" in capsys.readouterr().err
+
+
+def test_a_turn_too_fast_to_follow_is_warned_about_with_the_distance_it_keeps(tmp_path):
+    """Componentwise Hermite between q and nearly −q passes close to zero: the angle spins a whole turn in
+    about a millisecond, which keys 10⁻⁴ s apart cannot follow within the tolerance."""
+    q = np.array([[0, 0, 0.001, 1], [0, 0, 0.001, -1]]) / math.hypot(0.001, 1)
+    path = scene(tmp_path, [Track(2, "rotation", "CUBICSPLINE", np.array([0.0, 1.0]), q, np.zeros((2, 4)),
+                                  np.zeros((2, 4)))])
+    done = import_gltf(path, mapping(tmp_path, "joints:\n  arm: {node: Arm, axis: [0, 0, 1]}\n"))
+    (note,) = done.notes
+    assert note.startswith(f"{path}: joint 'arm': its curve turns too fast between keys to follow within 0.0005°")
+    stays = float(note.rsplit("within ", 1)[1].rstrip("°"))
+    t = np.linspace(0, 1, 200001)
+    p = (2 * t**3 - 3 * t**2 + 1)[:, None] * q[0] + (-2 * t**3 + 3 * t**2)[:, None] * q[1]
+    truth = np.degrees(np.unwrap(2 * np.arctan2(p[:, 2], p[:, 3])))
+    ours = compile_animation(done.animation).pose(t)[:, 0]
+    assert abs(truth[-1] - truth[0]) == pytest.approx(360, abs=0.5)            # a whole turn
+    assert np.max(np.abs(ours - truth)) <= 1.1 * stays

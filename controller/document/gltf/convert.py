@@ -108,9 +108,10 @@ def import_gltf(scene: str | Path, map_path: str | Path, animation: str | None =
             report.append(f"{rm.name}: node {sc.node_label(rm.node)}'s rotation, LINEAR → rotation channel "
                           f"({rm.order}, slerp), {ch.times.size} keys, exact")
             continue
-        keys, line = _euler_keys(sc, gmap, rm, ch)
+        keys, line, warnings = _euler_keys(sc, gmap, rm, ch)
         tracks.append((rm, keys, _method(ch)))
         report.append(line)
+        notes += warnings
     used = {(m.node, m.path) for m in gmap.joints} | {(m.node, "rotation") for m in gmap.rotations}
     unused = [f"{sc.node_label(c.node)} {c.path}" for c in clip.channels if (c.node, c.path) not in used]
     if unused:
@@ -170,10 +171,16 @@ def _joint_keys(sc: Scene, gmap: GltfMap, jm: JointMap, ch: Channel) -> tuple[Ke
                      f"the axis {_vector(jm.axis)} by up to {math.degrees(off):.3g}° (above "
                      f"{OFF_AXIS_WARNING_DEG:g}°); only its angle about the axis is kept: check the axis, or map "
                      "the node's rotation to three joints (rotations:)")
-    if keys.distance > math.radians(gmap.tolerance):
-        notes.append(f"{sc.source}: joint {jm.joint!r}: its curve turns too fast between keys to follow within "
-                     f"{gmap.tolerance:g}°: it stays within {math.degrees(keys.distance):.3g}°")
+    notes += _unfollowed(sc, f"joint {jm.joint!r}", keys, gmap.tolerance)
     return _scaled(keys, jm.direction * jm.scale * unit, jm.offset), line, notes
+
+
+def _unfollowed(sc: Scene, who: str, keys: Keys, tolerance: float) -> list[str]:
+    """The warning for a curve the added keys could not follow within the tolerance (keys 10⁻⁴ s apart)."""
+    if keys.distance <= math.radians(tolerance):
+        return []
+    return [f"{sc.source}: {who}: its curve turns too fast between keys to follow within {tolerance:g}°: it "
+            f"stays within {math.degrees(keys.distance):.3g}°"]
 
 
 def _hinge(ch: Channel, axis: np.ndarray, tolerance: float) -> tuple[Keys, float]:
@@ -238,14 +245,15 @@ def _nearest(raw: np.ndarray, grid: tuple[np.ndarray, np.ndarray], t: np.ndarray
     return best
 
 
-def _euler_keys(sc: Scene, gmap: GltfMap, rm: RotationMap, ch: Channel) -> tuple[Keys, str]:
-    """A STEP or CUBICSPLINE rotation's Euler angles as keys of its three joints (map units)."""
+def _euler_keys(sc: Scene, gmap: GltfMap, rm: RotationMap, ch: Channel) -> tuple[Keys, str, list[str]]:
+    """A STEP or CUBICSPLINE rotation's Euler angles as keys of its three joints (map units), its report line
+    and warnings."""
     wxyz = lambda p: p[:, [3, 0, 1, 2]]          # noqa: E731  glTF's (x, y, z, w) as (w, x, y, z)
     angles = unwrap(euler_from_quat(wxyz(ch.values), rm.order), rm.order)
     line = f"{rm.name}: node {sc.node_label(rm.node)}'s rotation as {rm.order} angles of {', '.join(rm.joints)}, "
     if ch.interpolation == "STEP" or ch.times.size == 1:
         return (_scaled(Keys(ch.times, angles), _unit(gmap), 0.0),
-                line + f"{ch.interpolation} → {_method(ch)}, {ch.times.size} keys, exact")
+                line + f"{ch.interpolation} → {_method(ch)}, {ch.times.size} keys, exact", [])
     grids = _grids(ch, lambda p: euler_from_quat(wxyz(p), rm.order),
                    lambda a, ref: unwrap(a, rm.order, ref), angles[0])
 
@@ -266,7 +274,7 @@ def _euler_keys(sc: Scene, gmap: GltfMap, rm: RotationMap, ch: Channel) -> tuple
     assert keys.inserted is not None
     line += (f"CUBICSPLINE → hermite, {ch.times.size} keys + {int(keys.inserted.sum())} added, within "
              f"{math.degrees(keys.distance):.2g}° of the glTF curve (bound {gmap.tolerance:g}°)")
-    return _scaled(keys, _unit(gmap), 0.0), line
+    return _scaled(keys, _unit(gmap), 0.0), line, _unfollowed(sc, f"rotation {rm.name!r}", keys, gmap.tolerance)
 
 
 def _scaled(keys: Keys, gain: float, offset: float) -> Keys:
