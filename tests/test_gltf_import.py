@@ -336,5 +336,6 @@ def test_a_turn_too_fast_to_follow_is_warned_about_with_the_distance_it_keeps(tm
     p = (2 * t**3 - 3 * t**2 + 1)[:, None] * q[0] + (-2 * t**3 + 3 * t**2)[:, None] * q[1]
     truth = np.degrees(np.unwrap(2 * np.arctan2(p[:, 2], p[:, 3])))
     ours = compile_animation(done.animation).pose(t)[:, 0]
-    assert abs(truth[-1] - truth[0]) == pytest.approx(360, abs=0.5)            # a whole turn
+    assert abs(truth[-1] - truth[0]) == pytest.approx(360, abs=0.5)            # a whole turn, followed
+    assert abs(ours[-1] - truth[-1]) < 1e-6 and stays < 0.05
     assert np.max(np.abs(ours - truth)) <= 1.1 * stays

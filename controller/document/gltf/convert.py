@@ -46,6 +46,8 @@ OFF_AXIS_WARNING_DEG = 0.5
 """A hinge whose node turns off its axis by more than this (degrees) is warned about."""
 GRID = 256
 """Points per segment along which an angle of a CUBICSPLINE rotation is followed to keep it continuous."""
+GRID_STEP = math.radians(10)
+"""Largest turn (rad) of the rotation between two of those points (more are added where it turns faster)."""
 GLTF_SUFFIXES = (".gltf", ".glb")
 _METHOD = {"STEP": "step", "LINEAR": "linear", "CUBICSPLINE": "hermite"}
 
@@ -215,12 +217,22 @@ def _off_axis(q: np.ndarray, axis: np.ndarray) -> np.ndarray:
 
 
 def _grids(ch: Channel, angles, unwrap_from, start: np.ndarray) -> list[tuple[np.ndarray, np.ndarray]]:
-    """Per segment of a CUBICSPLINE rotation: times (GRID,) and the angles along them (GRID, d), continuous
-    from ``start`` (d,) at the first key on, segment after segment."""
+    """Per segment of a CUBICSPLINE rotation: times (at least GRID) and the angles along them (·, d),
+    continuous from ``start`` (d,) at the first key on, segment after segment. Where the rotation turns more
+    than :data:`GRID_STEP` between two times, times are added between them (down to 10⁻⁹ s apart), so that
+    a fast turn is followed, not skipped."""
     out = []
     ref = start
     for k in range(ch.times.size - 1):
         t = np.linspace(ch.times[k], ch.times[k + 1], GRID)
+        for _ in range(60):
+            q = sample(ch, k, t)
+            q = q / np.linalg.norm(q, axis=1, keepdims=True)
+            turn = 2 * np.arccos(np.minimum(np.abs(np.sum(q[1:] * q[:-1], axis=1)), 1.0))
+            wide = (turn > GRID_STEP) & (np.diff(t) > 1e-9)
+            if not wide.any():
+                break
+            t = np.sort(np.concatenate([t, 0.5 * (t[:-1] + t[1:])[wide]]))
         a = unwrap_from(angles(sample(ch, k, t)), ref)
         out.append((t, a))
         ref = a[-1]
