@@ -14,6 +14,7 @@ import sys
 from servotween.controller.document.animation import load_animation
 from servotween.controller.document.compile import compile_animation
 from servotween.controller.document.config import NO_ROBOT, load_robot_config, robot_of
+from servotween.controller.document.gltf import GLTF_SUFFIXES, read_animation
 from servotween.controller.errors import EXIT_OK, EXIT_VIOLATIONS, UserError
 from servotween.controller.output import claim_output, open_output
 from servotween.controller.session.check import CheckReport, count
@@ -32,7 +33,10 @@ def run(args: argparse.Namespace) -> int:
     section = (args.start, args.end) if (args.start, args.end) != (None, None) else None
     if fix and section is not None:
         raise UserError("check: --fix retimes the whole file: not with --from/--to")
-    anim = load_animation(args.animation)
+    if fix and args.animation.lower().endswith(GLTF_SUFFIXES):
+        raise UserError("check --fix rewrites an animation file: import the scene first (servotween import "
+                        "SCENE --map MAP -o ANIM.yaml) and fix that file", args.animation)
+    anim = read_animation(args.animation, args.map, args.clip)
     if args.robot == NO_ROBOT:
         if section is not None:
             raise UserError("check: --from/--to check a section as play plays it: not with --robot none")

@@ -16,7 +16,8 @@ import dataclasses
 import os
 import sys
 
-from servotween.controller.document.animation import Animation, load_animation
+from servotween.controller.document.animation import Animation
+from servotween.controller.document.gltf import read_animation
 from servotween.controller.document.bundled import DEMO_ANIMATION, bundled_path, bundled_robot_name
 from servotween.controller.document.config import copy_hint, describe_robot, load_robot_config, robot_of
 from servotween.controller.engine.runner import StopFlag
@@ -36,7 +37,8 @@ from .terminal import Display, Keys, frozen_heap, handle_keys, make_display, sto
 
 def run(args: argparse.Namespace) -> int:
     """Play an animation (``play``) or the bundled demo (``demo``); returns the exit code."""
-    anim = load_animation(getattr(args, "animation", None) or str(bundled_path(DEMO_ANIMATION)))
+    anim = read_animation(getattr(args, "animation", None) or str(bundled_path(DEMO_ANIMATION)),
+                          getattr(args, "map", None), getattr(args, "clip", None))
     config = load_robot_config(robot_of(getattr(args, "robot", None), anim))
     playback = config.playback
     config = dataclasses.replace(config, playback=dataclasses.replace(

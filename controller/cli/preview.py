@@ -34,6 +34,7 @@ from typing import TYPE_CHECKING, Callable, Sequence
 import numpy as np
 
 from servotween.controller.document.animation import METHODS, Animation, MethodSpec, load_animation
+from servotween.controller.document.gltf import read_animation
 from servotween.controller.document.compile import compile_animation
 from servotween.controller.document.config import load_robot_config
 from servotween.controller.document.motion import Motion
@@ -68,7 +69,8 @@ ALIGN_ROWS = 400
 def run(args: argparse.Namespace) -> int:
     out = _output(args.output, args.force)
     robot = None if args.robot == NO_ROBOT else args.robot
-    preview, notes = build_preview(args.animation, robot, args.telemetry, loops=getattr(args, "loop", 1),
+    anim = read_animation(args.animation, getattr(args, "map", None), getattr(args, "clip", None))
+    preview, notes = build_preview(anim, robot, args.telemetry, loops=getattr(args, "loop", 1),
                                    file_robot=args.robot is None)
     for w in notes:
         print(f"servotween: warning: {w}", file=sys.stderr)
@@ -80,7 +82,7 @@ def run(args: argparse.Namespace) -> int:
     return EXIT_OK
 
 
-def preview_figure(animation: str | Path, robot: str | Path | None = None,
+def preview_figure(animation: str | Path | Animation, robot: str | Path | None = None,
                    telemetry: str | Path | None = None, dpi: float = DPI, loops: int = 1) -> Figure:
     """The figure ``servotween preview`` writes (for tests and scripts); UserError on bad input."""
     return render(build_preview(animation, robot, telemetry, loops=loops)[0], dpi=dpi)
@@ -94,10 +96,11 @@ def _output(path: str, force: bool) -> Path:
 
 # ------------------------------------------------------------------------------------------ the data
 
-def build_preview(animation: str | Path, robot: str | Path | None = None,
+def build_preview(animation: str | Path | Animation, robot: str | Path | None = None,
                   telemetry: str | Path | None = None, loops: int = 1,
                   file_robot: bool = False) -> tuple[Preview, list[str]]:
-    """Everything the figure shows, in display units, and the compilation's warnings.
+    """Everything the figure shows, in display units, and the compilation's warnings; ``animation`` is a file
+    or an animation already read (a glTF scene through its map).
 
     ``loops`` is the number of times it is played (0: until stopped), as ``play --loop``: the ease-out and
     the loop join depend on it. ``file_robot``: without ``robot``, the robot the animation names
@@ -107,7 +110,7 @@ def build_preview(animation: str | Path, robot: str | Path | None = None,
 
 
 def _build(animation, robot, telemetry, loops: int, file_robot: bool) -> tuple[Preview, list[str]]:
-    anim = load_animation(animation)
+    anim = animation if isinstance(animation, Animation) else load_animation(animation)
     if robot is None and file_robot and anim.robot is not None:
         robot = anim.robot.path
     if telemetry and not robot:

@@ -53,6 +53,9 @@ EASE_CURVES = tuple(curve.EASE_CURVES)
 DEFAULT_EASE_CURVE = "min_jerk"
 """Curve of an ``ease`` given as a bare type: 10u³ − 15u⁴ + 6u⁵, zero velocity and acceleration at the key."""
 
+Tangent = float | tuple[float, float]
+"""A key's slope (units/s), or (in, out): a broken tangent, arriving and leaving with different slopes."""
+
 RotationMethod = Literal["slerp", "squad"]
 ROTATION_METHODS = tuple(curve.ROTATION_METHODS)
 
@@ -134,7 +137,8 @@ class Keyframe:
             is expanded to every joint of ``pose``); empty when the key has no ease.
         interpolation: joint -> method of the segment of that joint's track that starts here (only joints
             in ``pose``; a bare method on the key is expanded to every joint of ``pose``).
-        tangent: joint -> slope (units/s) at this key for ``hermite`` (only joints in ``pose``).
+        tangent: joint -> slope (units/s) at this key for ``hermite`` (only joints in ``pose``): one number,
+            or (in, out) for a broken tangent (the slope arriving at the key, the slope leaving it).
         line, column: where the key's mapping starts.
         pose_marks: joint -> (line, column) of its name in ``pose`` (for errors about that joint).
     """
@@ -143,7 +147,7 @@ class Keyframe:
     pose: Mapping[str, float]
     ease: Mapping[str, Ease] = field(default_factory=dict)
     interpolation: Mapping[str, MethodSpec] = field(default_factory=dict)
-    tangent: Mapping[str, float] = field(default_factory=dict)
+    tangent: Mapping[str, Tangent] = field(default_factory=dict)
     line: int | None = field(default=None, compare=False)
     column: int | None = field(default=None, compare=False)
     pose_marks: Mapping[str, tuple[int, int]] = field(default_factory=dict, compare=False)
@@ -230,7 +234,8 @@ class Track:
         times, values: the keys that pose this joint, shape (n,), s and file units.
         segments: method of segment i (times[i] .. times[i+1]), length n − 1: the key's override, else
             ``method``. Never a whole-track method unless it is ``method`` itself.
-        tangents: explicit slope per key (units/s) or None, length n.
+        tangents: explicit slope per key (units/s): a number, (in, out) for a broken tangent, or None;
+            length n.
         eases: ease per key or None, length n.
         keys: the keyframe each key comes from (for error positions), length n.
     """
@@ -240,7 +245,7 @@ class Track:
     times: tuple[float, ...]
     values: tuple[float, ...]
     segments: tuple[MethodSpec, ...]
-    tangents: tuple[float | None, ...]
+    tangents: tuple[Tangent | None, ...]
     eases: tuple[Ease | None, ...]
     keys: tuple[Keyframe, ...]
 
@@ -262,6 +267,8 @@ class Animation:
         unkeyed: joints the ``joints:`` list names but no key sets -> the line that lists them; they are
             not animated (the robot holds them) and not in ``joints``.
         robot: the robot the file names (``robot:``), or None.
+        notes: what reading it noted beyond the file format (a glTF import's warnings, one line each); the
+            compiled Motion's warnings start with them.
     """
 
     name: str
@@ -274,6 +281,7 @@ class Animation:
     source: Path
     unkeyed: Mapping[str, int | None] = field(default_factory=dict)
     robot: RobotRef | None = None
+    notes: tuple[str, ...] = field(default=(), compare=False)
 
     @property
     def file(self) -> str:
@@ -805,14 +813,25 @@ def _parse_key(kf: Field, previous: Keyframe | None, previous_field: Field | Non
         else:
             raise f.expected("a method for every joint of the key, or a mapping joint -> method")
 
-    tangent: dict[str, float] = {}
+    tangent: dict[str, Tangent] = {}
     if "tangent" in entries:
         for joint, tf in entries["tangent"].mapping().items():
             _require_posed(tf, joint, pose, "tangent")
-            tangent[joint] = tf.number()
+            tangent[joint] = parse_tangent(tf)
     key = Keyframe(t, pose, ease, interpolation, tangent, kf.line, kf.column,
                    {j: (pf.key_mark.line, pf.key_mark.column) for j, pf in pose_fields.items()})
     return key, pose_fields, method_fields
+
+
+def parse_tangent(f: Field) -> Tangent:
+    """A key's tangent for one joint: a slope (units/s), or ``[in, out]`` (a broken tangent: the slope arriving
+    at the key and the slope leaving it)."""
+    if isinstance(f.value, list):
+        slopes = _numbers(f, 2, "a slope (units/s) or a broken tangent [in, out]")
+        return slopes[0], slopes[1]
+    if isinstance(f.value, bool) or not isinstance(f.value, (int, float)):
+        raise f.expected("a slope (units/s) or a broken tangent [in, out]")
+    return f.number()
 
 
 def _require_posed(f: Field, joint: str, pose: Mapping[str, float], what: str) -> None:
@@ -858,7 +877,7 @@ def _parse_rotations(f: Field) -> tuple[Rotation, ...]:
             if j in owner:
                 raise jf.error(f"joint {j!r} is already driven by rotation {owner[j].name!r} "
                                f"(line {owner[j].line}); a joint belongs to one rotation at most")
-        order = _parse_order(entries["order"])
+        order = parse_order(entries["order"])
         method = entries["interpolation"].choice(ROTATION_METHODS, "rotation interpolation") \
             if "interpolation" in entries else "slerp"
         keys: list[RotationKey] = []
@@ -878,7 +897,8 @@ def _parse_rotations(f: Field) -> tuple[Rotation, ...]:
     return tuple(rotations)
 
 
-def _parse_order(f: Field) -> str:
+def parse_order(f: Field) -> str:
+    """A rotation channel's ``order``: an Euler sequence in scipy's convention (e.g. ``ZYX``)."""
     order = f.value
     ok = (isinstance(order, str) and len(order) == 3
           and (set(order) <= set("xyz") or set(order) <= set("XYZ"))

@@ -24,8 +24,9 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from servotween.controller.document.animation import Animation
+from servotween.controller.document.animation import Animation, Keyframe
 from servotween.controller.document.config import RobotConfig
+from servotween.controller.document.gltf import GLTF_SUFFIXES
 from servotween.controller.document.key_ease import Corner, KeyEase, key_eases
 from servotween.controller.document.motion import Motion
 from servotween.controller.document.writer import KeyPath
@@ -35,7 +36,7 @@ from servotween.controller.engine.feasibility import (TorqueModel, Violation, co
 from servotween.controller.engine.limits import JointLimits
 from servotween.controller.engine.transition import PlaybackPlan, plan_playback
 from servotween.controller.errors import UserError
-from servotween.controller.terms import to_si, unit_factors
+from servotween.controller.terms import to_si, unit_factors, unit_name
 
 from .backends import make_twin
 from .robot import config_specs, joint_limits
@@ -104,13 +105,22 @@ class CheckReport:
         to_units, unit = unit_factors([s.kind for s in self.specs], self.config.units)
         names = self.names
         eases = self.eases if any(v.jump is not None for v in self.violations) else {}
-        by_line = {e.line: e for e in eases.values()}
+        frames: dict[int, KeyPath] = {id(k): ("keyframes", i) for i, k in enumerate(self.anim.keyframes)}
+        frames.update((id(k), ("rotations", r.name, i)) for r in self.anim.rotations for i, k in enumerate(r.keys))
+        imported = str(self.anim.source).lower().endswith(GLTF_SUFFIXES)
         out = []
         for v in self.violations:
             key = self.anim.key_of(v.joint, self.anim.span[1] if v.phase == "loop join" else v.time)
             line = None if key is None else key.line
-            ease = by_line.get(line) if v.jump is not None and v.kind == "acceleration" else None
-            out.append((line, describe(v, to_units[names.index(v.joint)], unit[names.index(v.joint)], ease)))
+            corner = v.jump is not None and v.kind == "acceleration"
+            ease = eases.get(frames.get(id(key), ())) if corner else None
+            broken = key.tangent.get(v.joint) if corner and isinstance(key, Keyframe) else None
+            written = None
+            if isinstance(broken, tuple):        # as the file writes it: its units per second
+                kind = self.specs[names.index(v.joint)].kind
+                written = f"[{broken[0]:g}, {broken[1]:g}] {unit_name(kind, self.anim.units)}/s"
+            j = names.index(v.joint)
+            out.append((line, describe(v, to_units[j], unit[j], Remedy(ease, written, imported))))
         return out
 
     def lines(self) -> list[str]:
@@ -212,21 +222,41 @@ def when(v: Violation, digits: int = 3) -> str:
     return f"at t = {t} ({TIME_BASE}{', ' + v.phase if v.phase else ''})"
 
 
-def describe(v: Violation, to_units: float, unit: str, ease: KeyEase | None = None) -> str:
-    """One line, in the config's units: what exceeds which limit, where; for a jump in velocity, the ease on
-    the key that removes it."""
+@dataclass(frozen=True)
+class Remedy:
+    """What a violation's line says removes a jump in velocity at a key.
+
+    Attributes:
+        ease: the ease on the key that removes it (what ``check --fix`` writes), or None.
+        broken: the key's broken tangent as the file writes it (``[20, -5] deg/s``), or None.
+        imported: the animation comes from a glTF scene, so the ease goes in its imported file.
+    """
+
+    ease: KeyEase | None = None
+    broken: str | None = None
+    imported: bool = False
+
+
+def describe(v: Violation, to_units: float, unit: str, remedy: Remedy = Remedy()) -> str:
+    """One line, in the config's units: what exceeds which limit, where; for a jump in velocity, what removes
+    it (``remedy``)."""
     suffix = {"position": unit, "velocity": f"{unit}/s", "acceleration": f"{unit}/s²",
               "torque": "N·m" if unit != "m" else "N"}[v.kind]
     k = 1.0 if v.kind == "torque" else to_units
     if v.jump is not None:
         what = {"velocity": "position", "acceleration": "velocity"}[v.kind]
         per = {"velocity": unit, "acceleration": f"{unit}/s"}[v.kind]
-        fix = (f"`{ease.entry}` on this key removes it (check --fix writes it), or only the safety filter can "
-               "play it: --clamp" if ease is not None else "only the safety filter can play it: --clamp")
+        where = ("in the file `servotween import` writes (check --fix on that file writes it)" if remedy.imported
+                 else "(check --fix writes it)")
+        fix = (f"`{remedy.ease.entry}` on this key removes it {where}, or only the safety filter can play it: "
+               "--clamp" if remedy.ease is not None else "only the safety filter can play it: --clamp")
+        if remedy.broken is not None:
+            fix = (f"the key's tangent is broken on purpose, [in, out] = {remedy.broken}: one slope for both "
+                   f"removes it; {fix}")
         return f"joint {v.joint!r}: {what} jumps by {v.jump * k:.4g} {per} {when(v)} (infinite {v.kind}; {fix})"
     side = "max" if v.value > v.limit else "min"
     value, limit = _distinct(v.value * k, v.limit * k)
-    return (f"joint {v.joint!r}: {v.kind} reaches {value} {suffix} {when(v)}, beyond {side} {limit} {suffix}")
+    return f"joint {v.joint!r}: {v.kind} reaches {value} {suffix} {when(v)}, beyond {side} {limit} {suffix}"
 
 
 def _distinct(value: float, limit: float) -> tuple[str, str]:

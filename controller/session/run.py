@@ -112,13 +112,15 @@ class Extras:
 
     Attributes:
         telemetry: where the telemetry CSV is written (an open binary file, closed with the run), or None.
-        live: the animation file to watch for live edits (and the robot config, unless bundled); None: none.
+        live: tune the run live: watch the robot config (unless bundled) and ``watched``, the animation file
+            (None: an animation that is not an animation file, a glTF scene read through its map).
         check: what a new version of the animation must pass (with live tuning).
         on_tick: called between ticks with the run's handle (the display, keys), in the loop's thread.
     """
 
     telemetry: BinaryIO | None = None
-    live: str | Path | None = None
+    live: bool = False
+    watched: str | Path | None = None
     check: Check | None = None
     on_tick: Callable[[Playback], None] | None = None
 
@@ -188,8 +190,8 @@ class Run:
     def _loop(self) -> RunResult:
         session, plan, extras = self.session, self.plan, self.extras
         config = session.config
-        if extras.live is not None:
-            self._live = start_live(extras.live, Tuned(self.player, self.safety, session.backend, tuple(self.specs),
+        if extras.live:
+            self._live = start_live(extras.watched, Tuned(self.player, self.safety, session.backend, tuple(self.specs),
                                                        self.hold, self.lead, session.robot.kind == "dynamixel"),
                                     config, extras.check or _as_is, session.messages,
                                     watch_config=session.config_watched)

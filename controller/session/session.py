@@ -29,6 +29,7 @@ from servotween.controller.document.animation import Animation, load_animation, 
 from servotween.controller.document.bundled import bundled_robot_name
 from servotween.controller.document.compile import compile_animation
 from servotween.controller.document.config import RobotConfig, load_robot_config, robot_arg
+from servotween.controller.document.gltf import GLTF_SUFFIXES
 from servotween.controller.document.motion import Motion
 from servotween.controller.engine.backend import Backend, JointSpec, RobotState
 from servotween.controller.engine.lead import Lead
@@ -244,14 +245,17 @@ class Session:
                on_tick: Callable[[Playback], None] | None) -> Run:
         if plan.report.config is not self.config and plan.report.config != self.config:
             raise UserError("play: the plan was prepared for another robot config")
-        if live and plan.report.anim.source is None:
-            raise UserError("live: only an animation loaded from a file can be tuned live")
+        watched = plan.report.anim.source if live else None
+        if live and watched is not None and str(watched).lower().endswith(GLTF_SUFFIXES):
+            self.messages.info("live tuning watches the robot config only: a glTF scene is not read again while "
+                               "playing")
+            watched = None
         if not self._busy.acquire(blocking=False):
             raise RuntimeError("a playback is already running on this session")
         try:
             check = self._live_check(plan) if live else None
-            extras = Extras(_telemetry_file(telemetry) if telemetry is not None else None,
-                            plan.report.anim.source if live else None, check, on_tick)
+            extras = Extras(_telemetry_file(telemetry) if telemetry is not None else None, live, watched, check,
+                            on_tick)
             run = Run(self, plan, extras)
         except BaseException:
             self._busy.release()

@@ -431,12 +431,15 @@ class LiveSession:
         self.watch.stop()
 
 
-def start_live(animation_path: str | Path, run: Tuned, config: RobotConfig, check: Check, messages: Messages,
-               watch_config: bool = True) -> LiveSession:
-    """Watch ``config``'s file (unless not ``watch_config``: a read-only bundled config) and the animation file,
-    and tune the playback ``run`` with what they become.
+def start_live(animation_path: str | Path | None, run: Tuned, config: RobotConfig, check: Check,
+               messages: Messages, watch_config: bool = True) -> LiveSession:
+    """Watch ``config``'s file (unless not ``watch_config``: a read-only bundled config) and the animation file
+    (unless None: an animation that is not an animation file, such as a glTF scene read through its map), and
+    tune the playback ``run`` with what they become.
 
     Args:
+        animation_path: the animation file, or None to watch the config alone (an animation that is not an
+            animation file, such as a glTF scene read through its map).
         check: (animation, motion, config) -> the (animation, motion) to play, raising UserError when the
             animation does not fit the robot (a joint it lacks, a limit it would exceed); it may return a
             retimed version.
@@ -460,14 +463,17 @@ def start_live(animation_path: str | Path, run: Tuned, config: RobotConfig, chec
         anim, motion = check(*_compiled(parse_animation(root, path)), tuning.config)   # the limits in force
         return root.value, anim, motion, tuning.prepare_animation((root.value, anim, motion))
 
-    files: dict[str, tuple[Any, Callable[[Path], Any]]] = {"animation": (animation_path, load_animation)}
+    files: dict[str, tuple[Any, Callable[[Path], Any]]] = {}
+    if animation_path is not None:
+        files["animation"] = (animation_path, load_animation)
     if watch_config:
         files["config"] = (config.source, load_config)
     watch = DocumentWatch(files)
     watch.start()
     if watch.failure is not None:
         messages.warn(f"servotween: warning: live tuning is off: cannot watch the files ({watch.failure})")
-    tuning = LiveTuning(run, config, (_tree(config.source), _tree(animation_path)), messages)
+    tuning = LiveTuning(run, config, (_tree(config.source), None if animation_path is None else _tree(animation_path)),
+                        messages)
     return LiveSession(watch, tuning, messages.warn)
 
 
