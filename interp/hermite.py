@@ -90,13 +90,25 @@ def quintic_hermite(x, y, v, a) -> PPoly:
 def quintic_coefficients(x: np.ndarray, y: np.ndarray, v: np.ndarray, a: np.ndarray) -> np.ndarray:
     """PPoly coefficients (6, n − 1, D) of the quintic Hermite segments; inputs already validated:
     x (n,), y, v, a (n, D)."""
-    h = np.diff(x)[:, None]
-    p0, p1 = y[:-1], y[1:]
-    v0, v1 = v[:-1] * h, v[1:] * h          # in u units
-    a0, a1 = a[:-1] * h * h, a[1:] * h * h
+    return quintic_pieces(np.diff(x)[:, None], (y[:-1], v[:-1], a[:-1]), (y[1:], v[1:], a[1:]))
+
+
+def quintic_pieces(h: np.ndarray, start, end) -> np.ndarray:
+    """PPoly coefficients (6, m, D) of m independent quintic pieces, each matching a value, slope and
+    acceleration at both of its ends (pieces need not join: each has its own ``start`` and ``end``).
+
+    Args:
+        h: piece lengths (s), shape (m, 1) (or broadcastable to the states).
+        start, end: (value, slope, acceleration) at each piece's start and end, each shape (m, D), per second
+            and per second².
+    """
+    p0, v0, a0 = start
+    p1, v1, a1 = end
+    v0, v1 = v0 * h, v1 * h                 # in u units
+    a0, a1 = a0 * h * h, a1 * h * h
     c5 = -6 * p0 - 3 * v0 - 0.5 * a0 + 6 * p1 - 3 * v1 + 0.5 * a1
     c4 = 15 * p0 + 8 * v0 + 1.5 * a0 - 15 * p1 + 7 * v1 - a1
     c3 = -10 * p0 - 6 * v0 - 1.5 * a0 + 10 * p1 - 4 * v1 + 0.5 * a1
-    cu = np.stack([c5, c4, c3, 0.5 * a0, v0, p0])
-    scale = h[None] ** -np.arange(5, -1, -1.0)[:, None, None]
+    cu = np.stack(np.broadcast_arrays(c5, c4, c3, 0.5 * a0, v0, p0))
+    scale = np.asarray(h, dtype=float)[None] ** -np.arange(5, -1, -1.0)[:, None, None]
     return cu * scale

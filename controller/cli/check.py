@@ -38,10 +38,13 @@ from servotween.controller.document.animation import Animation, load_animation, 
 from servotween.controller.document.compile import compile_animation
 from servotween.controller.document.config import RobotConfig, load_robot_config
 from servotween.controller.document.key_ease import Corner, KeyEase, key_eases
+from servotween.controller.document.keyed import file_times, keyed_animation
 from servotween.controller.document.motion import Motion
 from servotween.controller.document.source import read_text
 from servotween.controller.document.timing import key_times, with_key_times
-from servotween.controller.document.writer import KeyPath, rewrite_eases, rewrite_times, written_time
+from servotween.controller.document.writer import (KeyPath, rewrite_anticipation, rewrite_eases, rewrite_times,
+                                                   written_time)
+from servotween.controller.engine.attribution import attribute
 from servotween.controller.engine.backend import JointSpec
 from servotween.controller.engine.feasibility import (Violation, corners, limit_violations, playback_violations,
                                                      torque_violations)
@@ -85,6 +88,7 @@ class Feasibility:
     speed: float = 1.0
     loops: int = 1
     corners: tuple[Corner, ...] = ()
+    _causes: list | None = None
 
     @property
     def names(self) -> list[str]:
@@ -111,12 +115,25 @@ class Feasibility:
         eases = self.eases if any(v.jump is not None for v in self.violations) else {}
         by_line = {e.line: e for e in eases.values()}
         out = []
-        for v in self.violations:
+        for v, cause in zip(self.violations, self.causes()):
             key = self.anim.key_of(v.joint, self.anim.span[1] if v.phase == "loop join" else v.time)
-            line = None if key is None else key.line
+            line = key.line if key is not None else cause.line if cause is not None else None
             ease = by_line.get(line) if v.jump is not None and v.quantity == "acceleration" else None
-            out.append((line, describe(v, to_units[names.index(v.joint)], unit[names.index(v.joint)], ease)))
+            text = describe(v, to_units[names.index(v.joint)], unit[names.index(v.joint)], ease)
+            out.append((line, text if cause is None else f"{text} ({cause.label}, line {cause.line})"))
         return out
+
+    def causes(self) -> list:
+        """Per violation, the modifier or layer after which it first appears (a
+        :class:`~servotween.controller.document.layering.Stage`), or None (see
+        :mod:`~servotween.controller.engine.attribution`); found once."""
+        if self._causes is None:
+            twin = self.twin
+            self._causes = attribute(self.motion, self.violations, self.names, self.scale, self.limits, self.speed,
+                                     twin.start if twin is not None else None,
+                                     twin.required_effort if twin is not None else None,
+                                     twin.effort_limits() if twin is not None else None)
+        return self._causes
 
     def lines(self) -> list[str]:
         """One line per violation, ``FILE:LINE: joint ...`` (see :meth:`located`)."""
@@ -125,7 +142,8 @@ class Feasibility:
     def summary(self) -> str:
         """``ok on arm (…)`` or ``3 limit violations on arm (…)``."""
         m, a = self.motion, self.anim
-        what = (f"{_count(len(m.joints), 'joint')}, {m.duration:.3f} s, {_count(len(a.keyframes), 'keyframe')}, "
+        written = a.keyed_from.source if a.keyed_from is not None else a     # the keys the file writes
+        what = (f"{_count(len(m.joints), 'joint')}, {m.duration:.3f} s, {_count(len(written.keyframes), 'keyframe')}, "
                 f"{_count(len(a.rotations), 'rotation channel')}")
         how = [f"speed {self.speed:g}"] if self.speed != 1.0 else []
         if self.loops != 1:
@@ -151,12 +169,15 @@ def assess(anim: Animation, motion: Motion, config: RobotConfig, *, loops: int =
     """Every limit playing ``motion`` on the robot would exceed: the check both ``check`` and ``play`` run.
 
     Args:
-        anim, motion: the animation and its compiled motion (the animation's joints are the robot's).
+        anim, motion: the animation and its compiled motion (the animation's joints are the robot's); the
+            result's ``anim`` is the keyed animation (anticipation keys inserted, ``timing`` applied), whose key
+            times are the motion's.
         config: the robot.
         loops: how many times it will play (0: until stopped): the ease-out and the loop join depend on it.
         speed: the playback speed.
         twin: the MJCF twin for torque (default: the config's ``sim.model``, loaded; none if it names none).
     """
+    anim = keyed_animation(anim)
     if twin is None:
         twin = make_twin(config)
     specs = robot_specs(config, twin)
@@ -316,7 +337,8 @@ def fix_file(path: str, found: Feasibility, output: str, force: bool) -> int:
     if result.failure is not None:
         print(f"{path}: not {'eased and ' if eases else ''}retimed: {result.failure}")
         return EXIT_VIOLATIONS
-    text = rewrite_times(text, path, result.times)
+    t_map, anticipation = file_times(found.anim, result.times)
+    text = rewrite_anticipation(rewrite_times(text, path, t_map), path, anticipation)
     with open_output(output, force, "animation") as f:
         f.write(text)
     if found.ok and not eases:

@@ -33,6 +33,8 @@ import numpy as np
 
 from servotween.controller.document.animation import METHODS, Animation, MethodSpec, load_animation
 from servotween.controller.document.compile import compile_animation
+from servotween.controller.document.keyed import keyed_animation
+from servotween.controller.document.layering import delay_of, follows_through
 from servotween.controller.document.config import load_robot_config
 from servotween.controller.document.motion import Motion
 from servotween.controller.document.recording import Recording, read_recording
@@ -60,6 +62,8 @@ TORQUE_KEY_GAP = 1e-3
 """Torque samples keep this far (s) from keys, where a rotation channel's acceleration has a spike."""
 ALIGN_ROWS = 400
 """Rows of a recording compared per candidate shift."""
+SETTLING = "follow-through settling"
+"""The label of a follow-through's motion after the joint's last key."""
 
 
 def run(args: argparse.Namespace) -> int:
@@ -168,6 +172,8 @@ def _build(animation, robot, telemetry, loops: int) -> tuple[Preview, list[str]]
     t = _sample_times(time_range, motion.key_times)
     position = planned(t)
     velocity = motion.pose(t, 1) * factor
+    keyed = motion.stages[0].motion if motion.stages else None      # before modifiers and layers
+    keyed_position = keyed.pose(t) if keyed is not None else None
     tq_t = tq = None
     if twin is not None:
         tq_t = _torque_times(t, motion.key_times)
@@ -176,9 +182,9 @@ def _build(animation, robot, telemetry, loops: int) -> tuple[Preview, list[str]]
 
     methods: list[str] = []
     rows = []
-    keys, segments = _keys_and_segments(anim, motion, factor)
+    keys, segments = _keys_and_segments(keyed_animation(anim), motion, factor)
     for c, j in enumerate(joints):
-        for s in segments[j]:
+        for s in segments.get(j, ()):
             if s.method not in methods:
                 methods.append(s.method)
         overlay = None
@@ -194,9 +200,11 @@ def _build(animation, robot, telemetry, loops: int) -> tuple[Preview, list[str]]
             kw.update(torque_t=tq_t, torque=tq[:, r], torque_limit=float(effort_limit[r]),
                       torque_unit="N" if units[c] == "m" else "N·m")
         marks[j] = [_on_played(m, played[j]) for m in marks[j]]
+        if keyed is not None and keyed_position is not None and j in keyed.joints:
+            kw["keyed"] = keyed_position[:, keyed.joints.index(j)] * factor[c]
         rows.append(Row(joint=j, unit=units[c], t=t, position=position[:, c], velocity=velocity[:, c],
-                        keys=keys[j], segments=segments[j], marks=tuple(marks[j]), recorded=overlay,
-                        played=tuple(played[j]), **kw))
+                        keys=keys.get(j, ()), segments=segments.get(j, ()), marks=tuple(marks[j]),
+                        recorded=overlay, played=tuple(played[j]), **kw))
     label = None
     if recording is not None:
         label = f"run: {'target' if recording.reference_column == 'target' else 'command'}"
@@ -206,15 +214,19 @@ def _build(animation, robot, telemetry, loops: int) -> tuple[Preview, list[str]]
 
 
 def _keys_and_segments(anim: Animation, motion: Motion, factor: np.ndarray):
-    """Per joint: its keys (display units) and its key-to-key segments labelled by method."""
+    """Per joint: its keys (display units, as keyed) and its key-to-key segments labelled by method, where the
+    motion plays them (later by an ``overlap``; a follow-through's settling after the last key is its own)."""
     keys: dict[str, tuple[Key, ...]] = {}
     segments: dict[str, tuple[Segment, ...]] = {}
     for tr in anim.tracks():
         f = factor[motion.joints.index(tr.joint)]
         keys[tr.joint] = tuple(Key(t, v * f, e.type if e else None, e.curve if e else None)
                                for t, v, e in zip(tr.times, tr.values, tr.eases))
-        segments[tr.joint] = tuple(Segment(a, b, method_label(m))
+        d = delay_of(anim, tr.joint)
+        segments[tr.joint] = tuple(Segment(a + d, b + d, method_label(m))
                                    for a, b, m in zip(tr.times[:-1], tr.times[1:], tr.segments))
+        if follows_through(anim, tr.joint) and motion.span[1] > tr.times[-1] + d:
+            segments[tr.joint] += (Segment(tr.times[-1] + d, motion.span[1], SETTLING),)
     for rot in anim.rotations:
         times = np.array([k.t for k in rot.keys])
         values = motion.pose(times)

@@ -10,7 +10,8 @@ none; ▶ ``in``, flat side arriving; ◀ ``out``; ■ ``in_out``; a non-default
 the key), the regions beyond the robot's limits shaded, the parts of a curve beyond a limit in red with
 the worst point marked and described, what playback adds (the velocity as played while the clock slows
 in and out, dotted; the loop join after the last key, dotted), and a recorded run (reference dashed,
-measured in orange).
+measured in orange). An animation with modifiers or layers also has its curve as keyed (before them: the
+keys lie on it) drawn thin and dotted beneath the curve as played.
 """
 
 from __future__ import annotations
@@ -47,6 +48,9 @@ MEASURED_COLOUR = "#ff7f0e"
 REFERENCE_COLOUR = "#222222"
 KEY_LINE = "#e4e4e4"
 PLAYED_COLOUR = "#6a3d9a"
+KEYED_COLOUR = "#555555"
+KEYED_STYLE = (0, (1, 1.6))
+"""The curve as keyed (before modifiers and layers): thin, dotted, beneath the curve as played."""
 
 EASE_MARKERS = {None: ("o", "key"), "in": (">", "ease in (arrives at rest)"),
                 "out": ("<", "ease out (leaves at rest)"), "in_out": ("s", "ease in_out (at rest)")}
@@ -146,6 +150,8 @@ class Row:
         torque_t, torque: sample times (k,) and the torque the joint needs, shape (k,), or None.
         torque_limit: the actuator's largest |torque| (inf for none), or None.
         played: what playback adds (slow-in, slow-out, loop join), drawn dotted.
+        keyed: the position as keyed, before modifiers and layers, shape (m,), or None (none, or a joint only
+            a layer animates).
     """
 
     joint: str
@@ -164,6 +170,7 @@ class Row:
     marks: Sequence[Mark] = ()
     recorded: Overlay | None = None
     played: Sequence[Played] = ()
+    keyed: np.ndarray | None = None
 
 
 @dataclass(frozen=True)
@@ -261,6 +268,9 @@ def _row(axes: Sequence[Axes], row: Row, colours: dict, torque: bool) -> None:
 
     data = [row.position] + ([row.recorded.reference, row.recorded.measured] if row.recorded else [])
     lo, hi = row.limits if row.limits is not None else (-math.inf, math.inf)
+    if row.keyed is not None:
+        pos_ax.plot(row.t, row.keyed, color=KEYED_COLOUR, lw=0.9, ls=KEYED_STYLE, zorder=1.5, gid="keyed")
+        data.append(row.keyed)
     _curve(pos_ax, row.t, row.position, row.segments, colours)
     if row.recorded is not None:
         rec = row.recorded
@@ -474,6 +484,9 @@ def _legend(preview: Preview, colours: dict) -> list:
         if ease is None or ease in used:
             handles.append(Line2D([], [], ls="none", marker=marker, ms=6.5, mfc="white", mec="black",
                                   label=text))
+    if any(row.keyed is not None for row in preview.rows):
+        handles.append(Line2D([], [], color=KEYED_COLOUR, lw=0.9, ls=KEYED_STYLE,
+                              label="as keyed (before modifiers and layers)"))
     if any(row.limits is not None for row in preview.rows):
         handles.append(Patch(fc=LIMIT_FILL, ec=LIMIT_LINE, ls="--", label="beyond the robot's limits"))
     kinds = {p.kind for row in preview.rows for p in row.played}

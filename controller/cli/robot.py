@@ -41,34 +41,19 @@ DEFAULT_ACCELERATION = {"hinge": 900 * DEG, "slide": 2.5}
 
 
 def check_joints(anim: Animation, config: RobotConfig) -> None:
-    """Every joint the animation drives must be one of the robot's.
+    """Every joint the animation drives (its clip layers' too) must be one of the robot's.
 
     Raises:
-        UserError: at the first pose entry (or rotation joint) naming a joint the robot does not have, with
-            the closest of the robot's joints suggested.
+        UserError: at the first pose entry (or rotation joint, or the clip file's pose entry) naming a joint
+            the robot does not have, with the closest of the robot's joints suggested.
     """
     robot = config.joint_names
-    for joint in anim.joints:
+    for joint in anim.driven_joints:
         if joint in robot:
             continue
-        path, line, column = _first_use(anim, joint)
+        file, path, line, column = anim.first_use(joint)
         raise UserError(f"{path}: {describe_robot(config.name, config.source)} has no joint {joint!r}"
-                        f"{suggest(joint, robot)}; its joints are: {', '.join(robot)}",
-                        str(anim.source), line, column)
-
-
-def _first_use(anim: Animation, joint: str) -> tuple[str, int | None, int | None]:
-    """The path, line and column where ``joint`` is first named: a key's pose entry, else a rotation's joints."""
-    for i, key in enumerate(anim.keyframes):
-        if joint in key.pose:
-            line, column = key.pose_marks.get(joint, (key.line, key.column))
-            return f"keyframes[{i}].pose.{joint}", line, column
-    for r in anim.rotations:
-        if joint in r.joints:
-            k = r.joints.index(joint)
-            line, column = r.joint_marks[k] if r.joint_marks else (r.line, r.column)
-            return f"rotations.{r.name}.joints[{k}]", line, column
-    return "joints", None, None
+                        f"{suggest(joint, robot)}; its joints are: {', '.join(robot)}", file, line, column)
 
 
 def config_specs(config: RobotConfig) -> list[JointSpec]:

@@ -39,6 +39,8 @@ import servotween.interp as curve
 
 from servotween.controller.terms import UNITS, Units
 
+from .principles import (Anticipate, Joints, Layer, Modifier, Timing, check_timing, parse_anticipate,
+                         parse_layers, parse_modifiers, parse_timing)
 from .source import (Field, MarkedDict, describe, gc_paused, is_name, load_document, parse_document, suggest,
                      unknown)
 
@@ -136,6 +138,7 @@ class Keyframe:
         tangent: joint -> slope (units/s) at this key for ``hermite`` (only joints in ``pose``).
         line, column: where the key's mapping starts.
         pose_marks: joint -> (line, column) of its name in ``pose`` (for errors about that joint).
+        anticipate: the key's ``anticipate``, or None (see :mod:`.principles`).
     """
 
     t: float
@@ -146,6 +149,7 @@ class Keyframe:
     line: int | None = field(default=None, compare=False)
     column: int | None = field(default=None, compare=False)
     pose_marks: Mapping[str, tuple[int, int]] = field(default_factory=dict, compare=False)
+    anticipate: Anticipate | None = None
 
     @classmethod
     def plain(cls, t: float, pose: dict[str, float], line: int | None, column: int | None,
@@ -154,7 +158,7 @@ class Keyframe:
         setattr (a third of the time of reading a long recorded file): the same object, field for field."""
         key = object.__new__(cls)
         key.__dict__.update({"t": t, "pose": pose, "ease": {}, "interpolation": {}, "tangent": {}, "line": line,
-                             "column": column, "pose_marks": pose_marks})
+                             "column": column, "pose_marks": pose_marks, "anticipate": None})
         return key
 
 
@@ -229,6 +233,20 @@ class Track:
 
 
 @dataclass(frozen=True)
+class KeyedFrom:
+    """Where a keyed animation's keyframes come from.
+
+    Attributes:
+        source: the animation as the file says it (with ``anticipate`` and ``timing``).
+        paths: per keyframe of the keyed animation, ``("keyframes", j)`` (file key j) or
+            ``("keyframes", j, "anticipate")`` (the key file key j's ``anticipate`` inserts).
+    """
+
+    source: "Animation"
+    paths: tuple[tuple, ...]
+
+
+@dataclass(frozen=True)
 class Animation:
     """A validated animation file.
 
@@ -244,6 +262,10 @@ class Animation:
         source: the file it was read from.
         unkeyed: joints the ``joints:`` list names but no key sets -> the line that lists them; they are
             not animated (the robot holds them) and not in ``joints``.
+        timing, modifiers, layers: the animation principles the file uses (:mod:`.principles`).
+        layer_joints: joints only clip layers animate (not in ``joints``), in order of appearance.
+        keyed_from: for a keyed animation (:func:`~.keyed.keyed_animation`: anticipation keys inserted,
+            ``timing`` applied), the file's animation and where each of its keyframes comes from; else None.
     """
 
     name: str
@@ -255,6 +277,39 @@ class Animation:
     rotations: tuple[Rotation, ...]
     source: Path
     unkeyed: Mapping[str, int | None] = field(default_factory=dict)
+    timing: Timing | None = None
+    modifiers: tuple[Modifier, ...] = ()
+    layers: tuple[Layer, ...] = ()
+    layer_joints: tuple[str, ...] = ()
+    keyed_from: KeyedFrom | None = field(default=None, compare=False, repr=False)
+
+    @property
+    def driven_joints(self) -> tuple[str, ...]:
+        """Every joint the compiled motion drives: ``joints``, then ``layer_joints``."""
+        return self.joints + self.layer_joints
+
+    def key_path(self, i: int) -> tuple:
+        """Where keyframe ``i`` is in the file: ``("keyframes", j)``, or ``("keyframes", j, "anticipate")`` for
+        the key the ``anticipate`` of file key j inserts (in a keyed animation)."""
+        return self.keyed_from.paths[i] if self.keyed_from is not None else ("keyframes", i)
+
+    def first_use(self, joint: str) -> tuple[str, str, int | None, int | None]:
+        """Where ``joint`` is first named: (file, path, line, column) of a key's pose entry, else a rotation's
+        joints, else (for a joint only a clip layer animates) where the clip's file names it."""
+        for i, key in enumerate(self.keyframes):
+            if joint in key.pose:
+                line, column = key.pose_marks.get(joint, (key.line, key.column))
+                return str(self.source), f"keyframes[{i}].pose.{joint}", line, column
+        for r in self.rotations:
+            if joint in r.joints:
+                k = r.joints.index(joint)
+                line, column = r.joint_marks[k] if r.joint_marks else (r.line, r.column)
+                return str(self.source), f"rotations.{r.name}.joints[{k}]", line, column
+        for layer in self.layers:
+            clip = getattr(layer, "clip", None)
+            if clip is not None and joint in layer.joints:
+                return clip.first_use(joint)
+        return str(self.source), "joints", None, None
 
     def method(self, joint: str) -> MethodSpec:
         """The default method of ``joint``'s track: its own, else the file's."""
@@ -262,7 +317,8 @@ class Animation:
 
     @property
     def track_joints(self) -> tuple[str, ...]:
-        """Joints keyed in ``keyframes`` (not by a rotation), in output order."""
+        """Joints keyed in ``keyframes`` (not by a rotation), in output order (``layer_joints`` are not in
+        ``joints``)."""
         driven = {j for r in self.rotations for j in r.joints}
         return tuple(j for j in self.joints if j not in driven)
 
@@ -376,14 +432,17 @@ def parse_animation_text(text: str, path: str | Path) -> Animation:
         return parse_animation(parse_document(text, str(path)), Path(path))
 
 
-_TOP = ("name", "units", "interpolation", "joints", "keyframes", "rotations")
-_KEY = ("t", "pose", "ease", "interpolation", "tangent")
+_TOP = ("name", "units", "interpolation", "joints", "keyframes", "rotations", "timing", "modifiers", "layers")
+_KEY = ("t", "pose", "ease", "interpolation", "tangent", "anticipate")
 _ROTATION = ("joints", "order", "interpolation", "keys")
 _ROTATION_KEY = ("t", "quat", "euler", "ease")
 
 
-def parse_animation(root: Field, source: Path) -> Animation:
-    """Validate a loaded document (see :func:`controller.source.load_document`) as an animation."""
+def parse_animation(root: Field, source: Path, within: tuple[Path, ...] = ()) -> Animation:
+    """Validate a loaded document (see :func:`controller.source.load_document`) as an animation.
+
+    ``within``: the files (resolved) whose clip layers are loading this one, outermost first.
+    """
     top = root.mapping(_TOP)
     name = top["name"].string() if "name" in top else source.stem
     units = top["units"].choice(UNITS, "units") if "units" in top else "deg"
@@ -414,14 +473,39 @@ def parse_animation(root: Field, source: Path) -> Animation:
         order, unkeyed = list(first_seen), ()
     order += [j for r in rotations for j in r.joints if j not in order]
 
+    joint_sets = Joints(tuple(j for j in order if j not in rotation_of), rotation_of)
+    timing = parse_timing(top["timing"]) if "timing" in top else None
+    if timing is not None:
+        check_timing(timing, [k.t for k in keys] + [k.t for r in rotations for k in r.keys], MAX_TIME, source)
+    modifiers = parse_modifiers(top["modifiers"], joint_sets) if "modifiers" in top else ()
+    layers, layer_joints = (parse_layers(top["layers"], joint_sets, source, units, (*within, source.resolve()))
+                            if "layers" in top else ((), ()))
+
     anim = Animation(name=name, units=units, interpolation=default, joints=tuple(order),
                      joint_interpolation={j: spec for j, (spec, _) in joint_methods.items()},
                      keyframes=tuple(keys), rotations=rotations, source=source,
-                     unkeyed={j: listed[j].line for j in unkeyed} if listed is not None else {})
+                     unkeyed={j: listed[j].line for j in unkeyed} if listed is not None else {},
+                     timing=timing, modifiers=modifiers, layers=layers, layer_joints=layer_joints)
     if columns is not None:
         anim.__dict__["_columns"] = columns   # private: what _tracks gathers, already gathered
     _check_tracks(anim, top["keyframes"] if keys else None, method_fields)
+    if timing is not None or any(k.anticipate is not None for k in keys):
+        from .keyed import keyed_animation
+
+        keyed_animation(anim)            # anticipation keys that do not fit their segment are errors here
     return anim
+
+
+def load_clip(f: Field, path: Path, within: tuple[Path, ...]) -> Animation:
+    """The animation a clip layer names (``f``: its ``clip`` field), loaded; ``within``: the files including it,
+    this one last. A clip that is one of them, or a missing file, is an error at ``f``."""
+    resolved = path.resolve()
+    if resolved in within:
+        chain_ = " -> ".join(p.name for p in (*within[within.index(resolved):], resolved))
+        raise f.error(f"clip {f.value!r} includes itself ({chain_}); a clip cannot layer the animation it is in")
+    if not path.is_file():
+        raise f.error(f"clip file {f.value!r} not found (looked for {path})")
+    return parse_animation(load_document(path), path, within)
 
 
 def _parse_keyframes(f: Field | None, min_length: int, listed: Mapping[str, Field] | None,
@@ -768,8 +852,9 @@ def _parse_key(kf: Field, previous: Keyframe | None, previous_field: Field | Non
         for joint, tf in entries["tangent"].mapping().items():
             _require_posed(tf, joint, pose, "tangent")
             tangent[joint] = tf.number()
+    anticipate = parse_anticipate(entries["anticipate"], kf.path) if "anticipate" in entries else None
     key = Keyframe(t, pose, ease, interpolation, tangent, kf.line, kf.column,
-                   {j: (pf.key_mark.line, pf.key_mark.column) for j, pf in pose_fields.items()})
+                   {j: (pf.key_mark.line, pf.key_mark.column) for j, pf in pose_fields.items()}, anticipate)
     return key, pose_fields, method_fields
 
 

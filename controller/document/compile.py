@@ -25,20 +25,28 @@ from servotween.interp.methods import build
 from .animation import Animation, MethodSpec, Rotation, Track
 from servotween.controller.errors import UserError
 from servotween.controller.terms import DEG
+from .keyed import keyed_animation
+from .layering import apply_principles
 from .motion import Motion, RotationDrive
 from .source import gc_paused
 
 
 def compile_animation(anim: Animation) -> Motion:
-    """Build the Motion of an animation (file units, ``anim.joints`` order).
+    """Build the Motion of an animation (file units, ``anim.driven_joints`` order).
+
+    The animation principles apply in their order (README, "The animation principles"): the keyed animation
+    (:func:`~.keyed.keyed_animation`: anticipation keys, ``timing``) is interpolated, then its modifiers and
+    layers change the motion (:func:`~.layering.apply_principles`, which keeps the motion as keyed in
+    ``Motion.stages``).
 
     Raises:
         UserError: a curve cannot be built (the message names the joint and the key's line).
     Warnings raised by curve constructors (e.g. Runge's phenomenon) are kept in ``Motion.warnings``
     as one-line messages with the file and line.
     """
+    keyed = keyed_animation(anim)
     with gc_paused():  # a long file's tracks: many short-lived objects, none cyclic
-        return _compile(anim)
+        return apply_principles(keyed, _compile(keyed))
 
 
 def held_ends(anim: Animation, times) -> tuple[bool, bool]:

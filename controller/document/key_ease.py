@@ -88,10 +88,12 @@ def key_eases(anim: Animation, corners: Sequence[Corner]) -> dict[KeyPath, KeyEa
             out[("rotations", name, i)] = KeyEase(("rotations", name, i), key.line, _written(ease, as_json),
                                                   as_json)
         else:
+            path = anim.key_path(frames[ident])
+            if len(path) != 2:         # an inserted anticipation key: eased in_out already, at rest both sides
+                continue
             eases = dict(key.ease)
             for joint, needed in sides[ident].items():
                 eases[joint] = _extended(key.ease.get(joint), needed)
-            path = ("keyframes", frames[ident])
             out[path] = KeyEase(path, key.line, _written_for(key, eases, as_json), as_json)
     return dict(sorted(out.items(), key=lambda item: item[1].line or 0))
 

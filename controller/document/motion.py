@@ -108,6 +108,9 @@ class Motion:
         self.angle_scale = 1.0 if units == "rad" else 1.0 / DEG
         """Factor from radians (rotation channels) to the file's units."""
         self.warnings: list[str] = []  # one-line notes from compilation (file:line: message)
+        self.stages: tuple = ()
+        """With animation principles: the motion as keyed and after each modifier and layer
+        (:class:`~.layering.Stage`, the last is this motion); empty without."""
 
     @property
     def duration(self) -> float:

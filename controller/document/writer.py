@@ -102,6 +102,38 @@ def rewrite_times(text: str, name: str, times: Mapping[float, float]) -> str:
     return out
 
 
+def rewrite_anticipation(text: str, name: str, times: Mapping[int, float]) -> str:
+    """``text`` with the ``anticipate.time`` of each keyframe ``i`` in ``times`` replaced by
+    :func:`format_time` of ``times[i]`` (where the file writes it; it must be a plain number there).
+
+    Raises:
+        UserError: a time to change is not written as a plain number (an alias, a tag).
+    """
+    line_starts = _line_starts(text)
+    edits: list[tuple[int, int, str]] = []
+    for path, key in key_mappings(text, name):
+        if path[0] != "keyframes" or path[1] not in times:
+            continue
+        anticipate = key.get("anticipate")
+        marked = anticipate if isinstance(anticipate, MarkedDict) else key.twin("anticipate")
+        if not isinstance(marked, MarkedDict) or "time" not in marked:
+            continue
+        old = marked["time"]
+        new = times[path[1]]
+        if written_time(new) == old:
+            continue
+        mark = marked.value_mark("time")
+        match = _NUMBER.match(text, line_starts[mark.line - 1] + mark.column - 1)
+        if match is None or _value(match.group()) != old:
+            raise mark.error("cannot rewrite this anticipation time in place (it is not written as a plain "
+                             "number here); write it as a number and retry")
+        edits.append((match.start(), match.end(), format_time(new)))
+    out = text
+    for start, end, value in sorted(edits, reverse=True):
+        out = out[:start] + value + out[end:]
+    return out
+
+
 def rewrite_eases(text: str, name: str, eases: Mapping[KeyPath, str]) -> str:
     """``text`` with the ease of each key in ``eases`` set to the value written there.
 
