@@ -252,3 +252,58 @@ def test_live_offsets_and_gains_on_the_emulated_servos(tmp_path):
     assert np.all(np.abs(v) <= 150 * 1.001 + slack)
     dv = np.abs(np.diff(v))
     assert np.all(dv <= 750 * np.maximum(dt[1:], 0.02) * 1.001 + slack[1:] + slack[:-1]), dv.max()
+
+
+PRINCIPLED = """\
+name: wave
+keyframes:
+  - t: 0.0
+    pose: {base: 0, elbow: 0}
+    ease: in_out
+  - t: 1.5
+    pose: {base: 40, elbow: 20}
+    ease: in_out
+  - t: 3.0
+    pose: {base: 0, elbow: 0}
+    ease: in_out
+modifiers:
+  - exaggerate: {factor: 1.25}
+"""
+
+
+def test_a_modifiers_factor_edited_while_playing_is_one_diff_line_and_a_smooth_change(tmp_path):
+    """`exaggerate`'s factor 1.25 -> 1.5 while the wave plays in a loop: the animation's one-line diff, the new
+    motion blended in (no velocity or acceleration step in the commands), and the base swinging to 60° after it
+    (40° × 1.5) where it swung to 50° before."""
+    anim, out = tmp_path / "wave.yaml", tmp_path / "t.csv"
+    anim.write_text(PRINCIPLED)
+    proc = subprocess.Popen([sys.executable, "-m", "servotween.controller.cli", "play", str(anim), "--loop", "0",
+                             "--telemetry", str(out), "--no-lead"],
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    stdout, stderr = Lines(proc.stdout), Lines(proc.stderr)
+    try:
+        t_start = stdout.wait_for("playing wave", timeout=30)
+        time.sleep(3.5)                                  # one whole swing at factor 1.25
+        edit(anim, "factor: 1.25", "factor: 1.5")
+        t_edit = stdout.wait_for("animation: modifiers[0].exaggerate.factor 1.25 -> 1.5")
+        time.sleep(4.0)                                  # a whole swing at factor 1.5
+        proc.send_signal(signal.SIGINT)
+        proc.wait(timeout=30)
+    finally:
+        proc.kill()
+    assert proc.returncode == 130, stderr.drain()
+    lines = [x for x in stdout.drain() if x.startswith("animation:")]
+    assert lines == ["animation: modifiers[0].exaggerate.factor 1.25 -> 1.5"]
+    assert not [e for e in stderr.drain() if "warning" in e or "error" in e.lower()]
+    header, rows, _ = read_telemetry(out)
+    t = rows[:, 0]
+    base = rows[:, header.index("base.cmd")]
+    edit_at = t_edit - t_start
+    assert base[t < edit_at - 0.2].max() == pytest.approx(50.0, abs=0.05)
+    assert base[t > edit_at + 0.5].max() == pytest.approx(60.0, abs=0.05)
+    dt = np.diff(t)
+    v = np.diff(base) / dt
+    slack = 1e-4 / dt
+    assert np.all(np.abs(v) <= 180 * 1.001 + slack)
+    dv = np.abs(np.diff(v))
+    assert np.all(dv <= 900 * np.maximum(dt[1:], 0.01) * 1.001 + slack[1:] + slack[:-1]), dv.max()
