@@ -22,6 +22,7 @@ from servotween.controller.cli.preview import preview_figure
 from servotween.controller.cli.preview_plot import BOTTOM, DPI, LEGEND_ROW, ROW_HEIGHT, TOP, WIDTH
 from servotween.controller.document.animation import load_animation
 from servotween.controller.document.compile import compile_animation
+from servotween.controller.document.keyed import keyed_animation
 
 ROOT = Path(__file__).resolve().parents[1]
 ANIMATIONS = ROOT / "configs" / "animations"
@@ -95,8 +96,10 @@ def test_every_example_on_its_robot(name, tmp_path, capsys):
         assert pos.get_ylabel().split("\n")[0] == joint
         assert lines(vel, "method:") and lines(torque, "torque")
     assert_labels_readable(fig)
-    # Keys where the file puts them, in the robot's degrees (pick.json is written in radians).
+    # Keys where the file puts them (as keyed: anticipation keys inserted, `timing` applied), in the robot's
+    # degrees (pick.json is written in radians).
     to_deg = 180 / math.pi if anim.units == "rad" else 1.0
+    anim = keyed_animation(anim)
     for tr in anim.tracks():
         pos = rows[motion.joints.index(tr.joint)][0]
         marked = sorted((float(x), float(y)) for ln in lines(pos, "keys:") for x, y in ln.get_xydata())

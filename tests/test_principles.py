@@ -322,3 +322,48 @@ def test_bake_writes_the_principled_motion(tmp_path, capsys):
     for k in range(3):
         held = x.pose(np.maximum(t - 0.1 * k, 0.5))[:, k]
         np.testing.assert_allclose(rows[:, 1 + k], r[k] + 1.5 * (held - r[k]), rtol=1e-9, atol=1e-9)   # 10 digits
+
+
+def test_check_fix_retimes_anticipation_keys_and_keeps_timing(tmp_path, capsys):
+    """The anticipation (the whole move back in 0.2 s, 0.4 s after `timing`'s slope 2) is too fast for the
+    shoulder: --fix stretches the segment to the inserted key and writes the keys back as the next key's `t` and
+    the anticipation's `time`, through w⁻¹, the `timing` pairs untouched; the written file passes."""
+    text = ("keyframes:\n  - t: 0\n    pose: {shoulder: 0}\n    ease: out\n"
+            "    anticipate: {amount: 1, time: 0.2}\n  - t: 1\n    pose: {shoulder: 40}\n    ease: in\n"
+            "timing: [[0, 0], [1, 2]]\n")
+    path = write(tmp_path, text, "a.yaml")
+    out = tmp_path / "fixed.yaml"
+    assert main(["check", str(path), "--robot", "arm"]) == 1
+    assert main(["check", str(path), "--robot", "arm", "--fix", "-o", str(out)]) == 0
+    said = capsys.readouterr().out
+    assert f"{out}: written: {path} retimed, 1 of 2 segments slowed" in said, said     # key 0 to the inserted key
+    written = out.read_text()
+    assert "timing: [[0, 0], [1, 2]]" in written and "amount: 1," in written
+    t1 = float(written.split("  - t: ")[2].split("\n")[0])
+    a = float(written.split("time: ")[1].split("}")[0])
+    assert t1 > 1 and a > 0.2
+    from servotween.controller.document.keyed import keyed_animation
+
+    keyed = keyed_animation(load_animation(out))
+    slope = 2.0 / 1.0
+    w = [min(t, 1) * slope + max(t - 1, 0) for t in (0, a, t1)]       # the keys, moved by w by hand
+    np.testing.assert_allclose([k.t for k in keyed.keyframes], w, atol=1e-9)
+
+
+def test_preview_draws_the_curve_as_keyed_beneath_the_curve_as_played(tmp_path):
+    from servotween.controller.cli.preview import preview_figure
+
+    base = BASE.format(method="pchip", ease="in_out")
+    path = write(tmp_path, base + "modifiers:\n  - exaggerate: {factor: 1.5}\n", "a.yaml")
+    fig = preview_figure(path, dpi=40)
+    keyed = motion_of(tmp_path, base, "plain.yaml")
+    position_axes = fig.axes[0::2]
+    for c, ax in enumerate(position_axes):
+        (line,) = [ln for ln in ax.get_lines() if ln.get_gid() == "keyed"]
+        t, y = line.get_xdata(), line.get_ydata()
+        np.testing.assert_allclose(y, keyed.pose(t)[:, c], atol=1e-9)
+        assert line.get_linestyle() != "-" and line.get_zorder() < 2 and line.get_linewidth() < 1.8   # dotted, thin, beneath
+    plain = preview_figure(write(tmp_path, base, "b.yaml"), dpi=40)
+    assert not [ln for ax in plain.axes for ln in ax.get_lines() if ln.get_gid() == "keyed"]
+    labels = [t.get_text() for t in fig.legends[0].get_texts()]
+    assert "as keyed (before modifiers and layers)" in labels

@@ -7,6 +7,7 @@ interpolation: pchip
 keyframes:
   - t: 0.0
     pose: {neck_yaw: 0, neck_pitch: 0, neck_roll: 0}
+    ease: out
   - t: 2.0
     pose: {neck_yaw: 35, neck_pitch: 5}
     ease: in_out
@@ -21,6 +22,6 @@ layers:
   - clip: breath.yaml
     loop: true
     fade: {in: 1.0, out: 1.0}
-  - noise: {amplitude: 2.0, frequency: 0.8, seed: 3}
+  - noise: {amplitude: 3.5, frequency: 1.2, seed: 3}
     joints: [neck_yaw, neck_pitch]
     fade: {in: 0.5, out: 0.5}

@@ -95,7 +95,7 @@ def _anticipation_key(anim: Animation, i: int, key: Keyframe) -> Keyframe:
         if not a.time < span:
             nxt = tr.keys[k + 1]
             raise UserError(f"{a.path}.anticipate.time: expected a time shorter than the segment it anticipates, "
-                            f"{span:g} s (to joint {joint!r}'s next key at t = {nxt.t:g} s, line {nxt.line}), "
+                            f"{span:g} s (to the next key of joint {joint!r}, at t = {nxt.t:g} s, line {nxt.line}), "
                             f"got {a.time:g}", *where)
         pose[joint] = value - a.amount * (tr.values[k + 1] - value)
     if not pose:
