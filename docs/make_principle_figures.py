@@ -74,7 +74,7 @@ def rows_of(path: Path, joints: tuple[str, ...], label: str = "") -> list:
 def main() -> None:
     with tempfile.TemporaryDirectory() as tmp:
         folder = Path(tmp)
-        shutil.copy(EXAMPLES / "breath.yaml", folder / "breath.yaml")
+        shutil.copy(EXAMPLES / "head_breath.yaml", folder / "head_breath.yaml")
         wave = "wave_principles.yaml"
         plain = variant(wave, folder, anticipate=False, timing=False)
         figure("anticipation.png", "anticipation: keyframes[0].anticipate {amount: 0.2, time: 0.4}",
@@ -90,7 +90,7 @@ def main() -> None:
         figure("follow_through.png", "follow_through: {frequency: 2.5, damping: 0.3} on wrist_pitch (dotted: as keyed)",
                rows_of(variant(wave, folder, modifier="follow_through"), ("wrist_pitch",)))
         head = "head_breathe.yaml"
-        figure("clip_layer.png", "clip layer: breath.yaml, looped, faded in and out (dotted: as keyed)",
+        figure("clip_layer.png", "clip layer: head_breath.yaml, looped, faded in and out (dotted: as keyed)",
                rows_of(variant(head, folder, layer="clip"), ("neck_pitch", "neck_roll")))
         figure("noise_layer.png", "noise layer: {amplitude: 3.5, frequency: 1.2, seed: 3} (dotted: as keyed)",
                rows_of(variant(head, folder, layer="noise"), ("neck_yaw", "neck_pitch")))

@@ -159,3 +159,11 @@ def test_a_clip_joint_the_robot_lacks_names_the_clip_file_and_its_line(tmp_path,
         err = capsys.readouterr().err.strip()
         assert err.startswith(f"servotween: {tmp_path / 'wag.yaml'}:3:"), err
         assert "keyframes[1].pose.tail: robot 'arm' (bundled) has no joint 'tail'" in err and "\n" not in err
+
+
+def test_a_follow_through_that_would_ring_on_for_ten_minutes_is_an_error_at_its_line(tmp_path, capsys):
+    path = write(tmp_path, KEYS + "modifiers:\n  - follow_through: {frequency: 0.5, damping: 0.0001}\n", "anim.yaml")
+    assert main(["check", str(path)]) == 2
+    err = capsys.readouterr().err.strip()
+    assert err == (f"servotween: {path}:7: follow_through 0.5 Hz, damping 0.0001: joint 'shoulder': it would take "
+                   "more than 600 s to settle within 0.1 % of its range (raise the damping)")

@@ -1,6 +1,6 @@
 # robot: head
 # The animatronic neck (configs/robots/head.yaml) alive between its poses (docs/principles.md): it looks left,
-# then right and down, while it breathes (a clip layer: breath.yaml, looped and faded in and out) and its gaze
+# then right and down, while it breathes (a clip layer: head_breath.yaml, looped and faded in and out) and its gaze
 # wanders a little (a noise layer: seeded, so every run is the same).
 name: head_breathe
 interpolation: pchip
@@ -19,7 +19,7 @@ keyframes:
     pose: {neck_yaw: 0, neck_pitch: 0, neck_roll: 0}
     ease: in_out
 layers:
-  - clip: breath.yaml
+  - clip: head_breath.yaml
     loop: true
     fade: {in: 1.0, out: 1.0}
   - noise: {amplitude: 3.5, frequency: 1.2, seed: 3}

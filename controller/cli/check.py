@@ -44,10 +44,9 @@ from servotween.controller.document.source import read_text
 from servotween.controller.document.timing import key_times, with_key_times
 from servotween.controller.document.writer import (KeyPath, rewrite_anticipation, rewrite_eases, rewrite_times,
                                                    written_time)
-from servotween.controller.engine.attribution import attribute
 from servotween.controller.engine.backend import JointSpec
-from servotween.controller.engine.feasibility import (Violation, corners, limit_violations, playback_violations,
-                                                     torque_violations)
+from servotween.controller.engine.feasibility import (Violation, attribute, corners, limit_violations,
+                                                     playback_violations, torque_violations)
 from servotween.controller.engine.limits import JointLimits
 from servotween.controller.engine.retime import MAX_ROUNDS, MAX_STRETCH, segment_needs, stretched
 from servotween.controller.engine.transition import PlaybackPlan, plan_playback
@@ -126,7 +125,7 @@ class Feasibility:
     def causes(self) -> list:
         """Per violation, the modifier or layer after which it first appears (a
         :class:`~servotween.controller.document.layering.Stage`), or None (see
-        :mod:`~servotween.controller.engine.attribution`); found once."""
+        :func:`~servotween.controller.engine.feasibility.attribute`); found once."""
         if self._causes is None:
             twin = self.twin
             self._causes = attribute(self.motion, self.violations, self.names, self.scale, self.limits, self.speed,

@@ -1,8 +1,8 @@
 """Modifiers and layers: the last two steps of the principles, on the keyed animation's compiled motion.
 
 Each joint track is one channel (x before a step, y after); every step's result is exact piecewise polynomial
-coefficients (:mod:`servotween.interp.algebra`, :mod:`servotween.interp.response`,
-:mod:`servotween.interp.noise`), so the motion played keeps exact extrema. Rotation channels pass through
+coefficients (:mod:`servotween.interp.shaping.algebra`, :mod:`servotween.interp.shaping.response`,
+:mod:`servotween.interp.shaping.noise`), so the motion played keeps exact extrema. Rotation channels pass through
 unchanged. In the file's order:
 
 - ``exaggerate``: y = r + factor·(x − r).
@@ -16,7 +16,7 @@ unchanged. In the file's order:
   plays once and the animation lasts at least until it ends. weight(t) is ``weight`` times the fade ramps
   (min_jerk from 0 over ``fade.in`` s after ``start``, back to 0 over ``fade.out`` s before the layer's end).
   A joint only the clip animates gets x = c(t₀). What lies before the animation's first key time is cut.
-- a ``noise`` layer: y = x + n(t), n the seeded curve of :func:`servotween.interp.noise.smooth_noise` over the
+- a ``noise`` layer: y = x + n(t), n the seeded curve of :func:`servotween.interp.shaping.noise.smooth_noise` over the
   animation's span (one column of draws per listed joint, in the list's order), times the fade ramps.
 
 :func:`apply_principles` also keeps the motion after each step (:class:`Stage`), so ``check`` can say which
@@ -30,17 +30,20 @@ from typing import Callable
 
 import numpy as np
 
-from servotween.interp import PPoly, stack
-from servotween.interp.algebra import added, affine, delayed, product, repeated, window
+from servotween.controller.errors import UserError
+from servotween.interp import InterpolationError, PPoly, stack
+from servotween.interp.shaping.algebra import added, affine, delayed, product, repeated, window
 from servotween.interp.hermite import quintic_pieces
-from servotween.interp.noise import smooth_noise
-from servotween.interp.response import second_order_response
+from servotween.interp.shaping.noise import smooth_noise
+from servotween.interp.shaping.response import second_order_response
 
 from .animation import Animation
 from .motion import Motion
 from .principles import (SMOOTH_FREQUENCY, ClipLayer, Exaggerate, Fade, FollowThrough, Layer, Modifier,
                          NoiseLayer, Overlap)
 
+LONGEST_SETTLE = 600.0
+"""A follow-through that would take longer than this (s) to settle after its track ends is an error."""
 FOLLOW_TOLERANCE = 1e-5
 """The stored follow-through curve is within this share of the track's range of the exact solution."""
 SETTLE = 1e-3
@@ -80,7 +83,10 @@ def apply_principles(keyed: Animation, motion: Motion) -> Motion:
     state = _Channels(keyed, motion)
     stages = [Stage(KEYED, None, motion)]
     for step in (*keyed.modifiers, *keyed.layers):
-        _STEPS[type(step)](state, step)
+        try:
+            _STEPS[type(step)](state, step)
+        except InterpolationError as e:
+            raise UserError(f"{step.label}: {e}", str(keyed.source), step.line) from None
         stages.append(Stage(step.label, step.line, state.motion()))
     played = stages[-1].motion
     played.warnings = list(motion.warnings) + state.notes
@@ -143,8 +149,11 @@ def _follow_through(state: _Channels, m: FollowThrough) -> None:
         size = float(e.max[0] - e.min[0])
         if size == 0:
             continue                                         # a joint that holds still has nothing to follow
-        y = second_order_response(x, m.frequency, m.damping, tolerance=FOLLOW_TOLERANCE * size,
-                                  settle=SETTLE * size)
+        try:
+            y = second_order_response(x, m.frequency, m.damping, tolerance=FOLLOW_TOLERANCE * size,
+                                      settle=SETTLE * size, longest=LONGEST_SETTLE)
+        except InterpolationError as e:
+            raise InterpolationError(f"joint {j!r}: {e} within 0.1 % of its range (raise the damping)") from None
         state.curves[j] = y
         state.end = max(state.end, y.span[1])
 

@@ -27,7 +27,6 @@ Rules beyond the file format's outline:
 
 from __future__ import annotations
 
-import bisect
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import TYPE_CHECKING, Literal, Mapping, Union
@@ -189,7 +188,8 @@ class ClipLayer:
 
 @dataclass(frozen=True)
 class NoiseLayer:
-    """``noise: {amplitude, frequency, seed}``: smooth seeded noise added on top (:mod:`servotween.interp.noise`)."""
+    """``noise: {amplitude, frequency, seed}``: smooth seeded noise added on top
+    (:mod:`servotween.interp.shaping.noise`)."""
 
     amplitude: float
     frequency: float
@@ -423,7 +423,3 @@ def _joint_list(f: Field | None, available: tuple[str, ...], joints: Joints, own
         names.append(name)
     return tuple(names)
 
-
-def next_index(times: tuple[float, ...], t: float) -> int:
-    """Index of the first of ``times`` (increasing) after ``t``."""
-    return bisect.bisect_right(times, t)

@@ -10,6 +10,13 @@ starts moving, the ease-out of one that ends moving, and the loop join (see
 :mod:`~servotween.controller.engine.transition`), planned exactly as the player plans them. At a playback
 speed s every check applies to the motion played s times faster; reported values are the robot's (s·v,
 s²·a), times are always the animation's own.
+
+Which animation principle a violation comes from (:func:`attribute`): a motion compiled with modifiers or layers
+keeps the motion as keyed and after each step (:class:`~servotween.controller.document.layering.Stage`); a
+violation of the motion itself (a joint beyond a position, velocity, acceleration or torque limit, or a jump) is
+looked for on each stage in order with the same exact check, and the first stage that has it (the same joint,
+the same quantity) is the step that made it. One already there as keyed comes from the keys and is not
+attributed; nor is what playback adds (easing in or out, the loop join), which depends on the whole motion.
 """
 
 from __future__ import annotations
@@ -22,6 +29,7 @@ import numpy as np
 from .limits import JointLimits
 from .transition import PlaybackPlan, Warp
 from servotween.controller.document.key_ease import Corner
+from servotween.controller.document.layering import Stage
 from servotween.controller.document.motion import BoundMotion, Motion
 
 SAMPLE_DT = 0.002
@@ -345,3 +353,39 @@ def sample_times(span: tuple[float, float], avoid=()) -> np.ndarray:
     mid = 0.5 * (avoid[:-1] + avoid[1:])
     mid = mid[(mid >= span[0]) & (mid <= span[1])]
     return mid if mid.size else t
+
+
+# ------------------------------------------------------------------------------------------- attribution
+
+def attribute(motion: Motion, violations: Sequence[Violation], joints: Sequence[str], scale: np.ndarray,
+              limits: JointLimits, speed: float = 1.0, hold: np.ndarray | None = None,
+              required_effort: Callable | None = None, effort_limit: np.ndarray | None = None
+              ) -> list[Stage | None]:
+    """Per violation, the step it first appears after (None: as keyed, from playback, or no steps).
+
+    Args: as :func:`~.feasibility.limit_violations` and :func:`~.feasibility.torque_violations` (``hold``,
+        ``required_effort``, ``effort_limit``: None when torque is not checked).
+    """
+    stages = motion.stages
+    if not stages or not violations:
+        return [None] * len(violations)
+    found: dict[int, set[tuple[str, str]]] = {}
+
+    def has(i: int, v: Violation) -> bool:
+        if i not in found:
+            m = stages[i].motion
+            here = limit_violations(m, joints, scale, limits, speed=speed)
+            if required_effort is not None and effort_limit is not None and any(
+                    u.quantity == "torque" for u in violations):
+                here += torque_violations(m, joints, scale, hold if hold is not None else np.zeros(len(joints)),
+                                          required_effort, effort_limit, speed=speed)
+            found[i] = {(u.joint, u.quantity) for u in here}
+        return (v.joint, v.quantity) in found[i]
+
+    out: list[Stage | None] = []
+    for v in violations:
+        first = None
+        if v.phase is None:
+            first = next((i for i in range(len(stages)) if v.joint in stages[i].motion.joints and has(i, v)), None)
+        out.append(stages[first] if first else None)
+    return out

@@ -2,7 +2,7 @@
 # One breath of the animatronic neck (configs/robots/head.yaml): the head rises a little on the in-breath and
 # sinks on the out-breath, ending where it starts with the same velocity (a periodic spline), so it loops
 # without a seam. head_breathe.yaml layers it, looped, under its glances.
-name: breath
+name: head_breath
 interpolation: {method: cubic_spline, boundary: periodic}
 keyframes:
   - {t: 0.0, pose: {neck_pitch: 0, neck_roll: 0}}

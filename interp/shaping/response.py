@@ -33,10 +33,10 @@ import math
 
 import numpy as np
 
-from .errors import InterpolationError
+from ..errors import InterpolationError
 from .algebra import added
-from .hermite import quintic_pieces
-from .ppoly import PPoly
+from ..hermite import quintic_pieces
+from ..ppoly import PPoly
 
 HERMITE_REMAINDER = 46080.0
 """6!·2⁶: a quintic Hermite's error on a sub-interval of length ℓ is at most max|f⁽⁶⁾|·ℓ⁶ / this."""
@@ -47,7 +47,7 @@ GRID_PER_PERIOD = 64
 
 
 def second_order_response(x: PPoly, frequency: float, damping: float, *, tolerance: float,
-                          settle: float) -> PPoly:
+                          settle: float, longest: float = math.inf) -> PPoly:
     """The response y of ``y'' + 2ζω y' + ω² y = ω² x`` to the one-channel curve ``x``, from rest at x's first
     value at its first breakpoint, continued after x's last breakpoint until it has settled.
 
@@ -57,6 +57,8 @@ def second_order_response(x: PPoly, frequency: float, damping: float, *, toleran
         damping: ζ (> 0).
         tolerance: the largest difference between the returned curve and the exact solution (x's units, > 0).
         settle: the curve ends when y stays within this of x's end value for good (x's units, > 0).
+        longest: the longest it may take to settle after x's last breakpoint (s); longer is an
+            InterpolationError (a damping so light the motion would ring on for that long).
 
     Returns:
         a one-channel PPoly of degree max(5, x's degree) from x's first breakpoint to the settling time.
@@ -73,7 +75,7 @@ def second_order_response(x: PPoly, frequency: float, damping: float, *, toleran
     a = system.particular(b)
     h0, v0, y_end, v_end = system.chain(a, lengths, float(x.c[-1, 0, 0]))
     end_value = float(x.end[0])
-    tau_s = system.settling_time(y_end - end_value, v_end, settle)
+    tau_s = system.settling_time(y_end - end_value, v_end, settle, longest)
     if tau_s > 0:                                          # the settling piece: x constant, p = x_end
         const = np.zeros((a.shape[0], 1))
         const[0, 0] = end_value
@@ -163,11 +165,14 @@ class _System:
         kappa = self.sigma - math.sqrt(self.q)
         return (abs(h0) + u1 * tau) * math.exp(-kappa * tau)
 
-    def settling_time(self, h0: float, v0: float, settle: float) -> float:
-        """The last time (s after the state (h₀, h₀')) at which |h| exceeds ``settle``; 0 if it never does."""
+    def settling_time(self, h0: float, v0: float, settle: float, longest: float = math.inf) -> float:
+        """The last time (s after the state (h₀, h₀')) at which |h| exceeds ``settle``; 0 if it never does.
+        InterpolationError when the envelope is still above it after ``longest`` s."""
         kappa = self.sigma - (math.sqrt(self.q) if self.q > 0 else 0.0)
         horizon = 1.0 / kappa
         while self.envelope(horizon, h0, v0) > settle:
+            if horizon > longest and self.envelope(longest, h0, v0) > settle:
+                raise InterpolationError(f"it would take more than {longest:g} s to settle")
             horizon *= 2.0
         step = min(2.0 * math.pi / self.omega, 1.0 / kappa) / GRID_PER_PERIOD
         n = int(min(1_000_000, math.ceil(horizon / step) + 1))

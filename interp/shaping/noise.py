@@ -15,9 +15,9 @@ import math
 import numpy as np
 
 from .algebra import window
-from .errors import InterpolationError
-from .ppoly import PPoly
-from .tangents import catmull_rom
+from ..errors import InterpolationError
+from ..ppoly import PPoly
+from ..tangents import catmull_rom
 
 
 def smooth_noise(t0: float, t1: float, frequency: float, amplitude: float, seed: int, channels: int = 1) -> PPoly:

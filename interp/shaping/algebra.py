@@ -11,8 +11,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from .errors import InterpolationError
-from .ppoly import PPoly, stack
+from ..errors import InterpolationError
+from ..ppoly import PPoly, stack
 
 
 def delayed(p: PPoly, delay: float) -> PPoly:
