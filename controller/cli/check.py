@@ -29,7 +29,7 @@ from __future__ import annotations
 
 import argparse
 import sys
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import TYPE_CHECKING
 
 import numpy as np
@@ -87,7 +87,7 @@ class Feasibility:
     speed: float = 1.0
     loops: int = 1
     corners: tuple[Corner, ...] = ()
-    _causes: list | None = None
+    _causes: list | None = field(default=None, init=False, repr=False)
 
     @property
     def names(self) -> list[str]:

@@ -34,7 +34,7 @@ from .source import gc_paused
 def compile_animation(anim: Animation) -> Motion:
     """Build the Motion of an animation (file units, ``anim.driven_joints`` order).
 
-    The animation principles apply in their order (README, "The animation principles"): the keyed animation
+    The animation principles apply in their order (docs/principles.md): the keyed animation
     (:func:`~.keyed.keyed_animation`: anticipation keys, ``timing``) is interpolated, then its modifiers and
     layers change the motion (:func:`~.layering.apply_principles`, which keeps the motion as keyed in
     ``Motion.stages``).

@@ -162,6 +162,7 @@ def _clip(state: _Channels, layer: ClipLayer) -> None:
     from .compile import compile_animation
 
     clip = compile_animation(layer.clip)
+    state.notes += clip.warnings
     c0, c1 = clip.span
     start = state.start if layer.start is None else layer.start
     end = state.end if layer.loop else start + (c1 - c0)

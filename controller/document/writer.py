@@ -86,16 +86,23 @@ def rewrite_times(text: str, name: str, times: Mapping[float, float]) -> str:
         UserError: a time to change is not written as a plain number where its key is (an alias, a tag).
     """
     line_starts = _line_starts(text)
-    edits: list[tuple[int, int, str]] = []
-    for old, mark in key_time_marks(text, name):
-        if old not in times or written_time(times[old]) == old:
-            continue
-        start = line_starts[mark.line - 1] + mark.column - 1
-        match = _NUMBER.match(text, start)
-        if match is None or _value(match.group()) != old:
-            raise mark.error("cannot rewrite this key time in place (it is not written as a plain number "
-                             "here); write it as a number and retry")
-        edits.append((match.start(), match.end(), format_time(times[old])))
+    edits = [_time_edit(text, line_starts, mark, old, times[old], "key time")
+             for old, mark in key_time_marks(text, name) if old in times and written_time(times[old]) != old]
+    return _edited(text, edits)
+
+
+def _time_edit(text: str, line_starts: list[int], mark: Mark, old: float, new: float, what: str
+               ) -> tuple[int, int, str]:
+    """The edit that replaces the number ``old`` written at ``mark`` by :func:`format_time` of ``new``."""
+    match = _NUMBER.match(text, line_starts[mark.line - 1] + mark.column - 1)
+    if match is None or _value(match.group()) != old:
+        raise mark.error(f"cannot rewrite this {what} in place (it is not written as a plain number here); write "
+                         "it as a number and retry")
+    return match.start(), match.end(), format_time(new)
+
+
+def _edited(text: str, edits: list[tuple[int, int, str]]) -> str:
+    """``text`` with each (start, end, new) edit applied (the spans do not overlap)."""
     out = text
     for start, end, new in sorted(edits, reverse=True):
         out = out[:start] + new + out[end:]
@@ -118,20 +125,10 @@ def rewrite_anticipation(text: str, name: str, times: Mapping[int, float]) -> st
         marked = anticipate if isinstance(anticipate, MarkedDict) else key.twin("anticipate")
         if not isinstance(marked, MarkedDict) or "time" not in marked:
             continue
-        old = marked["time"]
-        new = times[path[1]]
-        if written_time(new) == old:
-            continue
-        mark = marked.value_mark("time")
-        match = _NUMBER.match(text, line_starts[mark.line - 1] + mark.column - 1)
-        if match is None or _value(match.group()) != old:
-            raise mark.error("cannot rewrite this anticipation time in place (it is not written as a plain "
-                             "number here); write it as a number and retry")
-        edits.append((match.start(), match.end(), format_time(new)))
-    out = text
-    for start, end, value in sorted(edits, reverse=True):
-        out = out[:start] + value + out[end:]
-    return out
+        old, new = marked["time"], times[path[1]]
+        if written_time(new) != old:
+            edits.append(_time_edit(text, line_starts, marked.value_mark("time"), old, new, "anticipation time"))
+    return _edited(text, edits)
 
 
 def rewrite_eases(text: str, name: str, eases: Mapping[KeyPath, str]) -> str:
@@ -181,10 +178,7 @@ def rewrite_eases(text: str, name: str, eases: Mapping[KeyPath, str]) -> str:
             newline = "\r\n" if text.startswith("\r\n", eol) else "\n"
             indent = " " * (key.key_mark("t").column - 1)
             edits.append((eol, eol, f"{newline}{indent}{entry}"))
-    out = text
-    for start, end, new in sorted(edits, reverse=True):
-        out = out[:start] + new + out[end:]
-    return out
+    return _edited(text, edits)
 
 
 _SCALAR = re.compile(r"""'(?:[^']|'')*'|"(?:[^"\\]|\\.)*"|[^\s,{}\[\]#]+""")
