@@ -11,6 +11,7 @@ from scipy.spatial.transform import Rotation
 
 from servotween.controller.document.animation import load_animation
 from servotween.controller.document.compile import compile_animation
+from servotween.controller.document.keyed import keyed_animation
 from servotween.controller.errors import UserError
 
 from _documents import fails_to_load, write
@@ -27,10 +28,11 @@ def motion_of(tmp_path, text: str, name: str = "a.yaml"):
 
 @pytest.mark.parametrize("path", sorted(ANIMATIONS.iterdir()), ids=lambda p: p.name)
 def test_examples_pass_through_their_keys(path):
-    anim = load_animation(path)
+    anim = keyed_animation(load_animation(path))             # anticipation keys inserted, `timing` applied
     motion = compile_animation(anim)
+    keyed = motion.stages[0].motion if motion.stages else motion   # the curve before modifiers and layers
     for key in anim.keyframes:
-        pose = motion.pose(key.t)
+        pose = keyed.pose(key.t)
         for joint, value in key.pose.items():
             assert pose[motion.joints.index(joint)] == pytest.approx(value, abs=1e-9)
     assert np.all(np.isfinite(motion.pose(np.linspace(*motion.span, 501))))

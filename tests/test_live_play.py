@@ -260,10 +260,10 @@ keyframes:
   - t: 0.0
     pose: {base: 0, elbow: 0}
     ease: in_out
-  - t: 1.5
+  - t: 1.0
     pose: {base: 40, elbow: 20}
     ease: in_out
-  - t: 3.0
+  - t: 2.0
     pose: {base: 0, elbow: 0}
     ease: in_out
 modifiers:
@@ -283,10 +283,10 @@ def test_a_modifiers_factor_edited_while_playing_is_one_diff_line_and_a_smooth_c
     stdout, stderr = Lines(proc.stdout), Lines(proc.stderr)
     try:
         t_start = stdout.wait_for("playing wave", timeout=30)
-        time.sleep(3.5)                                  # one whole swing at factor 1.25
+        time.sleep(2.5)                                  # one whole swing at factor 1.25
         edit(anim, "factor: 1.25", "factor: 1.5")
         t_edit = stdout.wait_for("animation: modifiers[0].exaggerate.factor 1.25 -> 1.5")
-        time.sleep(4.0)                                  # a whole swing at factor 1.5
+        time.sleep(2.8)                                  # a whole swing at factor 1.5
         proc.send_signal(signal.SIGINT)
         proc.wait(timeout=30)
     finally:

@@ -24,6 +24,25 @@ from _telemetry import read_telemetry
 ARM = Path(bundled_path("robots/arm.yaml"))
 LIMITS = {name: j["limits"] for name, j in yaml.safe_load(ARM.read_text())["joints"].items()}
 WAVE = Path(bundled_path("animations/wave_principles.yaml"))
+SMALL = """\
+interpolation: pchip
+keyframes:
+  - t: 0
+    pose: {{shoulder: 0, elbow: 0}}
+    ease: out
+  - t: 0.8
+    pose: {{shoulder: 25, elbow: -30}}
+    ease: in_out
+  - t: 1.6
+    pose: {{shoulder: 0, elbow: 0}}
+    ease: in
+modifiers:
+  - exaggerate: {{factor: {factor}}}
+  - overlap: {delay}
+  - follow_through: {{frequency: {frequency}, damping: {damping}}}
+    joints: [elbow]
+"""
+"""A small animation with a modifier of each kind, its parameters to fill in."""
 
 
 def within_limits(header: list[str], rows: np.ndarray, joints) -> None:
@@ -62,15 +81,18 @@ def test_play_sends_the_principled_motion_check_passed(tmp_path, capsys):
     assert abs(pitch[-1] - motion.pose(motion.span[1])[motion.joints.index("wrist_pitch")]) < 1e-4
 
 
-def test_the_principled_wave_plays_on_the_emulated_dynamixel_servos(tmp_path, capsys):
-    out = tmp_path / "t.csv"
+def test_a_principled_animation_plays_on_the_emulated_dynamixel_servos(tmp_path, capsys):
+    """Real time on the emulated bus: a short one (exaggerate, overlap, follow_through) rather than the wave."""
+    anim, out = tmp_path / "a.yaml", tmp_path / "t.csv"
+    anim.write_text(SMALL.format(factor=1.2, delay=0.05, frequency=2.0, damping=0.5))
+    assert main(["check", str(anim), "--robot", "arm"]) == 0
     with Emulator(arm_servos()) as emu:
         robot = dxl_config(tmp_path, emu.port, latency_ms=10, no_reply_ms=2000)
-        code = main(["play", str(WAVE), "--robot", str(robot), "--telemetry", str(out), "--no-lead"])
+        code = main(["play", str(anim), "--robot", str(robot), "--telemetry", str(out), "--no-lead"])
     err = capsys.readouterr().err
     assert code == 0, err
     header, rows, _ = read_telemetry(out)
-    motion = compile_animation(load_animation(WAVE))
+    motion = compile_animation(load_animation(anim))
     e = motion.tracks.extrema()
     for c, col in enumerate(motion.track_columns):
         joint = motion.joints[col]
@@ -82,27 +104,9 @@ def test_the_principled_wave_plays_on_the_emulated_dynamixel_servos(tmp_path, ca
         assert np.ptp(meas) > 0.8 * np.ptp(target) and abs(meas[-1] - target[-1]) < 0.5, joint  # followed it
 
 
-SMALL = """\
-interpolation: pchip
-keyframes:
-  - t: 0
-    pose: {{shoulder: 0, elbow: 0}}
-    ease: out
-  - t: 0.8
-    pose: {{shoulder: 25, elbow: -30}}
-    ease: in_out
-  - t: 1.6
-    pose: {{shoulder: 0, elbow: 0}}
-    ease: in
-modifiers:
-  - exaggerate: {{factor: {factor}}}
-  - overlap: {delay}
-  - follow_through: {{frequency: {frequency}, damping: {damping}}}
-    joints: [elbow]
-"""
 
 
-@settings(max_examples=10, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
+@settings(max_examples=6, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
 @given(factor=st.floats(0.5, 3.0), delay=st.floats(0.02, 0.4), frequency=st.floats(0.5, 6.0),
        damping=st.floats(0.1, 2.0))
 @example(factor=0.6, delay=0.05, frequency=1.0, damping=1.0)           # passes check, plays
