@@ -167,3 +167,13 @@ def test_a_follow_through_that_would_ring_on_for_ten_minutes_is_an_error_at_its_
     err = capsys.readouterr().err.strip()
     assert err == (f"servotween: {path}:7: follow_through 0.5 Hz, damping 0.0001: joint 'shoulder': it would take "
                    "more than 600 s to settle within 0.1 % of its range (raise the damping)")
+
+
+def test_a_follow_through_faster_than_ten_hertz_is_warned_at_its_line(tmp_path):
+    from servotween.controller.document.compile import compile_animation
+
+    path = write(tmp_path, KEYS + "modifiers:\n  - follow_through: {frequency: 15, damping: 0.5}\n", "anim.yaml")
+    motion = compile_animation(load_animation(path))
+    assert [w for w in motion.warnings if "Hz" in w] == [
+        f"{path}:7: follow_through at 15 Hz: a servo at a 100 Hz control rate gets fewer than ten setpoints per "
+        "period; it may not follow"]
