@@ -178,6 +178,22 @@ def test_follow_through_is_the_odes_solution_within_its_tolerance(tmp_path, damp
     np.testing.assert_allclose(m.pose(tt)[:, 1:], x.pose(tt)[:, 1:], rtol=0, atol=1e-9)
 
 
+@pytest.mark.parametrize("method, ease", [("polynomial", "in_out"), ("pchip", "{type: in_out, curve: sine}"),
+                                         ("linear", "{type: in, curve: quint}")])
+def test_follow_through_of_high_degree_tracks_is_the_odes_solution(tmp_path, method, ease):
+    """The particular solution of a degree-13 piece (a sine ease: degree 11 + 2), of a polynomial through all
+    keys and of a piecewise quint ease, against the solver."""
+    base = BASE.format(method=method, ease=ease)
+    m = motion_of(tmp_path, base + "modifiers:\n  - follow_through: {frequency: 4, damping: 0.4}\n"
+                                   "    joints: [shoulder]\n")
+    x = motion_of(tmp_path, base, "plain.yaml")
+    track = x.tracks.select([0])
+    e = track.extrema()
+    t, solved = integrate(track, 4.0, 0.4, m.span[1], x.span[0])
+    err = np.abs(m.pose(t)[:, 0] - solved)
+    assert err.max() <= FOLLOW_TOLERANCE * (e.max[0] - e.min[0]) + 1e-7, err.max()
+
+
 @pytest.mark.parametrize("damping", [0.3, 1.0, 1.8])
 def test_follow_through_of_a_step_is_the_closed_form_step_response(tmp_path, damping):
     A, f = 40.0, 1.5

@@ -306,11 +306,12 @@ def _exaggerate(f: Field, joints: tuple[str, ...], line: int) -> Exaggerate:
     if "about" in settings:
         af = settings["about"]
         if isinstance(af.value, dict):
-            values = {j: vf.number() for j, vf in af.mapping().items()}
+            values: dict[str, float] = {}
             for j, vf in af.mapping().items():
                 if j not in joints:
                     raise vf.error(f"joint {j!r} is not one this modifier changes ({', '.join(joints)})"
                                    f"{suggest(j, joints)}", at_key=True)
+                values[j] = vf.number()
             missing = [j for j in joints if j not in values]
             if missing:
                 raise af.error(f"no value for joint {missing[0]!r}: about: {{joint: value}} gives one for every "
