@@ -69,13 +69,18 @@ def modules() -> list[tuple[str, Path]]:
 MODULES = {name for name, _ in modules()}
 
 
-def imports_of(name: str, path: Path) -> set[str]:
+def imports_of(name: str, path: Path, runtime: bool = False) -> set[str]:
     """Every servotween module ``name`` imports, relative imports resolved (``from package import module`` is an
-    import of that module)."""
+    import of that module). ``runtime``: only the imports that run (not those under ``if TYPE_CHECKING:``, which
+    name a type for the type checker and are never executed)."""
     tree = ast.parse(path.read_text(), str(path))
     package = name if path.name == "__init__.py" else name.rpartition(".")[0]
     found: set[str] = set()
+    skipped = {id(n) for block in ast.walk(tree) if runtime and _type_checking(block)
+               for n in ast.walk(block) if n is not block}
     for node in ast.walk(tree):
+        if id(node) in skipped:
+            continue
         if isinstance(node, ast.Import):
             found.update(a.name for a in node.names)
         elif isinstance(node, ast.ImportFrom):
@@ -88,6 +93,11 @@ def imports_of(name: str, path: Path) -> set[str]:
             for alias in node.names:
                 found.add(f"{target}.{alias.name}" if f"{target}.{alias.name}" in MODULES else target)
     return {m for m in found if m == "servotween" or m.startswith("servotween.")}
+
+
+def _type_checking(node: ast.AST) -> bool:
+    """An ``if TYPE_CHECKING:`` block."""
+    return isinstance(node, ast.If) and isinstance(node.test, ast.Name) and node.test.id == "TYPE_CHECKING"
 
 
 def allowed_for(name: str) -> tuple[str, ...]:
@@ -161,7 +171,11 @@ def _cycle_through(graph: dict[str, set[str]], start: str, group: set[str]) -> l
 
 
 def test_no_modules_import_each_other_in_a_circle():
-    graph = {name: {m for m in imports_of(name, path) if m in MODULES and m != name} for name, path in modules()}
+    """No module imports, when it runs (at import time or later, inside a function), one that imports it back.
+    A type named for the type checker alone (``if TYPE_CHECKING:``) imports nothing: two data types that hold
+    each other (an animation's clip layer holds an animation) may name each other that way."""
+    graph = {name: {m for m in imports_of(name, path, runtime=True) if m in MODULES and m != name}
+             for name, path in modules()}
     cycles = import_cycles(graph)
     assert not cycles, "import cycles:\n" + "\n".join("  " + " -> ".join(c) for c in cycles)
 

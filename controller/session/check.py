@@ -19,7 +19,7 @@ line. A jump in velocity at a key names the ease that removes it
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import TYPE_CHECKING
 
 import numpy as np
@@ -28,11 +28,13 @@ from servotween.controller.document.animation import Animation, Keyframe
 from servotween.controller.document.config import RobotConfig
 from servotween.controller.document.gltf import GLTF_SUFFIXES
 from servotween.controller.document.key_ease import Corner, KeyEase, key_eases
+from servotween.controller.document.principles.keyed import keyed_animation
+from servotween.controller.document.principles.layering import Stage
 from servotween.controller.document.motion import Motion
 from servotween.controller.document.writer import KeyPath
 from servotween.controller.engine.backend import JointSpec
-from servotween.controller.engine.feasibility import (TorqueModel, Violation, corners, limit_violations,
-                                                     playback_violations, torque_violations)
+from servotween.controller.engine.feasibility import (TorqueModel, Violation, attribute, corners,
+                                                     limit_violations, playback_violations, torque_violations)
 from servotween.controller.engine.limits import JointLimits
 from servotween.controller.engine.transition import PlaybackPlan, plan_playback
 from servotween.controller.errors import UserError
@@ -81,6 +83,7 @@ class CheckReport:
     loops: int = 1
     corners: tuple[Corner, ...] = ()
     section: tuple[float, float] | None = None
+    _causes: list[Stage | None] | None = field(default=None, init=False, repr=False, compare=False)
 
     @property
     def names(self) -> list[str]:
@@ -109,9 +112,9 @@ class CheckReport:
         frames.update((id(k), ("rotations", r.name, i)) for r in self.anim.rotations for i, k in enumerate(r.keys))
         imported = str(self.anim.source).lower().endswith(GLTF_SUFFIXES)
         out = []
-        for v in self.violations:
+        for v, cause in zip(self.violations, self.causes()):
             key = self.anim.key_of(v.joint, self.anim.span[1] if v.phase == "loop join" else v.time)
-            line = None if key is None else key.line
+            line = key.line if key is not None else cause.line if cause is not None else None
             corner = v.jump is not None and v.kind == "acceleration"
             ease = eases.get(frames.get(id(key), ())) if corner else None
             broken = key.tangent.get(v.joint) if corner and isinstance(key, Keyframe) else None
@@ -120,8 +123,18 @@ class CheckReport:
                 kind = self.specs[names.index(v.joint)].kind
                 written = f"[{broken[0]:g}, {broken[1]:g}] {unit_name(kind, self.anim.units)}/s"
             j = names.index(v.joint)
-            out.append((line, describe(v, to_units[j], unit[j], Remedy(ease, written, imported))))
+            text = describe(v, to_units[j], unit[j], Remedy(ease, written, imported))
+            out.append((line, text if cause is None else f"{text} ({cause.label}, line {cause.line})"))
         return out
+
+    def causes(self) -> list[Stage | None]:
+        """Per violation, the modifier or layer after which it first appears (a
+        :class:`~servotween.controller.document.principles.layering.Stage`), or None (see
+        :func:`~servotween.controller.engine.feasibility.attribute`); found once."""
+        if self._causes is None:
+            self._causes = attribute(self.motion, self.violations, self.names, self.scale, self.limits, self.speed,
+                                     self.torque)
+        return self._causes
 
     def lines(self) -> list[str]:
         """One line per violation, ``FILE:LINE: joint ...`` (see :meth:`located`)."""
@@ -130,7 +143,8 @@ class CheckReport:
     def summary(self) -> str:
         """``ok on arm (…)`` or ``3 limit violations on arm (…)``."""
         m, a = self.motion, self.anim
-        what = (f"{count(len(m.joints), 'joint')}, {m.duration:.3f} s, {count(len(a.keyframes), 'keyframe')}, "
+        written = a.keyed_from.source if a.keyed_from is not None else a     # the keys the file writes
+        what = (f"{count(len(m.joints), 'joint')}, {m.duration:.3f} s, {count(len(written.keyframes), 'keyframe')}, "
                 f"{count(len(a.rotations), 'rotation channel')}")
         how = [f"section {self.section[0]:g} to {self.section[1]:g} s ({TIME_BASE})"] if self.section else []
         how += [f"speed {self.speed:g}"] if self.speed != 1.0 else []
@@ -188,6 +202,7 @@ def assess(anim: Animation, motion: Motion, config: RobotConfig, *, loops: int =
         section: only this part of it is played (see :func:`section_of`): it is what is checked, and the
             result's ``motion``.
     """
+    anim = keyed_animation(anim)
     if section is not None:
         motion = motion.section(*section)
     if twin is None:

@@ -22,7 +22,8 @@ from servotween.controller.document.compile import compile_animation
 from servotween.controller.document.motion import Motion
 from servotween.controller.document.source import read_text
 from servotween.controller.document.timing import key_times, with_key_times
-from servotween.controller.document.writer import rewrite_eases, write_retimed, written_time
+from servotween.controller.document.principles.keyed import file_times
+from servotween.controller.document.writer import rewrite_anticipation, rewrite_eases, write_retimed, written_time
 from servotween.controller.engine.feasibility import Violation
 from servotween.controller.engine.retime import MAX_ROUNDS, MAX_STRETCH, segment_needs, stretched
 
@@ -149,7 +150,8 @@ def fixed(path: str | Path, found: CheckReport, output: str | Path) -> Fixed:
     result = retime(found)
     if result.failure is not None:
         return Fixed(None, "", f"not {'eased and ' if eases else ''}retimed: {result.failure}")
-    text = write_retimed(text, name, result.times, to=output)
+    t_map, anticipation = file_times(found.anim, result.times)
+    text = rewrite_anticipation(write_retimed(text, name, t_map, to=output), name, anticipation)
     if found.ok and not eases:
         return Fixed(text, "")
     done = [eased] if eases else []
