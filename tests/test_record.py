@@ -330,7 +330,10 @@ def test_a_stream_keeps_its_readings_times_and_keys_no_reading_whose_time_is_unc
         return 0.0005, 0.004
     clock = FakeClock(start=10.0)
     bus = _LateBus(clock, lateness)
-    rec = record.teach(bus, [0], 50.0, Script([(3.6, "quit")]), sampling=record.Sampling(continuous_hz=25.0))
+    from servotween.controller.session.backends import Robot
+    from servotween.controller.session.teach import Sampling, keyframes, teach
+
+    rec = teach(Robot(bus, "dynamixel"), [0], 50.0, Script([(3.6, "quit")]), sampling=Sampling(continuous_hz=25.0))
     t0 = bus.stamps[0] + lateness(0)[1] - bus.origin   # teach's start (move time): after the first reply
     stamps = np.array(bus.stamps[1:]) - bus.origin     # every tick's request, move time
     took = np.array([lateness(k) for k in range(1, bus.reads)])
@@ -338,8 +341,8 @@ def test_a_stream_keeps_its_readings_times_and_keys_no_reading_whose_time_is_unc
     assert np.allclose(stamps[at], rec.times + t0, atol=1e-9)   # each sample at its reading's request time
     assert np.allclose(rec.spans, took[at, 1], atol=1e-9)       # with how long the reading took
     assert rec.times.size >= 60 and (took[at, 1] > 0.02).sum() >= 5
-    times, poses = record.keyframes(rec, np.array([1 / DEG]), tolerance=1.0,
-                                    limits=(np.array([150.0]), np.array([750.0])))
+    times, poses = keyframes(rec, np.array([1 / DEG]), tolerance=1.0,
+                             limits=(np.array([150.0]), np.array([750.0])))
     curve = PchipInterpolator(times, poses[:, 0])
     fine = np.linspace(times[0], times[-1], 20001)
     assert np.abs(curve.derivative(2)(fine)).max() <= 0.95 * 750

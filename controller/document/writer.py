@@ -17,9 +17,12 @@ import math
 import os
 import re
 from pathlib import Path
-from typing import Iterator, Mapping
+from typing import Iterator, Mapping, Sequence
+
+import numpy as np
 
 
+from .bundled import bundled_robot_name
 from .source import Field, Mark, MarkedDict, MarkedList, parse_text
 
 _NUMBER = re.compile(r"[-+]?(?:\d[\d_]*(?:\.[\d_]*)?|\.\d[\d_]*)(?:[eE][-+]?\d+)?")
@@ -312,3 +315,44 @@ def _rewrite_string(text: str, name: str, mark: Mark, old: str, new: str) -> str
     if not (isinstance(again, MarkedDict) and again.get("robot") == new):
         raise mark.error(f"cannot rewrite robot: {old} for the new file's folder; write it as {json.dumps(new)}")
     return out
+
+
+# ---------------------------------------------------------------------------- a recorded animation's file
+RECORD_DECIMALS = 4
+"""A recorded file's positions and times have this many decimals (config units, seconds)."""
+
+
+def recorded_text(name: str, units: str, method: str, joints: Sequence[str], times: np.ndarray,
+                   poses: np.ndarray, robot: str) -> str:
+    """The animation file (YAML) for keys at ``times`` with ``poses`` (config units) of ``joints``, recorded on
+    ``robot`` (its ``robot:``: a bundled robot's name, or the config's path relative to the file)."""
+    lines = [f"# Recorded by `servotween record` on robot {robot}.",
+             f"name: {name}", f"robot: {json.dumps(robot) if _needs_quotes(robot) else robot}", f"units: {units}",
+             f"interpolation: {method}",
+             f"joints: [{', '.join(joints)}]", "keyframes:"]
+    for t, pose in zip(times, poses):
+        entries = ", ".join(f"{j}: {recorded_number(v)}" for j, v in zip(joints, pose))
+        lines.append(f"  - {{t: {recorded_number(t)}, pose: {{{entries}}}}}")
+    return "\n".join(lines) + "\n"
+
+
+def _needs_quotes(text: str) -> bool:
+    """Whether ``text`` must be quoted to read back as itself, a YAML string."""
+    import yaml
+
+    try:
+        return yaml.safe_load(text) != text or "#" in text
+    except yaml.YAMLError:
+        return True
+
+
+def robot_reference(config_path: Path, output: Path) -> str:
+    """How a recorded file names the robot it was recorded on: a bundled robot's name, else the config's path
+    relative to the file's folder."""
+    return bundled_robot_name(config_path) or os.path.relpath(config_path.resolve(), output.resolve().parent)
+
+
+def recorded_number(x: float) -> str:
+    """A recorded position or time as the file holds it: :data:`RECORD_DECIMALS` decimals, no trailing zeros."""
+    text = f"{round(float(x), RECORD_DECIMALS):.{RECORD_DECIMALS}f}".rstrip("0")
+    return text + "0" if text.endswith(".") else text

@@ -33,6 +33,7 @@ from servotween.controller.document.gltf import GLTF_SUFFIXES
 from servotween.controller.document.motion import Motion
 from servotween.controller.engine.backend import Backend, JointSpec, RobotState
 from servotween.controller.engine.lead import Lead
+from servotween.controller.engine.limits import JointLimits
 from servotween.controller.errors import UserError
 from servotween.controller.terms import TorquePolicy, unit_factors
 
@@ -72,7 +73,6 @@ class Session:
     Attributes:
         config: the robot config (the caller's choices of torque policy, speed and lead already in it).
         joints: the driven joints' names, in command order.
-        limits: the limits every command keeps (SI, command order): the config's, tightened by the robot's own.
         rate_hz: the control rate.
         messages: where the session's lines for people go.
     """
@@ -95,12 +95,23 @@ class Session:
                 backend.open()
             self.specs: list[JointSpec] = list(backend.joints)       # final once the backend is open
             self.joints = [s.name for s in self.specs]
-            self.limits = joint_limits(config, self.specs)
             apply_gains(config, backend, messages.warn)              # before the lead, which models them
-            self._say_unled()
         except BaseException:
             backend.close()
             raise
+        self._limits: JointLimits | None = None
+
+    @property
+    def limits(self) -> JointLimits:
+        """The limits every command keeps (SI, command order): the config's, tightened by the robot's own.
+
+        Raises:
+            UserError: the config's position limits miss the robot's own range (at their line).
+        """
+        if self._limits is None:
+            self._limits = joint_limits(self.config, self.specs)
+            self._say_unled()
+        return self._limits
 
     @property
     def backend(self) -> Backend:
