@@ -1,11 +1,12 @@
 """Whole-process ``servotween play --fast`` of a 60 s animation against a bare MuJoCo process.
 
 Both are timed as a user meets them: a new Python process from start to exit (imports, loading the model,
-``play``'s start check, the lock-step run, the summary). The bare process imports only mujoco and numpy, loads
-the same bundled arm model and makes the same ``mj_step`` calls (one control period of physics per tick, as
-many ticks as ``play`` ran, ``ctrl`` set every tick from setpoints baked beforehand). The runs alternate, and
-the figures are the best of ``--repeat`` (a shared machine's noise only ever adds time), with the median of the
-paired ratios beside. Target: play / bare ≤ 1.5 with lag compensation on (``play``'s default).
+``play``'s start check, the lock-step run, the summary), with Python's bytecode cache as a user has it. The
+bare process imports only mujoco and numpy, loads the same bundled arm model and makes the same ``mj_step``
+calls (one control period of physics per tick, as many ticks as ``play`` ran, ``ctrl`` set every tick from
+setpoints baked beforehand). The runs alternate, and the figures are the best of ``--repeat`` (a shared
+machine's noise only ever adds time), with the median of the paired ratios beside. Target: play / bare ≤ 1.5
+with lag compensation on (``play``'s default).
 
 Usage: python bench/bench_play.py [--repeat 7] [--no-lead]
 """
@@ -60,9 +61,9 @@ def animation() -> str:
     return "\n".join(lines) + "\n"
 
 
-def timed(cmd: list[str]) -> tuple[float, str]:
+def timed(cmd: list[str], env: dict[str, str]) -> tuple[float, str]:
     start = time.perf_counter()
-    proc = subprocess.run(cmd, capture_output=True, text=True)
+    proc = subprocess.run(cmd, capture_output=True, text=True, env=env)
     wall = time.perf_counter() - start
     if proc.returncode != 0:
         raise SystemExit(f"{' '.join(cmd)} failed ({proc.returncode}):\n{proc.stderr}")
@@ -81,10 +82,13 @@ def main(argv=None) -> int:
     anim.write_text(animation())
     bare = tmp / "bare.py"
     bare.write_text(BARE)
-    env = {k: v for k, v in os.environ.items() if k not in ("MUJOCO_GL", "PYOPENGL_PLATFORM")}
+    # Both processes as a user's Python runs them: with its bytecode cache (a sandbox may export
+    # PYTHONDONTWRITEBYTECODE, which makes every run compile servotween's sources again), no MUJOCO_GL.
+    env = {k: v for k, v in os.environ.items() if k not in ("MUJOCO_GL", "PYOPENGL_PLATFORM",
+                                                            "PYTHONDONTWRITEBYTECODE")}
     play = [sys.executable, "-m", "servotween.controller.cli", "play", str(anim), "--fast"]
     play += ["--no-lead"] if args.no_lead else []
-    _, out = timed(play)                                     # the ticks play runs, and a warm file cache
+    _, out = timed(play, env)                # the ticks play runs; a warm file cache and bytecode cache
     ticks = int(re.search(r"ticks: (\d+) at", out).group(1))
     baked = subprocess.run([sys.executable, "-m", "servotween.controller.cli", "bake", str(anim), "--rate",
                             str(RATE)], capture_output=True, text=True, check=True, env=env).stdout
@@ -95,8 +99,8 @@ def main(argv=None) -> int:
                 str(steps)]
     ours, theirs = [], []
     for _ in range(args.repeat):
-        ours.append(timed(play)[0])
-        theirs.append(timed(bare_cmd)[0])
+        ours.append(timed(play, env)[0])
+        theirs.append(timed(bare_cmd, env)[0])
     best, ref = min(ours), min(theirs)
     paired = statistics.median(o / r for o, r in zip(ours, theirs))
     print(f"whole-process play --fast, bundled arm, {RATE:g} Hz, {DURATION:g} s animation ({ticks} ticks, "

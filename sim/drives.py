@@ -194,24 +194,25 @@ def inverse_dynamics(m: mujoco.MjModel, rest: np.ndarray, drives: Sequence[Drive
         position, velocity, acceleration: shape (k, n), SI, one row per sample time.
     """
     d = mujoco.MjData(m)
-    d.qpos[:] = rest
     qpos = np.array([x.qpos for x in drives], dtype=int)
     dof = np.array([x.dof for x in drives], dtype=int)
     position = np.asarray(position, dtype=float)
-    out = np.empty_like(position)
+    k = position.shape[0]
+    q = np.tile(np.asarray(rest, dtype=float), (k, 1))     # whole states, row k for sample k: the loop
+    q[:, qpos] = position                                     # below only copies rows into MuJoCo's arrays
+    qd, qdd = np.zeros((k, m.nv)), np.zeros((k, m.nv))
+    qd[:, dof], qdd[:, dof] = velocity, acceleration
+    force = np.empty((k, m.nv))
+    qpos_, qvel_, qacc_, qfrc = d.qpos, d.qvel, d.qacc, d.qfrc_inverse
     flags = m.opt.disableflags
     m.opt.disableflags = flags | LEFT_OUT
     try:
-        for k in range(out.shape[0]):
-            d.qpos[qpos] = position[k]
-            d.qvel[:] = 0.0
-            d.qvel[dof] = velocity[k]
-            d.qacc[:] = 0.0
-            d.qacc[dof] = acceleration[k]
+        for i in range(k):
+            qpos_[:], qvel_[:], qacc_[:] = q[i], qd[i], qdd[i]
             mujoco.mj_inverse(m, d)
-            out[k] = d.qfrc_inverse[dof]
+            force[i] = qfrc
     finally:
         m.opt.disableflags = flags
-    return out
+    return force[:, dof]
 
 

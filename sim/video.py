@@ -15,8 +15,6 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Callable
 
-import imageio.v2 as imageio_v2
-import imageio.v3 as iio
 import mujoco
 import numpy as np
 
@@ -145,6 +143,9 @@ class VideoRecorder:
             self.path.unlink()  # force was given: replace, never append
         self._gif: Any = None
         self._mp4: Any = None
+        import imageio.v2 as imageio_v2     # here: a run without a video does not import them
+        import imageio.v3 as iio
+
         if ext == ".gif":
             self._gif = iio.imopen(self.path, "w", plugin="pillow")
         else:   # sizes are even (check_video): no resizing to macro blocks

@@ -49,8 +49,9 @@ def test_seek_while_paused_moves_at_rest_and_stays_paused():
     p.pause()
     run_until(p, lambda q: q.speed == 0.0)
     p.seek(1.7)
-    assert p.phase is Phase.PAUSED
+    assert p.phase is Phase.SEEKING                        # the robot moves: said so, although paused
     out = run_until(p, lambda q: q.state.segment.name == "MOTION")
+    assert p.phase is Phase.PAUSED
     np.testing.assert_allclose(out[-1], motion.state(1.7)[0], atol=1e-12)
     assert p.animation_time == pytest.approx(1.7)
     held = np.array([p.step(DT).copy() for _ in range(50)])   # still paused: it holds there
@@ -68,7 +69,7 @@ def test_a_seek_during_a_seek_redirects_the_move_without_a_step():
     first = run_until(p, lambda q: q.speed == 0.0)
     p.seek(2.0)
     part = np.array([p.step(DT).copy() for _ in range(10)])
-    assert p.phase is Phase.PAUSED and p.state.segment.name == "SEEK"
+    assert p.phase is Phase.SEEKING and p.state.paused
     p.seek(0.3)
     rest = run_until(p, lambda q: q.state.segment.name == "MOTION")
     out = np.vstack([first, part, rest])

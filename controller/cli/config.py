@@ -14,7 +14,6 @@ template's folder would not be).
 from __future__ import annotations
 
 import argparse
-import importlib.metadata
 import sys
 from pathlib import Path
 
@@ -23,6 +22,7 @@ from servotween.controller.document.config import load_robot_config, parse_robot
 from servotween.controller.document.source import Field, Mark, parse_text, read_text, suggest
 from servotween.controller.errors import EXIT_OK, UserError
 from servotween.controller.output import claim_output, open_output
+from servotween.controller.version import version
 
 def add_arguments(s: argparse.ArgumentParser) -> None:
     s.add_argument("name", nargs="?", help="a bundled robot: arm, head (without: list them)")
@@ -65,7 +65,7 @@ def copy_text(name: str, destination: Path) -> str:
     """
     template = bundled_path(f"{ROBOTS}/{name}.yaml")
     body = read_text(template)
-    text = (f"# An editable copy of servotween's bundled robot {name!r} (servotween {_version()}), written by "
+    text = (f"# An editable copy of servotween's bundled robot {name!r} (servotween {version()}), written by "
             f"`servotween config {name}`.\n" + body)
     value = parse_text(text, str(destination))
     copy = parse_robot_config(Field(value, getattr(value, "mark", Mark(str(destination), 1, 1))), destination)
@@ -88,8 +88,3 @@ def listing(names: tuple[str, ...]) -> str:
             + "\nservotween config NAME -o FILE writes an editable copy; use it with --robot FILE\n")
 
 
-def _version() -> str:
-    try:
-        return importlib.metadata.version("servotween")
-    except importlib.metadata.PackageNotFoundError:
-        return "version unknown"

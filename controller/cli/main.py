@@ -8,7 +8,6 @@ from __future__ import annotations
 
 import argparse
 import importlib
-import importlib.metadata
 import math
 import os
 import sys
@@ -55,16 +54,22 @@ def _count(text: str) -> int:
     return value
 
 
-def _version() -> str:
-    try:
-        return importlib.metadata.version("servotween")
-    except importlib.metadata.PackageNotFoundError:
-        return "(version unknown: not installed)"
+class _Version(argparse.Action):
+    """``--version``: the installed version, read only when asked."""
+
+    def __init__(self, option_strings, dest=argparse.SUPPRESS, default=argparse.SUPPRESS, help=None):
+        super().__init__(option_strings, dest, nargs=0, default=default, help=help)
+
+    def __call__(self, parser, namespace, values, option_string=None):
+        from servotween.controller.version import version
+
+        print(f"servotween {version()}")
+        parser.exit()
 
 
 def build_parser() -> argparse.ArgumentParser:
     p = _Parser(prog="servotween", description="Play keyframed animations on servo robots.")
-    p.add_argument("--version", action="version", version=f"servotween {_version()}")
+    p.add_argument("--version", action=_Version, help="show the installed version and exit")
     sub = p.add_subparsers(dest="command", required=True, parser_class=_Parser)
 
     s = sub.add_parser("demo", help="play a bundled animation on the bundled simulated arm")

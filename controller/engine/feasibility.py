@@ -136,7 +136,7 @@ def limit_violations(motion: Motion, joints: Sequence[str], scale: np.ndarray,
             curve = tracks.select([c]).scaled(scale[r])
             bounds = _bounds(limits, r)
             for nu, quantity in enumerate(QUANTITIES[:3]):
-                worst = _worst_jump(curve, nu, name, quantity)
+                worst = _worst_jump(curve, nu, name, quantity, bounds[quantity])
                 if worst is not None:
                     out.append(worst)
                     continue  # an infinite value says all there is to say about this quantity
@@ -184,7 +184,8 @@ def _rotation_violations(motion, drive, index, scale, limits) -> list[Violation]
         for nu, quantity in enumerate(QUANTITIES[:3]):
             if quantity == "acceleration" and jumped:
                 jump = float(jumps[k, c])
-                out.append(Violation(name, quantity, float(np.copysign(np.inf, jump)), float("nan"),
+                lo, hi = bounds[quantity]
+                out.append(Violation(name, quantity, float(np.copysign(np.inf, jump)), hi if jump > 0 else lo,
                                      float(inner[k]), jump=jump))
                 continue
             values = motion.sample(t, nu)[:, col] * scale[r]
@@ -319,8 +320,9 @@ def _key_jumps(curve, nu: int) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.n
     return t, before, after, np.abs(after - before) > 1e-9 * scale_
 
 
-def _worst_jump(curve, nu: int, name: str, quantity: str) -> Violation | None:
-    """A jump of the (nu − 1)-th derivative at a key makes the nu-th infinite (nu >= 1): the largest."""
+def _worst_jump(curve, nu: int, name: str, quantity: str, bounds: tuple[float, float]) -> Violation | None:
+    """A jump of the (nu − 1)-th derivative at a key makes the nu-th infinite (nu >= 1): the largest (its limit:
+    the bound of ``bounds`` on the jump's side)."""
     if nu == 0:
         return None
     t, left, right, big = _key_jumps(curve, nu)
@@ -329,7 +331,8 @@ def _worst_jump(curve, nu: int, name: str, quantity: str) -> Violation | None:
     jump = right - left
     k = int(np.argmax(np.abs(jump) * big))
     j = float(jump[k])
-    return Violation(name, quantity, float(np.copysign(np.inf, j)), float("nan"), float(t[k]), jump=j)
+    return Violation(name, quantity, float(np.copysign(np.inf, j)), bounds[1] if j > 0 else bounds[0], float(t[k]),
+                     jump=j)
 
 
 def _exceeds(name, quantity, vmin, tmin, vmax, tmax, lo, hi) -> Violation | None:

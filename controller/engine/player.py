@@ -854,7 +854,7 @@ class Player:
             return Phase.FINISHED
         if st.stopping:
             return Phase.STOPPING
-        if st.paused:
+        if st.paused and st.segment != _SEEK:       # a seek's move is under way even when paused
             return Phase.PAUSED
         return _PHASES[st.segment]
 

@@ -31,7 +31,7 @@ the player is done and both the filter and the lead are at rest.
 
 from __future__ import annotations
 
-import time
+import math
 from dataclasses import dataclass
 from typing import Callable, Mapping, Protocol
 
@@ -129,7 +129,8 @@ class LoopSettings:
         torque: ``hold`` or ``relax`` once the player is done (an abort always holds).
         units: the config's units, for the statistics' tracking errors.
         late_tolerance: a tick later than this (s) is late; None: a fifth of a period.
-        ui_interval: at most how often (s of wall time) ``on_tick`` is called.
+        ui_interval: how often ``on_tick`` is called, in s of the backend's clock (a lock-step simulation's time:
+            as often in the robot's time whether it runs in real time or faster).
         expected_ticks: a hint for the size of the statistics' lateness buffer.
         faults: fault name -> policy (see :mod:`.faults`); the defaults for names not given.
     """
@@ -318,7 +319,7 @@ def run(backend: Backend, pipeline: Pipeline, settings: LoopSettings, *, stop: S
         settings: the rate, the torque policy and the rest of :class:`LoopSettings`.
         stop: a flag the caller (keys, signals, a handle) can set; a fresh one if None.
         telemetry: receives one row per tick; closed (flushed) when the run ends, crash included.
-        on_tick: called between ticks with the stats, at most every ``settings.ui_interval`` s of wall time
+        on_tick: called between ticks with the stats, every ``settings.ui_interval`` s of the backend's clock
             (after a tick's backend writes: outside the timed part). The caller's between-tick work (keys, a
             display, live tuning, a handle's commands) goes here.
         on_fault: called with each new fault report (after the tick's backend writes).
@@ -376,7 +377,7 @@ def _loop(backend: Backend, pipeline: Pipeline, settings: LoopSettings, flag: St
     stats, telemetry, on_tick = sinks.stats, sinks.telemetry, sinks.on_tick
     names = stats.joints
     stopping = False
-    next_ui = time.perf_counter() + settings.ui_interval
+    next_ui = -math.inf                             # on the backend's clock: the first tick calls on_tick
     settle: int | None = None                       # ticks left for the command to come to rest
     while True:
         if pipeline.player.done or pipeline.hold is not None:    # the filter still brakes onto the last pose
@@ -406,9 +407,9 @@ def _loop(backend: Backend, pipeline: Pipeline, settings: LoopSettings, flag: St
             if out.action == "hold":
                 pipeline.brake()
             flag.request()
-        if on_tick is not None and time.perf_counter() >= next_ui:
+        if on_tick is not None and inp.time >= next_ui:
             on_tick(stats)
-            next_ui = time.perf_counter() + settings.ui_interval
+            next_ui = inp.time + settings.ui_interval
 
 
 def _fault_text(state: RobotState, names: tuple[str, ...]) -> str:

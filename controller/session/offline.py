@@ -13,9 +13,8 @@ from servotween.controller.document.compile import compile_animation
 from servotween.controller.document.config import RobotConfig
 from servotween.controller.document.motion import Motion
 
-from .check import CheckReport, assess, section_of
-from .robot import check_joints
-from .session import load_robot
+from .check import CheckReport
+from .session import load_robot, report
 
 
 def compile(animation: Animation | str | Path) -> Motion:  # noqa: A001 - the API's name for it
@@ -39,10 +38,6 @@ def check(animation: Animation | str | Path, robot: RobotConfig | str | Path = "
     Raises:
         UserError: a bad file, a joint the robot does not have, a section outside the animation.
     """
-    anim = animation if isinstance(animation, Animation) else load_animation(animation)
     config = robot if isinstance(robot, RobotConfig) else load_robot(robot)
-    check_joints(anim, config)
-    motion = compile_animation(anim)
-    span = section_of(motion, *section, file=anim.file) if section is not None else None
-    return assess(anim, motion, config, loops=loops, speed=config.playback.speed if speed is None else speed,
-                  section=span)
+    return report(animation if isinstance(animation, Animation) else load_animation(animation), config, speed,
+                  loops, section)

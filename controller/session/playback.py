@@ -19,6 +19,7 @@ from typing import TYPE_CHECKING, Callable
 from servotween.controller.document.config import MAX_SPEED
 from servotween.controller.engine.player import Phase, Player
 from servotween.controller.engine.runner import StopFlag
+from servotween.controller.errors import UserError
 
 if TYPE_CHECKING:
     from .result import RunResult
@@ -92,11 +93,11 @@ class Playback:
         """Ramp to playback speed ``speed`` (> 0, at most 100).
 
         Raises:
-            ValueError: not a number in (0, 100].
+            UserError: not a number in (0, 100].
         """
         if isinstance(speed, bool) or not isinstance(speed, (int, float)) or not (
                 math.isfinite(speed) and 0 < speed <= MAX_SPEED):
-            raise ValueError(f"set_speed: expected a number > 0 and <= {MAX_SPEED:g}, got {speed!r}")
+            raise UserError(f"set_speed: expected a number > 0 and <= {MAX_SPEED:g}, got {speed!r}")
         self._target = float(speed)
         self._commands.append(lambda p: p.set_speed(float(speed)))
 
@@ -111,12 +112,12 @@ class Playback:
         on from there (paused if it was).
 
         Raises:
-            ValueError: not a time within the animation.
+            UserError: not a time within the animation.
         """
         motion = self._player.motion
         t0, t1 = (float(x) for x in motion.span)
         if isinstance(time, bool) or not isinstance(time, (int, float)) or not (t0 <= time <= t1):
-            raise ValueError(f"seek: expected an animation time within [{t0:g}, {t1:g}] s, got {time!r}")
+            raise UserError(f"seek: expected an animation time within [{t0:g}, {t1:g}] s, got {time!r}")
         self._commands.append(lambda p: p.seek(float(time)) if not p.done else None)
 
     def stop(self) -> None:

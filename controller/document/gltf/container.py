@@ -16,13 +16,16 @@ import struct
 import warnings
 from dataclasses import dataclass
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
-import pygltflib
 
 from servotween.controller.errors import UserError
 
 from ..source import suggest
+
+if TYPE_CHECKING:
+    import pygltflib
 
 PATHS = {"translation": 3, "rotation": 4, "scale": 3}
 """Node properties a channel may animate that a map can use, and their components."""
@@ -236,6 +239,8 @@ class Scene:
 
 def _load(path: Path) -> pygltflib.GLTF2:
     """The parsed file; a UserError naming the file when it is not glTF 2.0."""
+    import pygltflib          # here: an animation file never pays for it (a tenth of a second to import)
+
     if path.suffix.lower() not in (".gltf", ".glb"):
         raise UserError("expected a glTF file (.gltf or .glb)", str(path))
     try:
