@@ -198,11 +198,11 @@ def test_play_on_a_bundled_config_says_it_is_not_watched(capsys, tmp_path, monke
     nod.write_text(NOD)
     code, out, _ = run(capsys, "play", nod, "--robot", "head", "--fast")    # lock-step: nothing to watch for
     assert code == 0 and watched == [] and "live tuning" not in out
-    code, out, _ = run(capsys, "play", nod, "--robot", "head")              # real time: the animation only
+    code, out, err = run(capsys, "play", nod, "--robot", "head")            # real time: the animation only
     assert code == 0 and watched == [["animation"]]
     assert (f"live tuning: watching {nod}; robot 'head' (bundled) is a read-only template, not watched: to tune it "
-            "live, `servotween config head -o my_head.yaml`, then --robot my_head.yaml") in out.splitlines()
-    no_installed_path(out)
+            "live, `servotween config head -o my_head.yaml`, then --robot my_head.yaml") in err.splitlines()
+    no_installed_path(out + err)
     copy = tmp_path / "my_head.yaml"
     assert run(capsys, "config", "head", "-o", copy)[0] == 0
     code, out, _ = run(capsys, "play", nod, "--robot", copy)

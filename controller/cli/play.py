@@ -18,21 +18,20 @@ import sys
 
 from servotween.controller.document.animation import Animation
 from servotween.controller.document.gltf import read_animation
-from servotween.controller.document.bundled import DEMO_ANIMATION, bundled_path, bundled_robot_name
-from servotween.controller.document.config import copy_hint, describe_robot, load_robot_config, robot_of
+from servotween.controller.document.bundled import DEMO_ANIMATION, bundled_path
+from servotween.controller.document.config import load_robot_config, robot_of
 from servotween.controller.engine.runner import StopFlag
 from servotween.controller.engine.stats import print_summary
 from servotween.controller.errors import EXIT_VIOLATIONS, UserError
 from servotween.controller.output import claim_output, open_output
 from servotween.controller.session.backends import Video
-from servotween.controller.session.check import CheckReport
-from servotween.controller.session.fix import retime
+from servotween.controller.session.fix import what_plays_it
 from servotween.controller.session.messages import Messages
 from servotween.controller.session.playback import Playback
 from servotween.controller.session.run import Plan
 from servotween.controller.session.session import Infeasible, Session, connect, prepare
 
-from .terminal import Display, Keys, frozen_heap, handle_keys, make_display, stop_on_signals
+from .terminal import DisplayLines, Keys, frozen_heap, handle_keys, make_display, stop_on_signals
 
 
 def run(args: argparse.Namespace) -> int:
@@ -47,7 +46,7 @@ def run(args: argparse.Namespace) -> int:
     if args.telemetry:
         claim_output(args.telemetry, args.force, "telemetry")   # fail before anything moves
     video = _video(args)
-    lines = _Lines()
+    lines = DisplayLines()
     messages = Messages(lines.info, lines.warn)
     feasibility = {(True, True): "retime-clamp", (True, False): "retime", (False, True): "clamp"}.get(
         (args.retime, args.clamp), "refuse")
@@ -79,26 +78,7 @@ def _video(args: argparse.Namespace) -> Video | None:
     return Video(args.video, args.video_size, args.camera, args.stamp, overwrite=args.force)
 
 
-class _Lines:
-    """The session's lines for people: above the display while it runs, else on standard error."""
-
-    def __init__(self) -> None:
-        self.display: Display | None = None
-
-    def info(self, line: str) -> None:
-        if self.display is not None:
-            self.display.info(line)
-        else:
-            print(line, file=sys.stderr)
-
-    def warn(self, line: str) -> None:
-        if self.display is not None:
-            self.display.warn(line)
-        else:
-            print(line, file=sys.stderr)
-
-
-def _play(args: argparse.Namespace, plan: Plan, session: Session, lines: _Lines) -> int:
+def _play(args: argparse.Namespace, plan: Plan, session: Session, lines: DisplayLines) -> int:
     """The run under the terminal: keys, the display, Ctrl-C; then the summary and the exit code."""
     anim = plan.anim
     live = not args.fast or args.loop == 0      # a finite lock-step run ends before any edit is saved
@@ -114,7 +94,6 @@ def _play(args: argparse.Namespace, plan: Plan, session: Session, lines: _Lines)
                 started.append(True)
                 lines.display = display
                 display.start(playback.status)
-                _say_unwatched(session, display, anim if live else None)
             if flag.aborted:
                 playback.abort()
             elif flag.requested:
@@ -145,15 +124,6 @@ def _title(anim: Animation, section: tuple[float | None, float | None] | None) -
     return f"{anim.name} [{t0:g} to {t1:g} s]"
 
 
-def _say_unwatched(session: Session, display: Display, watched: Animation | None) -> None:
-    """A bundled robot config is a read-only template, not watched while the animation ``watched`` is: say so,
-    once."""
-    config = session.config
-    if watched is not None and bundled_robot_name(config.source) is not None:
-        display.info(f"live tuning: watching {watched.file}; {describe_robot(config.name, config.source)} is a "
-                     f"read-only template, not watched: to tune it live, {copy_hint(config.source)}")
-
-
 def _refused(refused: Infeasible, tried_retime: bool) -> None:
     """Check's lines, the summary, and the flags that would play it (standard error)."""
     found = refused.report
@@ -161,22 +131,7 @@ def _refused(refused: Infeasible, tried_retime: bool) -> None:
     for line in found.lines():
         print(line, file=sys.stderr)
     print(f"{path}: {found.summary()}", file=sys.stderr)
-    print(f"servotween: {path}: not played: {_flags(found, tried_retime)}", file=sys.stderr)
-
-
-def _flags(found: CheckReport, tried_retime: bool) -> str:
-    """Which flags would play it."""
-    clamp = "--clamp plays it through the safety filter, which keeps every command within the limits"
-    if all(v.retimable for v in found.violations) and not tried_retime:
-        result = retime(found)
-        if result.failure is None:
-            return f"--retime plays it slowed where needed ({result.describe()}); {clamp}"
-        return f"{clamp} (retiming cannot: {result.failure})"
-    kinds = sorted({"a position beyond a limit" if v.kind == "position" else
-                    "a jump at a key (check --fix -o FILE eases a jump in velocity)" if v.jump is not None else
-                    "the loop join" if v.phase == "loop join" else "what is left after retiming"
-                    for v in found.violations if not v.retimable or tried_retime})
-    return f"{clamp} (retiming cannot fix {' or '.join(kinds)})"
+    print(f"servotween: {path}: not played: {what_plays_it(found, tried_retime)}", file=sys.stderr)
 
 
 def _count(n: int, noun: str) -> str:

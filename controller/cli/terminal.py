@@ -167,6 +167,26 @@ REDRAW_S = 0.1
 """The progress bar is redrawn at most this often (s): updates come every few ticks."""
 
 
+class DisplayLines:
+    """A session's lines for people (its :class:`~servotween.controller.session.messages.Messages`): above the
+    display while one runs (``display`` set), else on standard error."""
+
+    def __init__(self) -> None:
+        self.display: Display | None = None
+
+    def info(self, line: str) -> None:
+        if self.display is not None:
+            self.display.info(line)
+        else:
+            print(line, file=sys.stderr)
+
+    def warn(self, line: str) -> None:
+        if self.display is not None:
+            self.display.warn(line)
+        else:
+            print(line, file=sys.stderr)
+
+
 def make_display(title: str, loops: int, file: IO[str] | None = None, keys: bool = False) -> Display:
     """A :class:`RichDisplay` if ``file`` (default stdout) is a terminal, else a :class:`PlainDisplay`."""
     file = sys.stdout if file is None else file

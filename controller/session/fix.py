@@ -105,6 +105,22 @@ def retime(found: CheckReport) -> Retimed:
     return Retimed(current, times, slowed, segments, before, after, failure)
 
 
+def what_plays_it(found: CheckReport, tried_retime: bool = False) -> str:
+    """The flags that would play a refused animation, worded for a person: ``--retime`` when retiming fixes it
+    (and has not been tried), else ``--clamp``, with why retiming cannot."""
+    clamp = "--clamp plays it through the safety filter, which keeps every command within the limits"
+    if all(v.retimable for v in found.violations) and not tried_retime:
+        result = retime(found)
+        if result.failure is None:
+            return f"--retime plays it slowed where needed ({result.describe()}); {clamp}"
+        return f"{clamp} (retiming cannot: {result.failure})"
+    kinds = sorted({"a position beyond a limit" if v.kind == "position" else
+                    "a jump at a key (check --fix -o FILE eases a jump in velocity)" if v.jump is not None else
+                    "the loop join" if v.phase == "loop join" else "what is left after retiming"
+                    for v in found.violations if not v.retimable or tried_retime})
+    return f"{clamp} (retiming cannot fix {' or '.join(kinds)})"
+
+
 def _static_torque(fixable: list[Violation]) -> str:
     torque = [v for v in fixable if v.kind == "torque"]
     v = torque[0] if torque else fixable[0]

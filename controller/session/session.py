@@ -28,7 +28,7 @@ from typing import TYPE_CHECKING, BinaryIO, Callable, Literal, Mapping
 from servotween.controller.document.animation import Animation, load_animation, parse_animation_text
 from servotween.controller.document.bundled import bundled_robot_name
 from servotween.controller.document.compile import compile_animation
-from servotween.controller.document.config import RobotConfig, load_robot_config, robot_arg
+from servotween.controller.document.config import RobotConfig, copy_hint, describe_robot, load_robot_config, robot_arg
 from servotween.controller.document.gltf import GLTF_SUFFIXES
 from servotween.controller.document.motion import Motion
 from servotween.controller.engine.backend import Backend, JointSpec, RobotState
@@ -261,6 +261,11 @@ class Session:
             self.messages.info("live tuning watches the robot config only: a glTF scene is not read again while "
                                "playing")
             watched = None
+        config = self.config
+        if live and watched is not None and not self.config_watched:
+            robot = describe_robot(config.name, config.source)
+            self.messages.info(f"live tuning: watching {plan.report.anim.file}; {robot} is a read-only template, not "
+                               f"watched: to tune it live, {copy_hint(config.source)}")
         if not self._busy.acquire(blocking=False):
             raise RuntimeError("a playback is already running on this session")
         try:
