@@ -1,4 +1,4 @@
-"""Loading YAML/JSON with positions: marks, syntax errors, duplicate keys, typed field access."""
+"""Loading YAML/JSON: values, positions (found when asked for), syntax errors, duplicate keys, typed field access."""
 
 from __future__ import annotations
 
@@ -6,7 +6,7 @@ import pytest
 
 from servotween.controller.errors import UserError
 from servotween.controller.document.source import (
-    Field, Mark, MarkedDict, MarkedList, describe, load_document, suggest, unknown)
+    Field, Mark, MarkedDict, MarkedList, describe, load_document, parse_text, suggest, unknown)
 
 
 def write(tmp_path, text: str | bytes, name: str = "doc.yaml"):
@@ -28,17 +28,24 @@ def error_of(path) -> UserError:
 
 
 def test_values_and_marks(tmp_path):
-    path = write(tmp_path, "a: 1\nb:\n  - x\n  - {c: 2.5}\n")
+    text = "a: 1\nb:\n  - x\n  - {c: 2.5}\n"
+    path = write(tmp_path, text)
     root = load_document(path)
-    doc = root.value
-    assert isinstance(doc, MarkedDict) and doc == {"a": 1, "b": ["x", {"c": 2.5}]}
+    assert type(root.value) is dict and root.value == {"a": 1, "b": ["x", {"c": 2.5}]}
+    top = root.mapping()
+    assert root.mark == Mark(str(path), 1, 1)
+    assert top["b"].key_mark == Mark(str(path), 2, 1) and top["a"].mark == Mark(str(path), 1, 4)
+    items = top["b"].sequence()
+    assert [(f.line, f.column) for f in items] == [(3, 5), (4, 5)]
+    assert items[1].mapping()["c"].mark == Mark(str(path), 4, 9)
+    doc = parse_text(text, str(path))                    # the marking reading
+    assert isinstance(doc, MarkedDict) and doc == root.value
     assert doc.mark == Mark(str(path), 1, 1)
     assert doc.key_marks["b"] == Mark(str(path), 2, 1)
     assert doc.value_marks["a"] == Mark(str(path), 1, 4)
-    items = doc["b"]
-    assert isinstance(items, MarkedList)
-    assert [(m.line, m.column) for m in items.item_marks] == [(3, 5), (4, 5)]
-    assert items[1].value_marks["c"].line == 4
+    assert isinstance(doc["b"], MarkedList)
+    assert [(m.line, m.column) for m in doc["b"].item_marks] == [(3, 5), (4, 5)]
+    assert doc["b"][1].value_marks["c"].line == 4
 
 
 def test_field_paths_and_errors(tmp_path):
@@ -149,7 +156,8 @@ def test_json_with_tabs_and_exponents(tmp_path):
     path = write(tmp_path, '{\n\t"a": 1e5,\n\t"b": [true, null, "x\\/y"]\n}\n', "doc.json")
     root = load_document(path)
     assert root.value == {"a": 100000.0, "b": [True, None, "x/y"]}
-    assert root.value.value_marks["b"] == Mark(str(path), 3, 7)
+    assert root.mapping()["b"].mark == Mark(str(path), 3, 7)
+    assert parse_text(path.read_text(), str(path)).value_marks["b"] == Mark(str(path), 3, 7)
 
 
 def test_json_syntax_error_position(tmp_path):

@@ -28,10 +28,10 @@ from __future__ import annotations
 import bisect
 import math
 from dataclasses import dataclass, field
-from itertools import chain
+from itertools import chain, repeat
 from operator import attrgetter, itemgetter
 from pathlib import Path
-from typing import Literal, Mapping, cast
+from typing import Any, Callable, Literal, Mapping, cast
 
 import numpy as np
 
@@ -39,9 +39,11 @@ import servotween.interp as curve
 
 from servotween.controller.terms import UNITS, Units
 
+from servotween.controller.errors import UserError
+
 from .bundled import bundled_robots, find_robot, shown
-from .source import (Field, MarkedDict, describe, gc_paused, is_name, load_document, parse_document, suggest,
-                     unknown)
+from .source import (Field, KeyPositions, Lines, Located, Where, describe, load_document, nowhere, parse_document,
+                     placed, suggest, unknown)
 
 
 DEFAULT_METHOD = "pchip"
@@ -90,7 +92,7 @@ WHOLE_TRACK_METHODS = tuple(m.name for m in curve.METHODS.values() if m.whole_tr
 
 
 @dataclass(frozen=True)
-class MethodSpec:
+class MethodSpec(Located):
     """An interpolation method with all its options filled in (defaults included).
 
     Attributes:
@@ -101,8 +103,8 @@ class MethodSpec:
 
     name: str
     options: Mapping[str, float | str] = field(default_factory=dict)
-    line: int | None = field(default=None, compare=False)
-    column: int | None = field(default=None, compare=False)
+    line: int | None = field(default_factory=nowhere, compare=False)
+    column: int | None = field(default_factory=nowhere, compare=False)
 
     def __hash__(self) -> int:
         return hash((self.name, tuple(sorted(self.options.items()))))
@@ -113,18 +115,18 @@ class MethodSpec:
 
 
 @dataclass(frozen=True)
-class Ease:
+class Ease(Located):
     """Slow-in/slow-out at a key: the motion arrives at (``in``), leaves (``out``) or both (``in_out``) with
     zero velocity, following ``curve`` (one of :data:`EASE_CURVES`)."""
 
     type: EaseType
     curve: str = DEFAULT_EASE_CURVE
-    line: int | None = field(default=None, compare=False)
-    column: int | None = field(default=None, compare=False)
+    line: int | None = field(default_factory=nowhere, compare=False)
+    column: int | None = field(default_factory=nowhere, compare=False)
 
 
 @dataclass(frozen=True)
-class Keyframe:
+class Keyframe(Located):
     """One entry of ``keyframes``.
 
     Attributes:
@@ -144,23 +146,33 @@ class Keyframe:
     ease: Mapping[str, Ease] = field(default_factory=dict)
     interpolation: Mapping[str, MethodSpec] = field(default_factory=dict)
     tangent: Mapping[str, float] = field(default_factory=dict)
-    line: int | None = field(default=None, compare=False)
-    column: int | None = field(default=None, compare=False)
+    line: int | None = field(default_factory=nowhere, compare=False)
+    column: int | None = field(default_factory=nowhere, compare=False)
     pose_marks: Mapping[str, tuple[int, int]] = field(default_factory=dict, compare=False)
 
+    _placed = ("line", "column", "pose_marks")
+
+    def _positions(self, where: tuple[Where, int]) -> dict[str, Any]:
+        key = where[0].child(where[1])
+        mark = key.mark
+        return {"line": mark.line, "column": mark.column, "pose_marks": KeyPositions(key.child("pose"))}
+
     @classmethod
-    def plain(cls, t: float, pose: dict[str, float], line: int | None, column: int | None,
-              pose_marks: Mapping[str, tuple[int, int]]) -> Keyframe:
-        """``Keyframe(t, pose, {}, {}, {}, line, column, pose_marks)`` without the dataclass's per-field
-        setattr (a third of the time of reading a long recorded file): the same object, field for field."""
+    def read(cls, t: float, pose: Mapping[str, float], where: tuple[Where, int],
+             ease: Mapping[str, Ease] | None = None, interpolation: Mapping[str, MethodSpec] | None = None,
+             tangent: Mapping[str, float] | None = None) -> Keyframe:
+        """``Keyframe(t, pose, ease, interpolation, tangent)`` as the keyframes reader makes it: its line, column
+        and pose_marks found when first read from ``where`` (the keyframes list, and the key's index in it),
+        and made without the dataclass's per-field setattr (a third of the time of reading a long recorded
+        file)."""
         key = object.__new__(cls)
-        key.__dict__.update({"t": t, "pose": pose, "ease": {}, "interpolation": {}, "tangent": {}, "line": line,
-                             "column": column, "pose_marks": pose_marks})
+        key.__dict__.update({"t": t, "pose": pose, "ease": ease or {}, "interpolation": interpolation or {},
+                             "tangent": tangent or {}, "_where": where})
         return key
 
 
 @dataclass(frozen=True)
-class RotationKey:
+class RotationKey(Located):
     """One key of a rotation channel: exactly one of ``quat`` and ``euler`` is set.
 
     Attributes:
@@ -175,12 +187,12 @@ class RotationKey:
     quat: tuple[float, float, float, float] | None = None
     euler: tuple[float, float, float] | None = None
     ease: Ease | None = None
-    line: int | None = field(default=None, compare=False)
-    column: int | None = field(default=None, compare=False)
+    line: int | None = field(default_factory=nowhere, compare=False)
+    column: int | None = field(default_factory=nowhere, compare=False)
 
 
 @dataclass(frozen=True)
-class Rotation:
+class Rotation(Located):
     """An orientation channel interpolated on quaternions and realised by three joints.
 
     Attributes:
@@ -194,18 +206,25 @@ class Rotation:
         joint_marks: (line, column) of each joint's name in ``joints``.
     """
 
+    _placed = ("line", "column", "joint_marks")
+
     name: str
     joints: tuple[str, str, str]
     order: str
     interpolation: RotationMethod
     keys: tuple[RotationKey, ...]
-    line: int | None = field(default=None, compare=False)
-    column: int | None = field(default=None, compare=False)
-    joint_marks: tuple[tuple[int, int], ...] = field(default=(), compare=False)
+    line: int | None = field(default_factory=nowhere, compare=False)
+    column: int | None = field(default_factory=nowhere, compare=False)
+    joint_marks: tuple[tuple[int, int], ...] = field(default_factory=tuple, compare=False)
+
+    def _positions(self, where: Where) -> dict[str, Any]:
+        mark, joints = where.mark, where.child("joints")
+        return {"line": mark.line, "column": mark.column,
+                "joint_marks": tuple((m.line, m.column) for m in (joints.child(k).mark for k in range(3)))}
 
 
 @dataclass(frozen=True)
-class RobotRef:
+class RobotRef(Located):
     """``robot:``: the robot an animation is written for, played and checked on when no ``--robot`` is given.
 
     Attributes:
@@ -216,8 +235,8 @@ class RobotRef:
 
     text: str
     path: Path
-    line: int | None = field(default=None, compare=False)
-    column: int | None = field(default=None, compare=False)
+    line: int | None = field(default_factory=nowhere, compare=False)
+    column: int | None = field(default_factory=nowhere, compare=False)
 
 
 @dataclass(frozen=True)
@@ -390,15 +409,13 @@ def load_animation(path: str | Path) -> Animation:
     Raises:
         UserError: at the first problem, with file, line, column, the field's path and what was expected.
     """
-    with gc_paused():  # the document and the keys: one pause, at most one collection after
-        return parse_animation(load_document(path), Path(path))
+    return parse_animation(load_document(path), Path(path))
 
 
 def parse_animation_text(text: str, path: str | Path) -> Animation:
     """:func:`load_animation` for the text of an animation file ``path`` (an edit not yet written)."""
-    with gc_paused():
-        return parse_animation(parse_document(text, shown(path), as_json=str(path).lower().endswith(".json")),
-                               Path(path))
+    return parse_animation(parse_document(text, shown(path), as_json=str(path).lower().endswith(".json")),
+                           Path(path))
 
 
 _TOP = ("name", "robot", "units", "interpolation", "joints", "keyframes", "rotations")
@@ -421,9 +438,8 @@ def parse_animation(root: Field, source: Path) -> Animation:
 
     if "keyframes" not in top and not rotations:
         raise root.error("missing required field 'keyframes'")
-    with gc_paused():
-        keys, method_fields, first_seen, columns = _parse_keyframes(
-            top.get("keyframes"), 0 if rotations else 1, listed, rotation_of, top.get("joints"))
+    keys, method_fields, first_seen, columns = _parse_keyframes(
+        top.get("keyframes"), 0 if rotations else 1, listed, rotation_of, top.get("joints"))
 
     if listed is not None:
         for joint in listed:
@@ -443,7 +459,7 @@ def parse_animation(root: Field, source: Path) -> Animation:
     anim = Animation(name=name, units=units, interpolation=default, joints=tuple(order),
                      joint_interpolation={j: spec for j, (spec, _) in joint_methods.items()},
                      keyframes=tuple(keys), rotations=rotations, source=source,
-                     unkeyed={j: listed[j].line for j in unkeyed} if listed is not None else {}, robot=robot)
+                     unkeyed=Lines({j: listed[j].where() for j in unkeyed}) if listed is not None else {}, robot=robot)
     if columns is not None:
         anim.__dict__["_columns"] = columns   # private: what _tracks gathers, already gathered
     _check_tracks(anim, top["keyframes"] if keys else None, method_fields)
@@ -463,7 +479,7 @@ def _parse_robot(f: Field, source: Path) -> RobotRef:
                           f"config file or a bundled robot: {', '.join(names)}")
         raise f.error(f"{text!r}: no such file next to this animation, and not a bundled robot"
                       f"{suggest(text, names)}; bundled robots: {', '.join(names)}")
-    return RobotRef(text, found, f.line, f.column)
+    return placed(RobotRef(text, found), f.where())
 
 
 def _parse_keyframes(f: Field | None, min_length: int, listed: Mapping[str, Field] | None,
@@ -472,184 +488,213 @@ def _parse_keyframes(f: Field | None, min_length: int, listed: Mapping[str, Fiel
                                 tuple[np.ndarray, np.ndarray, tuple] | None]:
     """The keyframes, the fields of the methods that keys set (key index -> joint -> field), for each
     joint the index of the first key that poses it (in order of appearance), and the keys as columns
-    when all are plain and pose the same joints (see :meth:`_Keys.as_columns`).
-
-    Keys of the plain form ``{t: NUMBER, pose: {joint: NUMBER, ...}}`` (every key of a recorded or
-    motion-captured file) are checked on their raw values, in runs of many keys with array operations
-    (:meth:`_Keys.run`), else one by one (:meth:`_Keys.plain`); same rules, no Field per value. Any other
-    key, and any key that breaks a rule, goes through :func:`_parse_key` and the checks below it, which
-    raise the error with its position; so the messages are the same either way.
-    """
+    (times (n,), values (n, joints), joints) when no key sets more than ``t`` and ``pose`` and all pose
+    the same joints (see :func:`_tracks_of_columns`). See :class:`_Keyframes`."""
     if f is None:
         return [], {}, {}, None
-    keys = _Keys(f, min_length, listed, rotation_of, joints_field)
-    i, size = 0, _RUN_MIN
-    while i < keys.n:
-        stop = min(keys.n, i + size)
-        if keys.run(i, stop):
-            size = min(4 * size, _RUN_MAX)
-        else:  # something in this run is not plain or breaks a rule: key by key
-            for j in range(i, stop):
-                keys.one(j)
-            size = _RUN_MIN
-        i = stop
-    return keys.keys, keys.method_fields, keys.first_seen, keys.as_columns()
+    return _Keyframes(f, min_length, listed, rotation_of, joints_field).read()
 
 
-_RUN_MIN, _RUN_MAX = 32, 16384
-"""Keys checked together by _Keys.run: from the first, growing while runs pass, back to the minimum after
-a run that did not (so a file of mixed keys costs one failed run per few dozen keys)."""
-
-_MAPPINGS = frozenset((dict, MarkedDict))
-_NUMBERS = frozenset((float, int))
+_NUMBER_TYPES = frozenset((int, float))
+_EXTRAS = frozenset(_KEY) - {"t", "pose"}
 
 
-class _Keys:
-    """The keyframes list being read (see :func:`_parse_keyframes`)."""
+class _Keyframes:
+    """The keyframes list being read, every rule checked over all keys at once.
+
+    Each rule runs over the keys as arrays (times, pose values) or once per distinct set of keys (a key's
+    fields, a pose's joints); a key's ease, interpolation and tangent are read Field by Field, for the keys
+    that have them. The error raised is the one at the first key that breaks a rule, for the first rule
+    it breaks in the order a key is read (its fields, ``t``, ``pose``, the pose's values, ease,
+    interpolation, tangent, the pose's joints against ``joints:`` and the rotations); a message is made
+    only for the key it is about, so its line is found only then.
+    """
 
     def __init__(self, f: Field, min_length: int, listed: Mapping[str, Field] | None,
                  rotation_of: Mapping[str, Rotation], joints_field: Field | None):
         self.f, self.listed, self.rotation_of, self.joints_field = f, listed, rotation_of, joints_field
         self.n = f.length(min_length)
-        self.items = f.value
-        self.lines, self.columns = f.item_lines_columns() if self.n else ([], [])
-        self.pose_marks = f.item_key_marks("pose")
-        self.keys: list[Keyframe] = []
-        self.method_fields: dict[int, dict[str, Field]] = {}
-        self.first_seen: dict[str, int] = {}
-        self.good_names: set[tuple] = set()   # pose key sets already checked (the joints, in file order)
-        # While every key so far came in runs posing the same joints: (times, values (m, joints), joints)
-        # of each run, so that the tracks need not gather the keys again (see _columns).
-        self.runs: list[tuple[np.ndarray, np.ndarray, tuple]] | None = []
+        self.items: list = f.value
+        self.limit = self.n                      # the keys before it break no rule found so far
+        self.error: UserError | None = None      # the one at key ``limit``
+        self.joint_error: tuple[int, UserError] | None = None   # the first key whose pose names a joint wrongly
 
-    @property
-    def previous_t(self) -> float:
-        return self.keys[-1].t if self.keys else -math.inf
+    def problem(self, i: int, error: UserError | Callable[[], UserError]) -> None:
+        """Key ``i`` breaks a rule (the error, or what makes it): kept if no earlier key breaks one."""
+        if i < self.limit:
+            self.limit, self.error = i, error if isinstance(error, UserError) else error()
 
-    def names_ok(self, names: tuple, at: int) -> bool:
-        """Whether a pose's key set passes every per-joint rule (remembered; joints noted as first seen)."""
-        if names in self.good_names:
-            return True
-        if not names or not _good_names(names, self.listed, self.rotation_of):
-            return False
-        self.good_names.add(names)
-        for joint in names:
-            self.first_seen.setdefault(joint, at)
-        return True
+    def key(self, i: int) -> Field:
+        return self.f.item(i)
 
-    def run(self, start: int, stop: int) -> bool:
-        """Keys start..stop as plain keys, if every one is plain and valid (else nothing is added)."""
-        chunk = self.items[start:stop]
-        try:
-            if not set(map(type, chunk)) <= _MAPPINGS or set(map(len, chunk)) != {2}:
-                return False
-            times, poses = list(map(itemgetter("t"), chunk)), list(map(itemgetter("pose"), chunk))
-            if not set(map(type, times)) <= _NUMBERS or not set(map(type, poses)) <= _MAPPINGS:
-                return False
-            t = np.array(times, dtype=float)
-            values = list(chain.from_iterable(map(dict.values, poses)))
-            value_types = set(map(type, values))
-            if not value_types <= _NUMBERS:
-                return False
-            flat = np.array(values, dtype=float)
-            if not np.isfinite(flat).all():
-                return False
-        except (KeyError, OverflowError):   # no t or pose; an integer too large for a float
-            return False
-        if not (np.isfinite(t).all() and t[0] > self.previous_t and t[0] >= 0 and t[-1] <= MAX_TIME
-                and (np.diff(t) > 0).all()):
-            return False
-        names = list(map(tuple, poses))
-        distinct = set(names)
-        new = distinct - self.good_names
-        for first in sorted(names.index(k) for k in new):   # in order of first appearance
-            if not self.names_ok(names[first], start + first):
-                return False
-        if self.runs is not None:
-            if len(distinct) == 1 and (not self.runs or self.runs[0][2] == names[0]):
-                self.runs.append((t, flat.reshape(len(chunk), -1), names[0]))
-            else:
-                self.runs = None
+    def read(self) -> tuple[list[Keyframe], dict[int, dict[str, Field]], dict[str, int],
+                            tuple[np.ndarray, np.ndarray, tuple] | None]:
+        with_extras = self.check_fields()
+        times = self.check_times()
+        poses = list(map(itemgetter("pose"), self.items[:self.limit]))
+        pose_sets = self.check_poses(poses)
+        values, value_types = self.check_values(poses[:self.limit])
+        extras = self.read_extras(with_extras)
+        if self.joint_error is not None and self.joint_error[0] < self.limit:
+            raise self.joint_error[1]
+        if self.error is not None:
+            raise self.error
+        return self.keys(times, poses, extras, value_types), {i: e[3] for i, e in extras.items() if e[3]}, \
+            self.first_seen(pose_sets), self.columns(times, values, pose_sets, extras)
+
+    def check_fields(self) -> list[int]:
+        """Each key is a mapping of known fields with ``t`` and ``pose``; returns the keys with more fields."""
+        items = self.items
+        if not set(map(type, items)) <= {dict}:
+            i = next(i for i, v in enumerate(items) if type(v) is not dict)
+            self.problem(i, lambda: _error_of(lambda: self.key(i).mapping()))
+        field_sets = list(map(tuple, items[:self.limit]))
+        distinct = dict.fromkeys(field_sets)
+        for fields in distinct:
+            i = field_sets.index(fields)
+            try:
+                self.key(i).mapping(_KEY, required=("t", "pose"))
+            except UserError as e:
+                self.problem(i, e)
+        more = {fields for fields in distinct if not _EXTRAS.isdisjoint(fields)}
+        return [i for i, fields in enumerate(field_sets) if fields in more] if more else []
+
+    def check_times(self) -> np.ndarray:
+        """Every key's time is a number from 0 to MAX_TIME, after the previous key's; returns them (s)."""
+        times = list(map(itemgetter("t"), self.items[:self.limit]))
+        t, bad, _ = _finite_numbers(times)
+        if bad < len(times):
+            self.problem(bad, lambda: _error_of(lambda: _parse_time(self.key(bad).mapping()["t"])))
+        outside = np.flatnonzero((t < 0) | (t > MAX_TIME))
+        if outside.size:
+            i = int(outside[0])
+            self.problem(i, lambda: _error_of(lambda: _parse_time(self.key(i).mapping()["t"])))
+        back = np.flatnonzero(t[1:] <= t[:-1])
+        if back.size:
+            i = int(back[0]) + 1
+            self.problem(i, lambda: self.key(i).mapping()["t"].error(
+                f"time {t[i]:g} s is not after the previous key's {t[i - 1]:g} s ({self.key(i - 1).path}, "
+                f"line {self.key(i - 1).line}); key times must strictly increase"))
+        return t
+
+    def check_poses(self, poses: list) -> dict[tuple, int]:
+        """Each pose is a mapping of at least one joint, names as keys, each joint keyed in poses (not by a
+        rotation) and, with a ``joints:`` list, listed there; returns each distinct set of joints (in file
+        order) -> the first key posing it."""
+        if not set(map(type, poses)) <= {dict}:
+            i = next(i for i, v in enumerate(poses) if type(v) is not dict)
+            self.problem(i, lambda: _error_of(lambda: self.key(i).mapping()["pose"].mapping()))
+        joint_sets = list(map(tuple, poses[:self.limit]))
+        firsts = {names: joint_sets.index(names) for names in dict.fromkeys(joint_sets)}
+        for i in firsts.values():
+            pf = self.key(i).mapping()["pose"]
+            try:
+                entries = pf.mapping()
+                if not entries:
+                    raise pf.expected("a mapping joint -> value with at least one joint")
+            except UserError as e:
+                self.problem(i, e)
+                continue
+            for joint, jf in entries.items():
+                error = _joint_error(jf, joint, self.listed, self.rotation_of, self.joints_field)
+                if error is not None and (self.joint_error is None or i < self.joint_error[0]):
+                    self.joint_error = (i, error)
+        return firsts
+
+    def check_values(self, poses: list) -> tuple[np.ndarray, set[type]]:
+        """Every pose value is a finite number; returns them all, key by key, and their types."""
+        values = list(chain.from_iterable(map(dict.values, poses)))
+        flat, bad, types = _finite_numbers(values)
+        if bad < len(values):
+            i = int(np.searchsorted(np.cumsum(list(map(len, poses))), bad, side="right"))
+            self.problem(i, lambda: _error_of(lambda: [pf.number() for pf in
+                                                       self.key(i).mapping()["pose"].mapping().values()]))
+        return flat, types
+
+    def read_extras(self, keys: list[int]) -> dict[int, tuple[dict, dict, dict, dict[str, Field]]]:
+        """The ease, interpolation and tangent (and method fields) of the given keys, read Field by Field up
+        to the first key that breaks a rule (an error in them is the first)."""
+        last = self.joint_error[0] if self.joint_error is not None else self.n   # its extras come first
+        out = {}
+        for i in keys:
+            if i >= self.limit or i > last:
+                break
+            entries = self.key(i).mapping()
+            out[i] = _parse_key(entries, self.items[i]["pose"])
+        return out
+
+    def keys(self, times: np.ndarray, poses: list, extras: dict[int, tuple], value_types: set[type]
+             ) -> list[Keyframe]:
+        where = self.f.where()
         if int in value_types:
             poses = [dict(zip(p, map(float, p.values()))) for p in poses]
+        t = times.tolist()
+        keys = list(map(Keyframe.read, t, poses, zip(repeat(where), range(self.n))))
+        for i, (ease, interpolation, tangent, _) in extras.items():
+            keys[i] = Keyframe.read(t[i], poses[i], (where, i), ease, interpolation, tangent)
+        return keys
+
+    def first_seen(self, pose_sets: dict[tuple, int]) -> dict[str, int]:
+        out: dict[str, int] = {}
+        for names, i in pose_sets.items():     # in order of first appearance
+            for joint in names:
+                out.setdefault(joint, i)
+        return out
+
+    def columns(self, times: np.ndarray, values: np.ndarray, pose_sets: dict[tuple, int], extras: dict
+                ) -> tuple[np.ndarray, np.ndarray, tuple] | None:
+        if len(pose_sets) != 1 or extras:
+            return None
+        names = next(iter(pose_sets))
+        return times, values.reshape(self.n, len(names)), names
+
+
+def _finite_numbers(values: list) -> tuple[np.ndarray, int, set[type]]:
+    """``values`` as floats up to the first that is not a finite number (an int or float, not a boolean), the
+    index of that one (``len(values)`` if none), and the values' types."""
+    types = set(map(type, values))
+    if types <= _NUMBER_TYPES:
+        try:
+            x = np.array(values, dtype=float)
+        except OverflowError:                # an integer beyond the floats
+            pass
         else:
-            poses = list(map(dict, poses))
-        self.keys += map(Keyframe.plain, t.tolist(), poses, self.lines[start:stop], self.columns[start:stop],
-                         map(self.pose_marks, range(start, stop)))
-        return True
-
-    def as_columns(self) -> tuple[np.ndarray, np.ndarray, tuple] | None:
-        """(times (n,), values (n, joints), joints) when every key came in runs posing the same joints."""
-        if not self.runs or sum(len(r[0]) for r in self.runs) != self.n:
-            return None
-        return (np.concatenate([r[0] for r in self.runs]), np.concatenate([r[1] for r in self.runs]),
-                self.runs[0][2])
-
-    def one(self, i: int) -> None:
-        """Key ``i``: on its raw values when plain, else Field by Field (raising at its first error)."""
-        self.runs = None
-        key = self.plain(i)
-        if key is None:
-            key = _parse_checked_key(self.f, i, self.keys[-1] if self.keys else None, self.listed,
-                                     self.rotation_of, self.joints_field, self.method_fields)
-            for joint in key.pose:
-                self.first_seen.setdefault(joint, i)
-        self.keys.append(key)
-
-    def plain(self, i: int) -> Keyframe | None:
-        kf = self.items[i]
-        if not (isinstance(kf, dict) and len(kf) == 2 and "pose" in kf and "t" in kf):
-            return None
-        t, pose = kf["t"], kf["pose"]
-        if type(t) is int:
-            t = float(t) if -MAX_TIME <= t <= MAX_TIME else math.nan
-        if not (type(t) is float and 0.0 <= t <= MAX_TIME and t > self.previous_t
-                and isinstance(pose, dict) and pose):
-            return None
-        values = _plain_numbers(pose)
-        if values is None or not self.names_ok(tuple(values), i):
-            return None
-        return Keyframe.plain(t, values, self.lines[i], self.columns[i], self.pose_marks(i))
+            bad = np.flatnonzero(~np.isfinite(x))
+            return (x[:bad[0]], int(bad[0]), types) if bad.size else (x, len(values), types)
+    first = next(i for i, v in enumerate(values) if not _finite_number(v))
+    return np.array(values[:first], dtype=float), first, types
 
 
-def _plain_numbers(pose: dict) -> dict[str, float] | None:
-    """``pose`` as joint -> float when every value is a finite int or float (not a bool), else None."""
-    out = dict(pose)
-    for joint, v in out.items():
-        if type(v) is not float:
-            if type(v) is not int:
-                return None
-            try:
-                out[joint] = v = float(v)
-            except OverflowError:
-                return None
-        if v - v != 0.0:   # inf or nan
-            return None
-    return out
+def _finite_number(v: object) -> bool:
+    if type(v) not in _NUMBER_TYPES:
+        return False
+    try:
+        return math.isfinite(v)  # type: ignore[arg-type]
+    except OverflowError:
+        return False
 
 
-def _good_names(names: tuple, listed: Mapping[str, Field] | None, rotation_of: Mapping[str, Rotation]) -> bool:
-    """Whether these pose keys pass every per-joint rule (names, not a rotation's, in ``joints:``)."""
-    return all(is_name(j) and j not in rotation_of and (listed is None or j in listed) for j in names)
+def _error_of(check: Callable[[], object]) -> UserError:
+    """The UserError that ``check`` raises: a check the arrays found to fail, run again for its message."""
+    try:
+        check()
+    except UserError as e:
+        return e
+    raise AssertionError("a rule the keyframes broke in arrays passed for its message")
 
 
-def _parse_checked_key(f: Field, i: int, previous: Keyframe | None, listed: Mapping[str, Field] | None,
-                       rotation_of: Mapping[str, Rotation], joints_field: Field | None,
-                       method_fields: dict[int, dict[str, Field]]) -> Keyframe:
-    """Key ``i`` of the keyframes list ``f`` through the Field-by-Field checks, which raise at the error."""
-    key, pose_fields, methods = _parse_key(f.item(i), previous, f.item(i - 1) if i else None)
-    for joint, pf in pose_fields.items():
-        if joint in rotation_of:
-            r = rotation_of[joint]
-            raise pf.error(f"joint {joint!r} is driven by rotation {r.name!r} (line {r.line}); "
-                           "a joint is keyed either in poses or by one rotation", at_key=True)
-        if listed is not None and joint not in listed:
-            raise pf.error(f"joint {joint!r} is not in the file's joints list "
-                           f"(line {joints_field.line if joints_field is not None else None})"
-                           f"{suggest(joint, listed)}; list it there or fix the name", at_key=True)
-    if methods:
-        method_fields[i] = methods
-    return key
+def _joint_error(pf: Field, joint: str, listed: Mapping[str, Field] | None, rotation_of: Mapping[str, Rotation],
+                 joints_field: Field | None) -> UserError | None:
+    """The error for a pose's ``joint`` that a rotation drives, or that the ``joints:`` list lacks; else None."""
+    if joint in rotation_of:
+        r = rotation_of[joint]
+        return pf.error(f"joint {joint!r} is driven by rotation {r.name!r} (line {r.line}); "
+                        "a joint is keyed either in poses or by one rotation", at_key=True)
+    if listed is not None and joint not in listed:
+        return pf.error(f"joint {joint!r} is not in the file's joints list "
+                        f"(line {joints_field.line if joints_field is not None else None})"
+                        f"{suggest(joint, listed)}; list it there or fix the name", at_key=True)
+    return None
 
 
 def _defaults(method: str) -> dict[str, float | str]:
@@ -685,7 +730,7 @@ def parse_method(f: Field, on_key: bool = False) -> MethodSpec:
             options[key] = of.choice(spec.choices, key)
         else:
             options[key] = of.number(spec.minimum, spec.maximum)
-    return MethodSpec(name, options, f.line, f.column)
+    return placed(MethodSpec(name, options), f.where())
 
 
 EASE_FIELDS = ("type", "curve")
@@ -697,9 +742,9 @@ def parse_ease(f: Field) -> Ease:
         entries = f.mapping(EASE_FIELDS, required=("type",))
         kind = entries["type"].choice(EASE_TYPES, "ease type")
         curve = entries["curve"].choice(EASE_CURVES, "ease curve") if "curve" in entries else DEFAULT_EASE_CURVE
-        return Ease(cast(EaseType, kind), curve, f.line, f.column)
+        return placed(Ease(cast(EaseType, kind), curve), f.where())
     if isinstance(f.value, str):
-        return Ease(cast(EaseType, f.choice(EASE_TYPES, "ease type")), DEFAULT_EASE_CURVE, f.line, f.column)
+        return placed(Ease(cast(EaseType, f.choice(EASE_TYPES, "ease type")), DEFAULT_EASE_CURVE), f.where())
     raise f.expected(f"one of {', '.join(EASE_TYPES)} or a mapping {{type: ..., curve: ...}}")
 
 
@@ -773,20 +818,10 @@ def _parse_time(f: Field) -> float:
     return t
 
 
-def _parse_key(kf: Field, previous: Keyframe | None, previous_field: Field | None
-               ) -> tuple[Keyframe, dict[str, Field], dict[str, Field]]:
-    """A keyframe, its pose fields and the field of each joint's method (joint -> field)."""
-    entries = kf.mapping(_KEY, required=("t", "pose"))
-    t = _parse_time(entries["t"])
-    if previous is not None and t <= previous.t:
-        raise entries["t"].error(
-            f"time {t:g} s is not after the previous key's {previous.t:g} s "
-            f"({previous_field.path if previous_field is not None else ''}, "
-            f"line {previous.line}); key times must strictly increase")
-    pose_fields = entries["pose"].mapping()
-    if not pose_fields:
-        raise entries["pose"].expected("a mapping joint -> value with at least one joint")
-    pose = {j: pf.number() for j, pf in pose_fields.items()}
+def _parse_key(entries: dict[str, Field], pose: Mapping[str, float]
+               ) -> tuple[dict[str, Ease], dict[str, MethodSpec], dict[str, float], dict[str, Field]]:
+    """A keyframe's ease, interpolation and tangent (its ``entries``, ``pose`` already read), and the field
+    of each joint's method (joint -> field)."""
     ease = parse_key_ease(entries["ease"], pose) if "ease" in entries else {}
 
     interpolation: dict[str, MethodSpec] = {}
@@ -810,9 +845,7 @@ def _parse_key(kf: Field, previous: Keyframe | None, previous_field: Field | Non
         for joint, tf in entries["tangent"].mapping().items():
             _require_posed(tf, joint, pose, "tangent")
             tangent[joint] = tf.number()
-    key = Keyframe(t, pose, ease, interpolation, tangent, kf.line, kf.column,
-                   {j: (pf.key_mark.line, pf.key_mark.column) for j, pf in pose_fields.items()})
-    return key, pose_fields, method_fields
+    return ease, interpolation, tangent, method_fields
 
 
 def _require_posed(f: Field, joint: str, pose: Mapping[str, float], what: str) -> None:
@@ -870,9 +903,8 @@ def _parse_rotations(f: Field) -> tuple[Rotation, ...]:
                     f"time {key.t:g} s is not after the previous key's {keys[-1].t:g} s ({key_fields[i - 1].path}, "
                     f"line {keys[-1].line}); key times must strictly increase")
             keys.append(key)
-        rotation = Rotation(name, cast(tuple[str, str, str], joints), order, cast(RotationMethod, method),
-                            tuple(keys), rf.key_mark.line, rf.key_mark.column,
-                            tuple((jf.line, jf.column) for jf in joint_fields))
+        rotation = placed(Rotation(name, cast(tuple[str, str, str], joints), order, cast(RotationMethod, method),
+                                   tuple(keys)), rf.where(at_key=True))
         owner.update((j, rotation) for j in joints)
         rotations.append(rotation)
     return tuple(rotations)
@@ -903,10 +935,9 @@ def _parse_rotation_key(kf: Field) -> RotationKey:
             raise entries["quat"].error("the quaternion has zero length; expected [w, x, y, z] with w = 1 "
                                         "for no rotation")
         quat = cast(tuple[float, float, float, float], tuple(c / norm for c in q))
-        return RotationKey(t, quat=quat, ease=ease, line=kf.line, column=kf.column)
+        return placed(RotationKey(t, quat=quat, ease=ease), kf.where())
     e = _numbers(entries["euler"], 3, "three Euler angles [a, b, c]")
-    return RotationKey(t, euler=cast(tuple[float, float, float], tuple(e)), ease=ease, line=kf.line,
-                       column=kf.column)
+    return placed(RotationKey(t, euler=cast(tuple[float, float, float], tuple(e)), ease=ease), kf.where())
 
 
 def _numbers(f: Field, n: int, what: str) -> list[float]:

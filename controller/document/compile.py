@@ -26,7 +26,6 @@ from .animation import Animation, MethodSpec, Rotation, Track
 from servotween.controller.errors import UserError
 from servotween.controller.terms import DEG
 from .motion import Motion, RotationDrive
-from .source import gc_paused
 
 
 def compile_animation(anim: Animation) -> Motion:
@@ -37,8 +36,7 @@ def compile_animation(anim: Animation) -> Motion:
     Warnings raised by curve constructors (e.g. Runge's phenomenon) are kept in ``Motion.warnings``
     as one-line messages with the file and line.
     """
-    with gc_paused():  # a long file's tracks: many short-lived objects, none cyclic
-        return _compile(anim)
+    return _compile(anim)
 
 
 def held_ends(anim: Animation, times) -> tuple[bool, bool]:
@@ -174,7 +172,6 @@ def _build(anim: Animation, tr: Track, spec: MethodSpec, notes: list[str], array
 
 
 def _compile_track(anim: Animation, tr: Track, notes: list[str], arrays: dict[int, np.ndarray]) -> PPoly:
-    line = tr.keys[0].line
     with np.errstate(all="ignore"):
         try:
             base = _build(anim, tr, tr.method, notes, arrays)
@@ -187,10 +184,10 @@ def _compile_track(anim: Animation, tr: Track, notes: list[str], arrays: dict[in
                 curves = [e.curve if e is not None else None for e in tr.eases]
                 base = apply_ease(base, arrive, leave, curves, times=_times(tr, arrays))
         except InterpolationError as e:
-            raise UserError(f"joint {tr.joint!r}: {e}", **_where(anim, line)) from None
+            raise UserError(f"joint {tr.joint!r}: {e}", **_where(anim, tr.keys[0].line)) from None
     if not np.all(np.isfinite(base.c)):
         raise UserError(f"joint {tr.joint!r}: the curve overflows (keys too close together for their values, "
-                        "or values too large)", **_where(anim, line))
+                        "or values too large)", **_where(anim, tr.keys[0].line))
     return base
 
 
