@@ -13,6 +13,8 @@ from servotween.controller.document.compile import compile_animation
 from servotween.controller.errors import EXIT_OK
 from servotween.controller.output import open_output
 
+from .terminal import collector_paused
+
 
 def sample_times(span: tuple[float, float], rate_hz: float, start: int = 0, stop: int | None = None,
                  keys=None) -> np.ndarray:
@@ -67,7 +69,8 @@ def write_csv(out: IO[str], motion, rate_hz: float) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    anim = load_animation(args.animation)
+    with collector_paused():
+        anim = load_animation(args.animation)
     motion = compile_animation(anim)
     for w in motion.warnings:
         print(f"servotween: warning: {w}", file=sys.stderr)

@@ -56,6 +56,7 @@ from servotween.controller.terms import to_si, unit_factors
 from .backends import make_twin
 from .bundled import NO_ROBOT, robot_of
 from .robot import check_joints, config_specs, joint_limits
+from .terminal import collector_paused
 
 if TYPE_CHECKING:
     from servotween.sim.twin import Twin
@@ -221,7 +222,8 @@ def run(args: argparse.Namespace) -> int:
     start, end = getattr(args, "start", None), getattr(args, "end", None)
     if fix and (start is not None or end is not None):
         raise UserError("check: --fix retimes the whole file: not with --from/--to")
-    anim = load_animation(args.animation)
+    with collector_paused():
+        anim = load_animation(args.animation)
     motion = compile_animation(anim)
     section = section_of(motion, start, end)
     for w in motion.warnings:

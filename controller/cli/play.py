@@ -43,7 +43,7 @@ from .check import TIME_BASE, Feasibility, assess, section_of
 from .robot import check_joints, joint_limits, lead_twin, make_lead, shifted_limits
 from servotween.controller.engine.runner import LoopSettings, Pipeline, StopFlag
 from servotween.controller.engine.runner import run as run_loop
-from .terminal import frozen_heap, stop_on_signals
+from .terminal import collector_paused, frozen_heap, stop_on_signals
 from servotween.controller.engine.stats import print_summary
 from servotween.controller.output import claim_output, open_output
 from servotween.controller.engine.telemetry import TelemetryWriter
@@ -52,7 +52,8 @@ from .terminal import Keys, handle_keys, make_display
 def run(args: argparse.Namespace) -> int:
     """Play an animation (``play``) or the bundled demo (``demo``); returns the exit code."""
     anim_path = getattr(args, "animation", None) or str(bundled_path(DEMO_ANIMATION))
-    anim = load_animation(anim_path)
+    with collector_paused():
+        anim = load_animation(anim_path)
     config = load_robot_config(robot_of(getattr(args, "robot", None), anim))
     check_joints(anim, config)
     motion = compile_animation(anim)

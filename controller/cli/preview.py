@@ -49,6 +49,7 @@ from .bundled import NO_ROBOT
 from .check import assess
 from .preview_plot import DPI, Key, Mark, Overlay, Played, Preview, Row, Segment, render
 from .robot import check_joints, config_specs, joint_limits
+from .terminal import collector_paused
 
 if TYPE_CHECKING:
     from matplotlib.figure import Figure
@@ -107,7 +108,8 @@ def build_preview(animation: str | Path, robot: str | Path | None = None,
 
 
 def _build(animation, robot, telemetry, loops: int, file_robot: bool) -> tuple[Preview, list[str]]:
-    anim = load_animation(animation)
+    with collector_paused():
+        anim = load_animation(animation)
     if robot is None and file_robot and anim.robot is not None:
         robot = anim.robot.path
     if telemetry and not robot:

@@ -11,6 +11,8 @@
 - :func:`frozen_heap`: ``play`` and ``identify`` run their loop with what was allocated before it
   (the motion, the models, the modules) moved out of the garbage collector's generations, so a collection
   during the loop only walks what the loop itself allocates (``gc.freeze``; undone when the loop ends).
+- :func:`collector_paused`: the commands read their animation with the garbage collector paused (a long
+  file's many new objects, none in a cycle, are not walked over and over while it is read).
 
 These are the process-wide settings the command line makes while a robot moves; library code makes none.
 """
@@ -258,3 +260,27 @@ def frozen_heap() -> Iterator[None]:
         yield
     finally:
         gc.unfreeze()
+
+
+@contextmanager
+def collector_paused() -> Iterator[None]:
+    """Pause the cyclic garbage collector while the block runs (a command reading its files).
+
+    Reading a 100,000-key recorded file makes millions of objects, none in a cycle; with the collector on,
+    its passes over them as they pile up took longer than the reading itself (YAML: 18 s instead of 7.5 s;
+    JSON: 1.4 s instead of 0.8 s, ``python bench/bench_load.py``). At the end what the block made is moved
+    to the oldest generation (``gc.freeze()`` then ``gc.unfreeze()``: no walk), so the next young
+    collections do not walk it either; not while objects are frozen (:func:`frozen_heap`), whose freeze
+    that would undo.
+    """
+    if not gc.isenabled():
+        yield
+        return
+    gc.disable()
+    try:
+        yield
+    finally:
+        if gc.get_freeze_count() == 0:
+            gc.freeze()
+            gc.unfreeze()
+        gc.enable()
