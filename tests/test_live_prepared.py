@@ -197,33 +197,32 @@ def test_the_check_of_a_new_animation_while_playing_loads_no_model(tmp_path, mon
     assert captured["check"](new, motion := compile_animation(new), captured["config"]) == (new, motion)
 
 
-def test_a_loader_runs_with_a_short_thread_switch_interval_which_is_then_set_back(tmp_path):
-    """The watching thread's loaders run with the interpreter switching threads every LOAD_SWITCH_S (so the
-    control loop waits about that long for the interpreter, not 5 ms); the interval is set back afterwards,
-    also when the version is rejected."""
+def test_the_watching_thread_leaves_the_process_settings_alone(tmp_path):
+    """A loader runs with the interpreter's thread switch interval and garbage collector as the program set
+    them, for a version that loads and for one that is rejected (library code changes no process setting)."""
+    import gc
     import sys
 
-    from servotween.controller.document.watch import LOAD_SWITCH_S, DocumentWatch, Rejected, Version
+    from servotween.controller.document.watch import DocumentWatch, Rejected, Version
 
     path = tmp_path / "a.yaml"
     path.write_text("a: 1\n")
     seen = []
 
     def loader(p):
-        seen.append(sys.getswitchinterval())
+        seen.append((sys.getswitchinterval(), gc.isenabled(), gc.get_threshold()))
         if "bad" in p.read_text():
             raise UserError("bad", str(p))
         return p.read_text()
 
     watch = DocumentWatch({"a": (path, loader)})
-    before = sys.getswitchinterval()
-    assert before > LOAD_SWITCH_S
+    before = (sys.getswitchinterval(), gc.isenabled(), gc.get_threshold())
     path.write_text("a: 2\n")
     watch.check("a")
     path.write_text("a: bad\n")
     watch.check("a")
-    assert seen == [LOAD_SWITCH_S] * 2
-    assert sys.getswitchinterval() == before
+    assert seen == [before] * 2
+    assert (sys.getswitchinterval(), gc.isenabled(), gc.get_threshold()) == before
     assert [type(x) for x in watch.poll()] == [Version, Rejected]
 
 

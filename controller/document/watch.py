@@ -7,9 +7,8 @@ changed it is read, parsed and validated by the loader given for it (in that thr
 blocking (the playback's UI callback calls it).
 
 The loaders' work is Python that holds the interpreter lock; another thread that wants it back (the control
-loop, after each sleep and each read from the bus) waits until the interpreter switches threads, by default
-every 5 ms. While a loader runs, the switch interval is :data:`LOAD_SWITCH_S` instead (and set back after it),
-so such a thread waits about that long rather than up to 5 ms each time.
+loop, after each sleep and each read from the bus) waits until the interpreter switches threads (every 5 ms
+by default; this module changes no process-wide setting).
 
 Half-written files: an editor may save in two steps (truncate, then write). Events are grouped for
 :data:`DEBOUNCE_MS`; a version that fails to load is read again after :data:`SETTLE_S`, and only reported when
@@ -21,7 +20,6 @@ from __future__ import annotations
 
 import hashlib
 import queue
-import sys
 import threading
 import time
 from dataclasses import dataclass
@@ -36,8 +34,6 @@ SETTLE_S = 0.25
 """A version that does not load is read again after this long (s) before it is reported."""
 STOP_POLL_MS = 100
 """How often (ms) the watching thread looks whether it should stop."""
-LOAD_SWITCH_S = 0.0005
-"""The interpreter's thread switch interval (s) while a loader runs (``sys.setswitchinterval``)."""
 
 
 @dataclass(frozen=True)
@@ -73,16 +69,6 @@ def _digest(path: Path) -> bytes | None:
         return hashlib.sha256(path.read_bytes()).digest()
     except OSError:
         return None
-
-
-def _loading(loader: Loader, path: Path) -> Any:
-    """``loader(path)`` with the interpreter switching threads every :data:`LOAD_SWITCH_S`."""
-    before = sys.getswitchinterval()
-    sys.setswitchinterval(min(before, LOAD_SWITCH_S))
-    try:
-        return loader(path)
-    finally:
-        sys.setswitchinterval(before)
 
 
 class DocumentWatch:
@@ -172,7 +158,7 @@ class DocumentWatch:
                 return                         # gone for a moment (a rename under way), or nothing new
             try:
                 try:
-                    value = _loading(loader, path)
+                    value = loader(path)
                 except OSError as e:
                     raise UserError(f"cannot read: {e.strerror or e}", str(path)) from None
             except UserError as e:
