@@ -56,6 +56,24 @@ def read_recording(path: str | os.PathLike, joints: Sequence[str], robot_joints:
             row that is not all numbers, times not increasing, or no rows.
     """
     name = os.fspath(path)
+    rows = _rows(path, name)
+    header = [h.strip() for h in rows[0]]
+    text = [i for i, h in enumerate(header) if h in TEXT_COLUMNS]
+    index = _header_index(rows[0], header, text, robot_joints, name)
+    ref = "target" if all((j, "target") in index for j in joints) else "cmd"
+    for j in joints:
+        for suffix in (ref, "meas"):
+            if (j, suffix) not in index:
+                raise UserError(f"no column '{j}.{suffix}' for joint {j!r} of the animation; expected "
+                                f"<joint>.cmd (or .target) and <joint>.meas for every animated joint", name, 1)
+    data = _data(rows, header, text, name)
+    reference = {j: data[:, index[(j, ref)]] for j in joints}
+    measured = {j: data[:, index[(j, "meas")]] for j in joints}
+    return Recording(name, data[:, 0], reference, measured, ref)
+
+
+def _rows(path: str | os.PathLike, name: str) -> list[list[str]]:
+    """The file's rows of fields, the header first (at least one field)."""
     try:
         with open(path, newline="", encoding="utf-8") as f:
             rows = list(csv.reader(f))
@@ -66,14 +84,19 @@ def read_recording(path: str | os.PathLike, joints: Sequence[str], robot_joints:
     if not rows or not rows[0]:
         raise UserError("empty file; expected a telemetry CSV with the header time,late_ms,<joint>.cmd,"
                         "<joint>.meas,…", name, 1)
-    header = [h.strip() for h in rows[0]]
-    column = _columns(rows[0])
+    return rows
+
+
+def _header_index(fields: list[str], header: list[str], text: list[int], robot_joints: Sequence[str], name: str
+                  ) -> dict[tuple[str, str], int]:
+    """(joint, suffix) -> column of each per-joint column of the header (``fields`` as written, ``header``
+    stripped; ``text``: the text columns, skipped)."""
+    column = _columns(fields)
     if header[:2] != ["time", "late_ms"]:
         raise UserError(f"header starts with {','.join(header[:2])!r}; expected time,late_ms,<joint>.cmd,"
                         "<joint>.meas,…", name, 1, 1)
     known = set(robot_joints)
     index: dict[tuple[str, str], int] = {}
-    text = [i for i, h in enumerate(header) if h in TEXT_COLUMNS]
     for i, h in enumerate(header[2:], start=2):
         if i in text:
             continue
@@ -87,13 +110,12 @@ def read_recording(path: str | os.PathLike, joints: Sequence[str], robot_joints:
         if (joint, suffix) in index:
             raise UserError(f"column {h!r} appears twice", name, 1, column[i])
         index[(joint, suffix)] = i
-    has_target = all((j, "target") in index for j in joints)
-    ref = "target" if has_target else "cmd"
-    for j in joints:
-        for suffix in (ref, "meas"):
-            if (j, suffix) not in index:
-                raise UserError(f"no column '{j}.{suffix}' for joint {j!r} of the animation; expected "
-                                f"<joint>.cmd (or .target) and <joint>.meas for every animated joint", name, 1)
+    return index
+
+
+def _data(rows: list[list[str]], header: list[str], text: list[int], name: str) -> np.ndarray:
+    """The rows after the header as numbers, shape (m, columns) (NaN in the text columns): every field a
+    finite number, times increasing, at least one row."""
     data = np.empty((len(rows) - 1, len(header)))
     for r, row in enumerate(rows[1:]):
         line = r + 2
@@ -112,9 +134,7 @@ def read_recording(path: str | os.PathLike, joints: Sequence[str], robot_joints:
             raise UserError(f"time {row[0]} does not increase (previous row: {data[r - 1, 0]:g})", name, line, 1)
     if not len(data):
         raise UserError("no rows after the header; expected one row per control tick", name, 1)
-    reference = {j: data[:, index[(j, ref)]] for j in joints}
-    measured = {j: data[:, index[(j, "meas")]] for j in joints}
-    return Recording(name, data[:, 0], reference, measured, ref)
+    return data
 
 
 def _finite(text: str) -> bool:
