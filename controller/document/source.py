@@ -231,6 +231,14 @@ def _yaml_position(node: yaml.Node) -> int:
     return pack(m.line + 1, m.column + 1)
 
 
+def _hashable(value: Any) -> bool:
+    try:
+        hash(value)
+    except TypeError:
+        return False
+    return True
+
+
 def _is_empty(node: yaml.Node) -> bool:
     """Whether ``node`` is an empty plain scalar (nothing written: a null)."""
     return (isinstance(node, yaml.ScalarNode) and node.value == "" and not node.style
@@ -315,36 +323,39 @@ class _Builder:
             if key_node.tag == _MERGE_TAG:
                 merged.extend(self.merge_sources(value_node))
                 continue
-            if self.text is not None and _is_empty(key_node):
-                raise _PyYAMLDiffers
-            key = self.build(key_node)
-            if isinstance(key, (dict, list)):
-                raise self.mark(key_node).error(f"expected a name as key, got {describe(key)}")
-            try:
-                hash(key)
-            except TypeError:
-                raise self.mark(key_node).error(f"expected a name as key, got {describe(key)}") from None
-            if key in out:
-                raise self.duplicate(node, key_node, key)
+            key = self.key(node, key_node, out)
             out[key] = self.build(value_node)
-            if self.text is not None and _is_empty(value_node):   # decided whether recorded or not
-                at = self.empty_value_position(node, key_node, value_node)
-            elif record:
-                at = _yaml_position(value_node)
-            if record:
-                entries.append(_yaml_position(key_node))
-                entries.append(at)
+            at = self.value_position(node, key_node, value_node)
+            if at is not None:
+                entries += (_yaml_position(key_node), at)
         for source, key in merged:  # YAML merge keys (<<): explicit keys win, earlier sources win
             if key not in out:
                 out[key] = source[key]
                 if isinstance(out, MarkedDict) and isinstance(source, MarkedDict):
-                    if out._extra is None:
-                        out._extra = {}
-                    out._extra[key] = source._entry(key)
+                    out._extra = {**(out._extra or {}), key: source._entry(key)}
         if isinstance(out, MarkedDict):
             assert self.positions is not None
             self.positions.place(out, entries)
         return out
+
+    def key(self, node: yaml.MappingNode, key_node: yaml.Node, out: dict) -> Any:
+        """The key written at ``key_node`` in the mapping ``node``: a scalar, not yet in ``out``."""
+        if self.text is not None and _is_empty(key_node):
+            raise _PyYAMLDiffers
+        key = self.build(key_node)
+        if isinstance(key, (dict, list)) or not _hashable(key):
+            raise self.mark(key_node).error(f"expected a name as key, got {describe(key)}")
+        if key in out:
+            raise self.duplicate(node, key_node, key)
+        return key
+
+    def value_position(self, node: yaml.MappingNode, key_node: yaml.Node, value_node: yaml.Node) -> int | None:
+        """Where the value of ``key_node`` starts, or None when positions are not recorded; for an empty value
+        in a tree LibYAML composed, where PyYAML marks it (decided whether recorded or not)."""
+        if self.text is not None and _is_empty(value_node):
+            at = self.empty_value_position(node, key_node, value_node)
+            return at if self.positions is not None else None
+        return _yaml_position(value_node) if self.positions is not None else None
 
     def duplicate(self, node: yaml.MappingNode, key_node: yaml.Node, key: Any) -> UserError:
         """The error for ``key`` written a second time (at ``key_node``) in the mapping ``node``."""
