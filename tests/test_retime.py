@@ -151,6 +151,13 @@ def test_rewrite_keeps_everything_but_the_times():
         .replace("{t: 2, quat", "{t: 2.25, quat")
 
 
+def test_rewrite_finds_json_times_where_json_counts_lines():
+    """In JSON, NEL, U+2028 and U+2029 inside a string are not line breaks, and a lone CR is one."""
+    text = '{"name": "a\x85b\u2028c\u2029d",\r"keyframes": [{"t": 1, "pose": {"a": 1}},\r\n {"t": 2, "pose": {"a": 2}}]}'
+    new = rewrite_times(text, "a.json", {1.0: 1.5, 2.0: 2.5})
+    assert new == text.replace('"t": 1,', '"t": 1.5,').replace('"t": 2,', '"t": 2.5,')
+
+
 def test_rewrite_refuses_what_it_cannot_edit_in_place():
     from servotween.controller.errors import UserError
 

@@ -20,6 +20,7 @@ from pathlib import Path
 from typing import Iterator, Mapping
 
 
+from .marks import line_starts as json_line_starts
 from .source import Field, Mark, MarkedDict, MarkedList, parse_text
 
 _NUMBER = re.compile(r"[-+]?(?:\d[\d_]*(?:\.[\d_]*)?|\.\d[\d_]*)(?:[eE][-+]?\d+)?")
@@ -60,11 +61,8 @@ def key_mappings(text: str, name: str) -> Iterator[tuple[KeyPath, MarkedDict]]:
 
 def _marked_items(items: MarkedList, path: KeyPath) -> Iterator[tuple[KeyPath, MarkedDict]]:
     for i, item in enumerate(items):
-        if isinstance(item, dict) and "t" in item:
-            # a JSON list's items are plain mappings, their positions read when asked (see source)
-            marked = item if isinstance(item, MarkedDict) else items.twin(i)
-            if isinstance(marked, MarkedDict):
-                yield path + (i,), marked
+        if isinstance(item, MarkedDict) and "t" in item:
+            yield path + (i,), item
 
 
 def key_time_marks(text: str, name: str) -> Iterator[tuple[float, Mark]]:
@@ -89,7 +87,7 @@ def rewrite_times(text: str, name: str, times: Mapping[float, float]) -> str:
     Raises:
         UserError: a time to change is not written as a plain number where its key is (an alias, a tag).
     """
-    line_starts = _line_starts(text)
+    line_starts = _line_starts(text, name)
     edits: list[tuple[int, int, str]] = []
     for old, mark in key_time_marks(text, name):
         if old not in times or written_time(times[old]) == old:
@@ -123,7 +121,7 @@ def rewrite_eases(text: str, name: str, eases: Mapping[KeyPath, str]) -> str:
         UserError: the key's ``t`` is not written as a plain number, or its ease value cannot be replaced
             without losing a comment inside it.
     """
-    line_starts = _line_starts(text)
+    line_starts = _line_starts(text, name)
     json = name.lower().endswith(".json")
     edits: list[tuple[int, int, str]] = []
 
@@ -223,9 +221,11 @@ def _next_line(text: str, eol: int) -> int:
     return eol + 1
 
 
-def _line_starts(text: str) -> list[int]:
-    """Index of each line's first character, counting line breaks as YAML does (the loader's marks):
-    ``\r\n``, ``\r``, ``\n``, NEL, LS and PS."""
+def _line_starts(text: str, name: str) -> list[int]:
+    """Index of each line's first character, counting line breaks as the loader's marks do: in JSON ``\r\n``,
+    ``\r`` and ``\n``; in YAML also NEL, LS and PS."""
+    if name.lower().endswith(".json"):
+        return json_line_starts(text).tolist()
     starts = [0]
     n = len(text)
     for i, c in enumerate(text):
@@ -268,7 +268,7 @@ def _rewrite_string(text: str, name: str, mark: Mark, old: str, new: str) -> str
     Raises:
         UserError: it is not written as a plain or quoted scalar there.
     """
-    start = _line_starts(text)[mark.line - 1] + mark.column - 1
+    start = _line_starts(text, name)[mark.line - 1] + mark.column - 1
     line_end = len(text) if (end := text.find("\n", start)) < 0 else end
     quote = text[start:start + 1]
     if quote in ("'", '"'):
