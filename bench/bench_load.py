@@ -10,11 +10,12 @@ file's method ``cubic_spline`` (natural). Then, for each format, alternating in 
   reference  json.load / yaml.load(Loader=yaml.CSafeLoader), gather the keys into arrays, scipy's
              CubicSpline (natural), sample it every 10 ms from the first to the last key;
   bake       ``servotween bake FILE --rate 100 -o OUT.csv`` through the command's own function: read
-             the file with positions, validate it, compile the curves, sample and write the CSV.
+             the file, validate it, compile the curves, sample and write the CSV.
 
-Both run with Python's default garbage-collector settings (servotween pauses the cyclic collector while
-it builds a document, then moves what it made to the oldest generation); each timing ends with a full
-collection, so work that either side defers is counted. Prints the best time of each over the rounds
+The reference runs with Python's default garbage-collector settings, bake as the command runs: it reads
+the animation with the cyclic collector paused (the command line's setting, ``collector_paused``; the
+library changes none). Each timing ends with a full collection, so work that either side defers is
+counted. Prints the best time of each over the rounds
 (noise on a shared machine only adds time), their ratio bake / reference (target <= 3) and the median
 of the rounds' own ratios, how far bake's CSV is from scipy's samples (the same curve, written with 10
 significant digits), and where bake's time goes.
@@ -35,6 +36,7 @@ import yaml
 from scipy.interpolate import CubicSpline
 
 from servotween.controller.cli import bake
+from servotween.controller.cli.terminal import collector_paused
 from servotween.controller.document.animation import parse_animation
 from servotween.controller.document.compile import compile_animation
 from servotween.controller.document.source import load_document
@@ -105,15 +107,16 @@ def timed(fn, *args) -> float:
 
 def stages(path: Path, out: Path, rounds: int = 3) -> list[tuple[str, float]]:
     """Seconds of each step of bake (best of ``rounds``; the steps as bake.run does them, one by one)."""
-    names = ("read (parse + positions)", "validate", "compile", "sample + write CSV")
+    names = ("read", "validate", "compile", "sample + write CSV")
     best = [float("inf")] * len(names)
     for _ in range(rounds):
         gc.collect()
         marks = [time.perf_counter()]
-        root = load_document(path)
-        marks.append(time.perf_counter())
-        anim = parse_animation(root, path)
-        del root
+        with collector_paused():
+            root = load_document(path)
+            marks.append(time.perf_counter())
+            anim = parse_animation(root, path)
+            del root
         marks.append(time.perf_counter())
         m = compile_animation(anim)
         marks.append(time.perf_counter())

@@ -215,3 +215,46 @@ def test_check_without_a_twin_checks_kinematics_and_says_torque_was_not(capsys, 
     assert code == 1 and "joint 'shoulder': velocity reaches" in out
     assert "torque reaches" not in out
     assert "torque not checked (the config names no MJCF twin in sim.model)" in out
+
+
+def test_the_commands_read_their_animation_with_the_collector_paused(capsys, tmp_path, monkeypatch):
+    """bake, check and preview read the animation with the cyclic garbage collector off, and leave it on."""
+    import gc
+
+    from servotween.controller.cli import bake, check, preview
+
+    seen = []
+    for module in (bake, check, preview):
+        real = module.load_animation
+        monkeypatch.setattr(module, "load_animation", lambda p, real=real: seen.append(gc.isenabled()) or real(p))
+    assert gc.isenabled()
+    run(capsys, "bake", ANIMATIONS / "pick.json", "-o", tmp_path / "a.csv")
+    run(capsys, "check", ANIMATIONS / "pick.json", "--robot", ARM)
+    run(capsys, "preview", ANIMATIONS / "pick.json", "-o", tmp_path / "a.png")
+    assert seen == [False] * 3 and gc.isenabled()
+
+
+def test_collector_paused_restores_what_it_found():
+    import gc
+
+    from servotween.controller.cli.terminal import collector_paused, frozen_heap
+
+    with collector_paused():
+        assert not gc.isenabled()
+        made = [[i] for i in range(1000)]
+    assert gc.isenabled() and gc.get_freeze_count() == 0 and all(gc.is_tracked(m) for m in made)
+    gc.disable()
+    try:
+        with collector_paused():
+            assert not gc.isenabled()
+        assert not gc.isenabled()
+    finally:
+        gc.enable()
+    with frozen_heap():                       # objects frozen by the program stay frozen
+        frozen = gc.get_freeze_count()
+        with collector_paused():
+            pass
+        assert gc.get_freeze_count() == frozen > 0
+    with pytest.raises(ValueError), collector_paused():
+        raise ValueError
+    assert gc.isenabled()

@@ -267,11 +267,11 @@ def collector_paused() -> Iterator[None]:
     """Pause the cyclic garbage collector while the block runs (a command reading its files).
 
     Reading a 100,000-key recorded file makes millions of objects, none in a cycle; with the collector on,
-    its passes over them as they pile up took longer than the reading itself (YAML: 18 s instead of 7.5 s;
-    JSON: 1.4 s instead of 0.8 s, ``python bench/bench_load.py``). At the end what the block made is moved
-    to the oldest generation (``gc.freeze()`` then ``gc.unfreeze()``: no walk), so the next young
-    collections do not walk it either; not while objects are frozen (:func:`frozen_heap`), whose freeze
-    that would undo.
+    its passes over them as they pile up took longer than the reading itself (``bake`` of the file of
+    ``bench/bench_load.py``: YAML 16.3 s instead of 6.3 s, JSON 1.44 s instead of 1.05 s). At the end what
+    the block made is moved to the oldest generation (``gc.freeze()`` then ``gc.unfreeze()``: no walk), so
+    the next young collections do not walk it either; not while objects are frozen (:func:`frozen_heap`),
+    whose freeze that would undo.
     """
     if not gc.isenabled():
         yield

@@ -20,6 +20,9 @@ YAML that is the same reader recording every value's position; for JSON, the jso
 decoder (the C decoder's twin: the same grammar and values) recording where every key and value starts.
 A JSON file's lines end at ``\\n``, ``\\r\\n`` or a lone ``\\r``; a YAML file's as YAML counts them.
 
+The document layer's other names (:class:`Field`, :class:`Mark`, the marked containers, ...) live in
+:mod:`.field` and :mod:`.marks` and are importable from here.
+
 Deviations from the parsers' defaults, all in the user's favour:
 
 - a duplicate key in a mapping is an error (YAML and json would silently keep the last one);
