@@ -530,3 +530,67 @@ def test_rotation_needs_a_key(tmp_path):
 def test_boolean_joint_name_hints_quoting(tmp_path):
     fails(tmp_path, "keyframes:\n  - t: 0\n    pose:\n      on: 1\n", 4, "expected a name as key, got true",
           "quote the name")
+
+
+# -- positions kept past loading ---------------------------------------------------------------------------
+
+POSITIONS = """name: where
+robot: arm
+interpolation: {method: hermite}
+joints: [base, elbow, gripper]
+keyframes:
+  - t: 0
+    pose: {base: 0, elbow: 1}
+  - t: 1
+    pose:
+      base: 2
+      elbow: 3
+    ease: {base: in_out}
+    interpolation: {elbow: linear}
+rotations:
+  head:
+    joints: [yaw, pitch, roll]
+    order: ZYX
+    keys:
+      - {t: 0, quat: [1, 0, 0, 0], ease: out}
+      - t: 1
+        euler: [10, 0, 0]
+"""
+
+
+def _at(text: str, fragment: str, nth: int = 0, quote: str = "") -> tuple[int, int]:
+    """(line, column) of the ``nth`` occurrence of ``fragment`` (with ``quote`` around it in JSON)."""
+    i = -1
+    for _ in range(nth + 1):
+        i = text.index(quote + fragment + quote, i + 1)
+    return text.count("\n", 0, i) + 1, i - (text.rfind("\n", 0, i) + 1) + 1
+
+
+@pytest.mark.parametrize("fmt", ["yaml", "json"])
+def test_every_kept_position_is_where_the_file_writes_it(tmp_path, fmt):
+    """Keys, pose entries, methods, eases, rotations and their keys, the robot and unkeyed joints keep the line
+    and column where the file writes them (found when first read), in YAML and in JSON."""
+    import yaml
+
+    text = POSITIONS if fmt == "yaml" else json.dumps(yaml.safe_load(POSITIONS), indent=2)
+    anim = load_animation(write(tmp_path, text, f"anim.{fmt}"))
+    q = '"' if fmt == "json" else ""
+    key0, key1 = anim.keyframes
+    k0 = _at(text, f"{q}t{q}: 0")
+    k1 = _at(text, f"{q}t{q}: 1")
+    if fmt == "json":       # a JSON key's mapping starts at its brace, a YAML one at its first key
+        k0 = (k0[0] - 1, k0[1] - 2)
+        k1 = (k1[0] - 1, k1[1] - 2)
+    assert (key0.line, key0.column) == k0 and (key1.line, key1.column) == k1
+    assert dict(key1.pose_marks) == {"base": _at(text, "base", 2, q), "elbow": _at(text, "elbow", 2, q)}
+    assert (key1.ease["base"].line, key1.ease["base"].column) == _at(text, "in_out", 0, q)
+    assert (key1.interpolation["elbow"].line, key1.interpolation["elbow"].column) == _at(text, "linear", 0, q)
+    spec, (line, column) = anim.interpolation, _at(text, "interpolation", 0, q)
+    assert spec.name == "hermite" and (spec.line, spec.column) == (line, column + len(f"{q}interpolation{q}: "))
+    assert (anim.robot.line, anim.robot.column) == _at(text, "arm", 0, q)
+    assert anim.unkeyed == {"gripper": _at(text, "gripper", 0, q)[0]}
+    head = anim.rotations[0]
+    assert (head.line, head.column) == _at(text, "head", 0, q)
+    assert head.joint_marks == tuple(_at(text, j, 0, q) for j in ("yaw", "pitch", "roll"))
+    assert head.keys[1].line == _at(text, "euler", 0, q)[0] - (1 if fmt == "yaml" else 2)
+    assert head.keys[0].ease.line == _at(text, f"{q}ease{q}: {q}out{q}")[0]

@@ -518,10 +518,11 @@ class _Keyframes:
         self.error: UserError | None = None      # the one at key ``limit``
         self.joint_error: tuple[int, UserError] | None = None   # the first key whose pose names a joint wrongly
 
-    def problem(self, i: int, error: UserError | Callable[[], UserError]) -> None:
-        """Key ``i`` breaks a rule (the error, or what makes it): kept if no earlier key breaks one."""
+    def problem(self, i: int, error: UserError | Callable[[], object]) -> None:
+        """Key ``i`` breaks a rule: its error, or a check that raises (or makes) it, run only if no earlier key
+        breaks one; kept then."""
         if i < self.limit:
-            self.limit, self.error = i, error if isinstance(error, UserError) else error()
+            self.limit, self.error = i, error if isinstance(error, UserError) else _error_of(error)
 
     def key(self, i: int) -> Field:
         return self.f.item(i)
@@ -546,7 +547,7 @@ class _Keyframes:
         items = self.items
         if not set(map(type, items)) <= {dict}:
             i = next(i for i, v in enumerate(items) if type(v) is not dict)
-            self.problem(i, lambda: _error_of(lambda: self.key(i).mapping()))
+            self.problem(i, lambda: self.key(i).mapping())
         field_sets = list(map(tuple, items[:self.limit]))
         distinct = dict.fromkeys(field_sets)
         for fields in distinct:
@@ -563,11 +564,11 @@ class _Keyframes:
         times = list(map(itemgetter("t"), self.items[:self.limit]))
         t, bad, _ = _finite_numbers(times)
         if bad < len(times):
-            self.problem(bad, lambda: _error_of(lambda: _parse_time(self.key(bad).mapping()["t"])))
+            self.problem(bad, lambda: _parse_time(self.key(bad).mapping()["t"]))
         outside = np.flatnonzero((t < 0) | (t > MAX_TIME))
         if outside.size:
             i = int(outside[0])
-            self.problem(i, lambda: _error_of(lambda: _parse_time(self.key(i).mapping()["t"])))
+            self.problem(i, lambda: _parse_time(self.key(i).mapping()["t"]))
         back = np.flatnonzero(t[1:] <= t[:-1])
         if back.size:
             i = int(back[0]) + 1
@@ -582,7 +583,7 @@ class _Keyframes:
         order) -> the first key posing it."""
         if not set(map(type, poses)) <= {dict}:
             i = next(i for i, v in enumerate(poses) if type(v) is not dict)
-            self.problem(i, lambda: _error_of(lambda: self.key(i).mapping()["pose"].mapping()))
+            self.problem(i, lambda: self.key(i).mapping()["pose"].mapping())
         joint_sets = list(map(tuple, poses[:self.limit]))
         firsts = {names: joint_sets.index(names) for names in dict.fromkeys(joint_sets)}
         for i in firsts.values():
@@ -606,8 +607,7 @@ class _Keyframes:
         flat, bad, types = _finite_numbers(values)
         if bad < len(values):
             i = int(np.searchsorted(np.cumsum(list(map(len, poses))), bad, side="right"))
-            self.problem(i, lambda: _error_of(lambda: [pf.number() for pf in
-                                                       self.key(i).mapping()["pose"].mapping().values()]))
+            self.problem(i, lambda: [pf.number() for pf in self.key(i).mapping()["pose"].mapping().values()])
         return flat, types
 
     def read_extras(self, keys: list[int]) -> dict[int, tuple[dict, dict, dict, dict[str, Field]]]:
@@ -674,11 +674,14 @@ def _finite_number(v: object) -> bool:
 
 
 def _error_of(check: Callable[[], object]) -> UserError:
-    """The UserError that ``check`` raises: a check the arrays found to fail, run again for its message."""
+    """The UserError that ``check`` raises or returns: the check of one value that the arrays found to break
+    a rule, run for its message."""
     try:
-        check()
+        made = check()
     except UserError as e:
         return e
+    if isinstance(made, UserError):
+        return made
     raise AssertionError("a rule the keyframes broke in arrays passed for its message")
 
 
