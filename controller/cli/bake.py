@@ -14,6 +14,7 @@ from servotween.controller.document.compile import compile_animation
 from servotween.controller.document.gltf import animation_text, import_gltf, read_animation
 from servotween.controller.errors import EXIT_OK, UserError
 from servotween.controller.output import open_output
+from .terminal import collector_paused
 
 
 def sample_times(span: tuple[float, float], rate_hz: float, start: int = 0, stop: int | None = None,
@@ -69,7 +70,8 @@ def write_csv(out: IO[str], motion, rate_hz: float) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    anim = read_animation(args.animation, args.map, args.clip)
+    with collector_paused():
+        anim = read_animation(args.animation, args.map, args.clip)
     motion = compile_animation(anim)
     for w in motion.warnings:
         print(f"servotween: warning: {w}", file=sys.stderr)

@@ -20,6 +20,7 @@ from servotween.controller.output import claim_output, open_output
 from servotween.controller.session.check import CheckReport, count
 from servotween.controller.session.fix import fixed
 from servotween.controller.session.session import report
+from .terminal import collector_paused
 
 
 def run(args: argparse.Namespace) -> int:
@@ -36,7 +37,8 @@ def run(args: argparse.Namespace) -> int:
     if fix and args.animation.lower().endswith(GLTF_SUFFIXES):
         raise UserError("check --fix rewrites an animation file: import the scene first (servotween import "
                         "SCENE --map MAP -o ANIM.yaml) and fix that file", args.animation)
-    anim = read_animation(args.animation, args.map, args.clip)
+    with collector_paused():
+        anim = read_animation(args.animation, args.map, args.clip)
     if args.robot == NO_ROBOT:
         if section is not None:
             raise UserError("check: --from/--to check a section as play plays it: not with --robot none")

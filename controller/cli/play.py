@@ -31,13 +31,14 @@ from servotween.controller.session.playback import Playback
 from servotween.controller.session.run import Plan
 from servotween.controller.session.session import Infeasible, Session, connect, prepare
 
-from .terminal import DisplayLines, Keys, frozen_heap, handle_keys, make_display, stop_on_signals
+from .terminal import DisplayLines, Keys, collector_paused, frozen_heap, handle_keys, make_display, stop_on_signals
 
 
 def run(args: argparse.Namespace) -> int:
     """Play an animation (``play``) or the bundled demo (``demo``); returns the exit code."""
-    anim = read_animation(getattr(args, "animation", None) or str(bundled_path(DEMO_ANIMATION)),
-                          getattr(args, "map", None), getattr(args, "clip", None))
+    with collector_paused():
+        anim = read_animation(getattr(args, "animation", None) or str(bundled_path(DEMO_ANIMATION)),
+                              getattr(args, "map", None), getattr(args, "clip", None))
     config = load_robot_config(robot_of(getattr(args, "robot", None), anim))
     playback = config.playback
     config = dataclasses.replace(config, playback=dataclasses.replace(

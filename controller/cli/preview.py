@@ -52,6 +52,7 @@ from servotween.controller.document.config import NO_ROBOT
 from servotween.controller.session.check import assess
 from .preview_plot import DPI, Key, Mark, Overlay, Played, Preview, Row, Segment, render
 from servotween.controller.session.robot import check_joints, config_specs, joint_limits
+from .terminal import collector_paused
 
 if TYPE_CHECKING:
     from matplotlib.figure import Figure
@@ -73,7 +74,8 @@ SETTLING = "follow-through settling"
 def run(args: argparse.Namespace) -> int:
     out = _output(args.output, args.force)
     robot = None if args.robot == NO_ROBOT else args.robot
-    anim = read_animation(args.animation, getattr(args, "map", None), getattr(args, "clip", None))
+    with collector_paused():
+        anim = read_animation(args.animation, getattr(args, "map", None), getattr(args, "clip", None))
     preview, notes = build_preview(anim, robot, args.telemetry, loops=getattr(args, "loop", 1),
                                    file_robot=args.robot is None)
     for w in notes:

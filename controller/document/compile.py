@@ -28,7 +28,6 @@ from servotween.controller.terms import DEG
 from .principles.keyed import keyed_animation
 from .principles.layering import apply_principles
 from .motion import Motion, RotationDrive
-from .source import gc_paused
 
 
 def compile_animation(anim: Animation) -> Motion:
@@ -45,8 +44,7 @@ def compile_animation(anim: Animation) -> Motion:
     as one-line messages with the file and line.
     """
     keyed = keyed_animation(anim)
-    with gc_paused():  # a long file's tracks: many short-lived objects, none cyclic
-        return apply_principles(keyed, _compile(keyed), compile_animation)
+    return apply_principles(keyed, _compile(keyed), compile_animation)
 
 
 def held_ends(anim: Animation, times) -> tuple[bool, bool]:
@@ -193,7 +191,6 @@ def _slopes(tangent: Tangent | None) -> tuple[float | None, float | None]:
 
 
 def _compile_track(anim: Animation, tr: Track, notes: list[str], arrays: dict[int, np.ndarray]) -> PPoly:
-    line = tr.keys[0].line
     with np.errstate(all="ignore"):
         try:
             base = _build(anim, tr, tr.method, notes, arrays)
@@ -206,10 +203,10 @@ def _compile_track(anim: Animation, tr: Track, notes: list[str], arrays: dict[in
                 curves = [e.curve if e is not None else None for e in tr.eases]
                 base = apply_ease(base, arrive, leave, curves, times=_times(tr, arrays))
         except InterpolationError as e:
-            raise UserError(f"joint {tr.joint!r}: {e}", **_where(anim, line)) from None
+            raise UserError(f"joint {tr.joint!r}: {e}", **_where(anim, tr.keys[0].line)) from None
     if not np.all(np.isfinite(base.c)):
         raise UserError(f"joint {tr.joint!r}: the curve overflows (keys too close together for their values, "
-                        "or values too large)", **_where(anim, line))
+                        "or values too large)", **_where(anim, tr.keys[0].line))
     return base
 
 
