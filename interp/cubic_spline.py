@@ -73,46 +73,41 @@ def spline_slopes(x: np.ndarray, y: np.ndarray, boundary: str = "natural", end_s
         if not (rest0 or rest1):
             return _periodic_slopes(h, d, n)
         rest0 = rest1 = True
-    start = "clamped" if rest0 else boundary
-    end = "clamped" if rest1 else boundary
-    if rest0:
-        s0 = np.zeros(D)
-    if rest1:
-        s1 = np.zeros(D)
-    if n == 2:                            # not-a-knot through two keys: the chord's slope (as scipy)
-        if start == "not-a-knot":
-            start, s0 = "clamped", d[0]
-        if end == "not-a-knot":
-            end, s1 = "clamped", d[0]
-    if n == 3 and start == end == "not-a-knot":
+    start = _end_condition(boundary, rest0, s0, d)
+    end = _end_condition(boundary, rest1, s1, d)
+    if n == 3 and start[0] == end[0] == "not-a-knot":
         q = (d[1] - d[0]) / (h[0] + h[1])  # the parabola through the three keys
         return np.stack([d[0] - q * h[0], d[0] + q * h[0], d[0] + q * (x[2] - x[0] + h[1])])
-    a = np.zeros(n)
-    b = np.empty(n)
-    c = np.zeros(n)
-    r = np.empty((n, D))
-    a[1:-1] = h[1:]
-    b[1:-1] = 2 * (h[:-1] + h[1:])
-    c[1:-1] = h[:-1]
-    r[1:-1] = 3 * (h[1:, None] * d[:-1] + h[:-1, None] * d[1:])
-    # The end rows, scipy's: natural 2·s0 + s1 = 3δ0, clamped s0 = given (mirrored at the end).
-    if start == "natural":
-        b[0], c[0], r[0] = 2.0, 1.0, 3 * d[0]
-    elif start == "clamped":
-        b[0], c[0], r[0] = 1.0, 0.0, s0
-    if end == "natural":
-        a[-1], b[-1], r[-1] = 1.0, 2.0, 3 * d[-1]
-    elif end == "clamped":
-        a[-1], b[-1], r[-1] = 0.0, 1.0, s1
+    return _solve_slopes(x, h, d, start, end)
+
+
+def _end_condition(boundary: str, at_rest: bool, slope: np.ndarray, d: np.ndarray) -> tuple[str, np.ndarray]:
+    """One end's row kind (``natural``, ``clamped`` or ``not-a-knot``) and its clamped slope, shape (D,): at rest,
+    clamped with slope 0; not-a-knot through two keys (``d``: the one chord slope), clamped with the chord's slope
+    (as scipy); else ``boundary`` with ``slope``."""
+    if at_rest:
+        return "clamped", np.zeros(d.shape[1])
+    if boundary == "not-a-knot" and d.shape[0] == 1:
+        return "clamped", d[0]
+    return boundary, slope
+
+
+def _solve_slopes(x: np.ndarray, h: np.ndarray, d: np.ndarray, start: tuple[str, np.ndarray],
+                  end: tuple[str, np.ndarray]) -> np.ndarray:
+    """The knot slopes, shape (n, D), from the system of :func:`_spline_rows` with the ends ``start`` and
+    ``end`` (:func:`_end_condition`'s)."""
+    n, D = x.size, d.shape[1]
+    (first, s0), (last, s1) = start, end
+    a, b, c, r = _spline_rows(h, d, start, end)
     # A not-a-knot end row (scipy's h1·s0 + (h0 + h1)·s1 = r0, and the mirror) is not diagonally dominant:
     # subtract it from its neighbour row, solve without it, then recover that end's slope.
     lo, hi = 0, n
-    if start == "not-a-knot":
+    if first == "not-a-knot":
         H0 = x[2] - x[0]
         r0 = ((h[0] + 2 * H0) * h[1] * d[0] + h[0] ** 2 * d[1]) / H0
         b[1], r[1] = H0, r[1] - r0       # row 1 − row 0: (h0 + h1)·s1 + h0·s2
         lo = 1
-    if end == "not-a-knot":
+    if last == "not-a-knot":
         H1 = x[-1] - x[-3]
         rl = (h[-1] ** 2 * d[-2] + (2 * H1 + h[-1]) * h[-2] * d[-1]) / H1
         b[-2], r[-2] = H1, r[-2] - rl    # row n−2 − row n−1: h_{n−2}·s_{n−3} + H1·s_{n−2}
@@ -122,15 +117,41 @@ def spline_slopes(x: np.ndarray, y: np.ndarray, boundary: str = "natural", end_s
     ai[0] = 0.0
     ci[-1] = 0.0
     s[lo:hi] = solve_tridiagonal(ai, b[lo:hi], ci, r[lo:hi])
-    if start == "not-a-knot":
+    if first == "not-a-knot":
         s[0] = (r0 - H0 * s[1]) / h[1]
-    elif start == "clamped":
+    elif first == "clamped":
         s[0] = s0                         # exactly the given slope, not the solver's rounding of it
-    if end == "not-a-knot":
+    if last == "not-a-knot":
         s[-1] = (rl - H1 * s[-2]) / h[-2]
-    elif end == "clamped":
+    elif last == "clamped":
         s[-1] = s1
     return s
+
+
+def _spline_rows(h: np.ndarray, d: np.ndarray, start: tuple[str, np.ndarray], end: tuple[str, np.ndarray]
+                 ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """The tridiagonal system's sub-diagonal, diagonal, super-diagonal (n,) and right-hand sides (n, D): the
+    interior rows and the natural or clamped end rows (a not-a-knot end's row is left for the caller to fold)."""
+    n, D = h.size + 1, d.shape[1]
+    a = np.zeros(n)
+    b = np.empty(n)
+    c = np.zeros(n)
+    r = np.empty((n, D))
+    a[1:-1] = h[1:]
+    b[1:-1] = 2 * (h[:-1] + h[1:])
+    c[1:-1] = h[:-1]
+    r[1:-1] = 3 * (h[1:, None] * d[:-1] + h[:-1, None] * d[1:])
+    # The end rows, scipy's: natural 2·s0 + s1 = 3δ0, clamped s0 = given (mirrored at the end).
+    (first, s0), (last, s1) = start, end
+    if first == "natural":
+        b[0], c[0], r[0] = 2.0, 1.0, 3 * d[0]
+    elif first == "clamped":
+        b[0], c[0], r[0] = 1.0, 0.0, s0
+    if last == "natural":
+        a[-1], b[-1], r[-1] = 1.0, 2.0, 3 * d[-1]
+    elif last == "clamped":
+        a[-1], b[-1], r[-1] = 0.0, 1.0, s1
+    return a, b, c, r
 
 
 def _periodic_slopes(h: np.ndarray, d: np.ndarray, n: int) -> np.ndarray:
