@@ -130,7 +130,6 @@ class Connected(Protocol):
 
     config: RobotConfig
     robot: Robot
-    limits: JointLimits
     rate_hz: float
     torque: str
     messages: Messages
@@ -138,6 +137,9 @@ class Connected(Protocol):
 
     @property
     def backend(self) -> Backend: ...
+
+    @property
+    def limits(self) -> JointLimits: ...
 
     def make_lead(self) -> Lead | None: ...
     def video_frames(self) -> int | None: ...
