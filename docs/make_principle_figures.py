@@ -3,7 +3,7 @@
 Each figure is one principle on a bundled example (configs/animations/wave_principles.yaml on the arm,
 head_breathe.yaml on the head): the example with that principle and without the others (a modifier or layer
 keeps the example's keys, anticipation and timing included, so its dotted "as keyed" curve is the example's),
-previewed by :func:`servotween.controller.cli.preview.build_preview` (as ``servotween preview ANIM`` without
+previewed by :func:`servotween.controller.session.preview.build_preview` (as ``servotween preview ANIM`` without
 ``--robot``: position and velocity) and drawn by its ``render``, with only the rows that show the principle.
 Anticipation and timing change the keys themselves, so their figures show each joint twice: without the
 principle ("before") and with it ("after"). The PNGs are reduced to a 64-colour palette to keep them small.
@@ -22,7 +22,7 @@ from pathlib import Path
 import yaml
 from PIL import Image
 
-from servotween.controller.cli.preview import build_preview
+from servotween.controller.session.preview import build_preview
 from servotween.controller.cli.preview_plot import DPI, render
 
 ROOT = Path(__file__).resolve().parents[1]

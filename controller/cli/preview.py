@@ -1,13 +1,14 @@
 """`servotween preview`: draw an animation's curves as a PNG, one row per joint.
 
 Position and velocity over time, coloured by interpolation method, keys marked by ease. With ``--robot``:
-in the config's units, with its limits (as ``play`` enforces them, see :mod:`.robot`), the violations
-``check`` finds, and the torque each joint needs (inverse dynamics of the robot's MJCF twin, when the config
-names one in ``sim.model``).
-With ``--robot`` also what playback adds to the curves, as ``check`` reports it: the slow-in and slow-out
-of the playback clock at the first and last keys (the velocity as played, dotted) and, with ``--loop`` other
-than 1, the join from the last key back to the first (drawn after the last key).
+in the config's units, with its limits (as ``play`` enforces them), the violations ``check`` finds, and the
+torque each joint needs (inverse dynamics of the robot's MJCF twin, when the config names one in
+``sim.model``). With ``--robot`` also what playback adds to the curves, as ``check`` reports it: the slow-in
+and slow-out of the playback clock at the first and last keys (the velocity as played, dotted) and, with
+``--loop`` other than 1, the join from the last key back to the first (drawn after the last key).
 With ``--telemetry``: a recorded run's reference and measured positions on top.
+
+The data is :func:`servotween.controller.session.preview.build_preview`'s, the drawing :mod:`.preview_plot`'s.
 
 Choices (README):
 
@@ -25,49 +26,21 @@ Choices (README):
 from __future__ import annotations
 
 import argparse
-import math
 import sys
-from dataclasses import replace
 from pathlib import Path
-from typing import TYPE_CHECKING, Callable, Sequence
+from typing import TYPE_CHECKING
 
-import numpy as np
-
-from servotween.controller.document.animation import METHODS, Animation, MethodSpec, load_animation
+from servotween.controller.document.animation import Animation
+from servotween.controller.document.config import NO_ROBOT
 from servotween.controller.document.gltf import read_animation
-from servotween.controller.document.compile import compile_animation
-from servotween.controller.document.principles.keyed import keyed_animation
-from servotween.controller.document.principles.layering import delay_of, follows_through
-from servotween.controller.document.config import load_robot_config
-from servotween.controller.document.motion import Motion
-from servotween.controller.document.recording import Recording, read_recording
-from servotween.controller.engine.feasibility import Violation
-from servotween.controller.engine.transition import PlaybackPlan
 from servotween.controller.errors import EXIT_OK, UserError
 from servotween.controller.output import claim_output, open_output
-from servotween.controller.terms import to_si, unit_factors
+from servotween.controller.session.preview import build_preview
 
-from servotween.controller.session.backends import make_twin
-from servotween.controller.document.config import NO_ROBOT
-from servotween.controller.session.check import assess
-from .preview_plot import DPI, Key, Mark, Overlay, Played, Preview, Row, Segment, render
-from servotween.controller.session.robot import check_joints, config_specs, joint_limits
+from .preview_plot import DPI, render
 
 if TYPE_CHECKING:
     from matplotlib.figure import Figure
-
-SAMPLE_DT = 0.004
-"""Spacing (s) of the samples drawn, between..."""
-MIN_SAMPLES, MAX_SAMPLES = 600, 6000
-"""...this many and this many samples over the time range."""
-KEY_EPS = 1e-7
-"""A sample this long before each key (s), so a step or a corner is drawn where it happens."""
-TORQUE_KEY_GAP = 1e-3
-"""Torque samples keep this far (s) from keys, where a rotation channel's acceleration has a spike."""
-ALIGN_ROWS = 400
-"""Rows of a recording compared per candidate shift."""
-SETTLING = "follow-through settling"
-"""The label of a follow-through's motion after the joint's last key."""
 
 
 def run(args: argparse.Namespace) -> int:
@@ -96,292 +69,3 @@ def _output(path: str, force: bool) -> Path:
     if Path(path).suffix.lower() != ".png":
         raise UserError("expected a .png file name for the preview", path)
     return claim_output(path, force, "preview")
-
-
-# ------------------------------------------------------------------------------------------ the data
-
-def build_preview(animation: str | Path | Animation, robot: str | Path | None = None,
-                  telemetry: str | Path | None = None, loops: int = 1,
-                  file_robot: bool = False) -> tuple[Preview, list[str]]:
-    """Everything the figure shows, in display units, and the compilation's warnings; ``animation`` is a file
-    or an animation already read (a glTF scene through its map).
-
-    ``loops`` is the number of times it is played (0: until stopped), as ``play --loop``: the ease-out and
-    the loop join depend on it. ``file_robot``: without ``robot``, the robot the animation names
-    (``robot:``), if it names one."""
-    with np.errstate(invalid="ignore", divide="ignore"):   # a one-key rotation channel's velocity is NaN
-        return _build(animation, robot, telemetry, loops, file_robot)
-
-
-def _build(animation, robot, telemetry, loops: int, file_robot: bool) -> tuple[Preview, list[str]]:
-    anim = animation if isinstance(animation, Animation) else load_animation(animation)
-    if robot is None and file_robot and anim.robot is not None:
-        robot = anim.robot.path
-    if telemetry and not robot:
-        raise UserError("--telemetry needs a robot (--robot, or robot: in the animation): the robot config gives "
-                        "the recording's joints and units")
-    motion = compile_animation(anim)
-    joints = motion.joints
-    n = len(joints)
-    factor = np.ones(n)                        # file units -> display units, per animation joint
-    units = [anim.units] * n
-    limits = None
-    marks: dict[str, list[Mark]] = {j: [] for j in joints}
-    twin = None
-    title = f"{anim.name}: {_count(n, 'joint')}, {motion.duration:.2f} s"
-    alarm = False
-    robot_joints: Sequence[str] = ()
-    plan: PlaybackPlan | None = None
-    if robot:                                   # the wiring of `check`: config, MJCF twin, limits
-        config = load_robot_config(robot)
-        check_joints(anim, config)
-        twin = make_twin(config)
-        specs = list(twin.joints) if twin is not None else config_specs(config)
-        robot_joints = [s.name for s in specs]
-        kinds = [s.kind for s in specs]
-        scale = to_si(kinds, anim.units)
-        to_units, unit_names = unit_factors(kinds, config.units)
-        rows_of = [robot_joints.index(j) for j in joints]
-        factor = np.array([scale[r] * to_units[r] for r in rows_of])
-        units = [unit_names[r] for r in rows_of]
-        limits = joint_limits(config, specs)
-        assessed = assess(anim, motion, config, loops=loops, twin=twin)     # what `check` finds
-        found, plan = assessed.violations, assessed.plan
-        bound = motion.bind(robot_joints, scale, twin.start if twin is not None else np.zeros(len(specs)))
-        for v in found:
-            r = robot_joints.index(v.joint)
-            marks[v.joint].append(_mark(v, 1.0 if v.kind == "torque" else to_units[r], unit_names[r],
-                                        kinds[r]))
-        alarm = bool(found)
-        verdict = f"{_count(len(found), 'limit violation')}" if found else "within limits"
-        title += f" on {config.name} ({config.units}): {verdict}"
-    else:
-        title += f" ({anim.units}; no robot: no limits)"
-
-    recording = None
-    if telemetry:
-        recording = read_recording(telemetry, joints, robot_joints)
-
-    t0, t1 = motion.span
-    played: dict[str, list[Played]] = {j: [] for j in joints}
-    if plan is not None:
-        for c, j in enumerate(joints):
-            played[j] = _played(plan, bound, robot_joints.index(j), factor[c] / scale[robot_joints.index(j)], t1)
-
-    def planned(t):
-        return motion.sample(t) * factor
-
-    shift, note = 0.0, ""
-    time_range = (t0, t1) if t1 > t0 else (t0 - 0.5, t1 + 0.5)
-    if plan is not None and plan.join is not None:              # the join is drawn after the last key
-        time_range = (time_range[0], t1 + float(plan.join.span[1]))
-    if recording is not None:
-        shift = align(recording, joints, planned, motion.span)
-        note = f"(run time − {shift:.2f} s)" if abs(shift) >= 5e-4 else ""
-        time_range = (min(time_range[0], float(recording.time[0] - shift)),
-                      max(time_range[1], float(recording.time[-1] - shift)))
-    pad = 0.015 * (time_range[1] - time_range[0])          # room for the markers of the first and last keys
-    time_range = (time_range[0] - pad, time_range[1] + pad)
-    t = _sample_times(time_range, motion.key_times)
-    position = planned(t)
-    velocity = motion.sample(t, 1) * factor
-    keyed = motion.stages[0].motion if motion.stages else None      # before modifiers and layers
-    keyed_position = keyed.sample(t) if keyed is not None else None
-    tq_t = tq = None
-    if twin is not None:
-        tq_t = _torque_times(t, motion.key_times)
-        tq = _torque(motion, tq_t, twin.required_effort, twin.start, scale, rows_of)
-        effort_limit = twin.effort_limits()
-
-    methods: list[str] = []
-    rows = []
-    keys, segments = _keys_and_segments(keyed_animation(anim), motion, factor)
-    for c, j in enumerate(joints):
-        for s in segments.get(j, ()):
-            if s.method not in methods:
-                methods.append(s.method)
-        overlay = None
-        if recording is not None:
-            overlay = Overlay(recording.time - shift, recording.reference[j], recording.measured[j])
-        kw = {}
-        if limits is not None:
-            r = robot_joints.index(j)
-            k = factor[c] / scale[r]                       # SI -> display
-            kw = {"limits": (limits.lower[r] * k, limits.upper[r] * k), "velocity_limit": limits.velocity[r] * k}
-        if tq is not None:
-            r = robot_joints.index(j)
-            kw.update(torque_t=tq_t, torque=tq[:, r], torque_limit=float(effort_limit[r]),
-                      torque_unit="N" if units[c] == "m" else "N·m")
-        marks[j] = [_on_played(m, played[j]) for m in marks[j]]
-        if keyed is not None and keyed_position is not None and j in keyed.joints:
-            kw["keyed"] = keyed_position[:, keyed.joints.index(j)] * factor[c]
-        rows.append(Row(joint=j, unit=units[c], t=t, position=position[:, c], velocity=velocity[:, c],
-                        keys=keys.get(j, ()), segments=segments.get(j, ()), marks=tuple(marks[j]),
-                        recorded=overlay, played=tuple(played[j]), **kw))
-    label = None
-    if recording is not None:
-        label = f"run: {'target' if recording.reference_column == 'target' else 'command'}"
-    preview = Preview(title=title, rows=tuple(rows), methods=tuple(methods), torque=tq is not None,
-                      recorded_label=label, recorded_note=note, alarm=alarm, time_range=time_range)
-    return preview, list(motion.warnings)
-
-
-def _keys_and_segments(anim: Animation, motion: Motion, factor: np.ndarray):
-    """Per joint: its keys (display units, as keyed) and its key-to-key segments labelled by method, where the
-    motion plays them (later by an ``overlap``; a follow-through's settling after the last key is its own)."""
-    keys: dict[str, tuple[Key, ...]] = {}
-    segments: dict[str, tuple[Segment, ...]] = {}
-    for tr in anim.tracks():
-        f = factor[motion.joints.index(tr.joint)]
-        keys[tr.joint] = tuple(Key(t, v * f, e.type if e else None, e.curve if e else None)
-                               for t, v, e in zip(tr.times, tr.values, tr.eases))
-        d = delay_of(anim, tr.joint)
-        segments[tr.joint] = tuple(Segment(a + d, b + d, method_label(m))
-                                   for a, b, m in zip(tr.times[:-1], tr.times[1:], tr.segments))
-        if follows_through(anim, tr.joint) and motion.span[1] > tr.times[-1] + d:
-            segments[tr.joint] += (Segment(tr.times[-1] + d, motion.span[1], SETTLING),)
-    for rot in anim.rotations:
-        times = np.array([k.t for k in rot.keys])
-        values = motion.sample(times)
-        for j in rot.joints:
-            c = motion.joints.index(j)
-            keys[j] = tuple(Key(float(t), float(v) * factor[c]) for t, v in zip(times, values[:, c]))
-            segments[j] = tuple(Segment(float(a), float(b), f"{rot.interpolation} (rotation {rot.name})")
-                                for a, b in zip(times[:-1], times[1:]))
-    return keys, segments
-
-
-def _played(plan: PlaybackPlan, bound, r: int, k: float, t_end: float) -> list[Played]:
-    """What playback adds for robot joint ``r``, in display units (SI × ``k``): the velocity as played
-    over each warp (on the animation's time line) and the loop join's position and velocity after
-    ``t_end``. A joint the warp leaves still (it does not move there) gets no line."""
-    out = []
-    for warp in (plan.ease_in, plan.ease_out):
-        if warp is None:
-            continue
-        u = np.linspace(0.0, warp.duration, 200)
-        tau, q, qd, _ = warp.states(bound, u)
-        if np.ptp(q[:, r]) > 0:
-            out.append(Played("easing " + warp.kind, tau, None, qd[:, r] * k))
-    if plan.join is not None:
-        u = np.linspace(0.0, float(plan.join.span[1]), 200)
-        out.append(Played("loop join", t_end + u, plan.join(u)[:, r] * k, plan.join(u, 1)[:, r] * k))
-    return out
-
-
-def _on_played(mark: Mark, played: Sequence[Played]) -> Mark:
-    """A violation of what playback adds, its cross put on the dotted line where that happens: the
-    sample nearest its value (acceleration: the velocity where it changes fastest)."""
-    phase = mark.phase
-    line = next((p for p in played if p.kind == phase), None)
-    if line is None or mark.jump:
-        return mark
-    if mark.kind == "position" and line.position is not None:
-        i = int(np.argmin(np.abs(line.position - mark.value)))
-        return replace(mark, point=(float(line.t[i]), float(line.position[i])))
-    if mark.kind == "velocity":
-        i = int(np.argmin(np.abs(line.velocity - mark.value)))
-    elif mark.kind == "acceleration":
-        i = int(np.argmax(np.abs(np.gradient(line.velocity, line.t)))) if line.t.size > 2 else 0
-    else:
-        return mark
-    return replace(mark, point=(float(line.t[i]), float(line.velocity[i])))
-
-
-def method_label(spec: MethodSpec) -> str:
-    """A method's name and the options it sets away from their defaults, e.g. ``cardinal (tension 0.5)``."""
-    changed = [(k, v) for k, v in spec.options.items() if k in METHODS[spec.name] and
-               v != METHODS[spec.name][k].default]
-    if not changed:
-        return spec.name
-    return f"{spec.name} ({', '.join(f'{k} {v:g}' if isinstance(v, float) else f'{k} {v}' for k, v in changed)})"
-
-
-def _mark(v: Violation, to_units: float, unit: str, kind: str) -> Mark:
-    """A violation as the figure describes it: one short line in display units."""
-    per = {"position": unit, "velocity": f"{unit}/s", "acceleration": f"{unit}/s²",
-           "torque": "N" if kind == "slide" else "N·m"}[v.kind]
-    if v.jump is not None:
-        what = {"velocity": ("position", unit), "acceleration": ("velocity", f"{unit}/s")}[v.kind]
-        return Mark(v.kind, v.time, v.value, f"{what[0]} jumps {_num(v.jump * to_units)} {what[1]} at "
-                    f"{v.time:.2f} s (∞ {v.kind})", jump=True)
-    side = "max" if v.value > v.limit else "min"
-    value = v.value * to_units
-    where = f"in the loop join after {v.time:.2f} s" if v.phase == "loop join" else (
-        f"at {v.time:.2f} s{' ' + v.phase if v.phase else ''}")
-    return Mark(v.kind, v.time, value, f"{v.kind} {_num(value)} {per} {where}: beyond "
-                f"{side} {_num(v.limit * to_units)}", phase=v.phase)
-
-
-def _sample_times(time_range: tuple[float, float], key_times: np.ndarray) -> np.ndarray:
-    a, b = time_range
-    n = int(np.clip(math.ceil((b - a) / SAMPLE_DT) + 1, MIN_SAMPLES, MAX_SAMPLES))
-    t = np.concatenate([np.linspace(a, b, n), key_times, key_times - KEY_EPS])
-    return np.unique(t[(t >= a) & (t <= b)])
-
-
-def _torque_times(t: np.ndarray, key_times: np.ndarray) -> np.ndarray:
-    if not key_times.size:
-        return t
-    i = np.searchsorted(key_times, t)
-    below = key_times[np.maximum(i - 1, 0)]
-    above = key_times[np.minimum(i, key_times.size - 1)]
-    kept = t[np.minimum(np.abs(t - below), np.abs(above - t)) > TORQUE_KEY_GAP]
-    return kept if kept.size else t
-
-
-def _torque(motion: Motion, t: np.ndarray, required: Callable, hold: np.ndarray, scale: np.ndarray,
-            rows_of: Sequence[int]) -> np.ndarray:
-    """Torque (N·m or N) of every robot joint along the motion, shape (m, robot joints): inverse dynamics,
-    joints the motion does not animate held at ``hold`` (SI)."""
-    cols = np.asarray(rows_of, dtype=int)
-    q = np.tile(np.asarray(hold, dtype=float), (t.size, 1))
-    qd, qdd = np.zeros_like(q), np.zeros_like(q)
-    for nu, arr in ((0, q), (1, qd), (2, qdd)):
-        arr[:, cols] = motion.sample(t, nu) * scale[cols]
-    return required(q, qd, qdd)
-
-
-def align(recording: Recording, joints: Sequence[str], planned: Callable[[np.ndarray], np.ndarray],
-          span: tuple[float, float]) -> float:
-    """The shift (s) from the run's time line to the animation's (animation time = run time − shift).
-
-    Candidates put the animation's first key at one of the run's ticks (all of the animation inside the
-    run when the run is long enough, else in the run's first half); the one whose reference column is
-    nearest the animation (squared error relative to each joint's range, over the overlap) wins.
-    """
-    time = recording.time
-    t0, t1 = span
-    duration = t1 - t0
-    ref = np.stack([recording.reference[j] for j in joints], axis=1)
-    grid = np.linspace(t0, t1, 200) if duration > 0 else np.array([t0])
-    curve = planned(grid)
-    size = np.maximum(curve.max(axis=0) - curve.min(axis=0), 1e-9)
-    if time[-1] - time[0] >= duration:
-        starts = time[time <= time[-1] - duration + 1e-9]
-    else:
-        starts = time[: max(1, time.size // 2)]
-    rows = np.unique(np.linspace(0, time.size - 1, min(ALIGN_ROWS, time.size)).astype(int))
-    ts, rs = time[rows], ref[rows]
-
-    def cost(start: float) -> float:
-        inside = (ts >= start - 1e-9) & (ts <= start + duration + 1e-9)
-        if not inside.any():
-            return math.inf
-        err = (rs[inside] - planned(ts[inside] - start + t0)) / size
-        return float(np.mean(err ** 2))
-
-    step = max(1, starts.size // 300)
-    coarse = range(0, starts.size, step)
-    best = min(coarse, key=lambda i: cost(starts[i]))
-    fine = range(max(0, best - step), min(starts.size, best + step + 1))
-    best = min(fine, key=lambda i: cost(starts[i]))
-    return float(starts[best] - t0)
-
-
-def _count(n: int, noun: str) -> str:
-    return f"{n} {noun}{'s' * (n != 1)}"
-
-
-def _num(x: float) -> str:
-    return f"{x:.4g}".replace("-", "−")

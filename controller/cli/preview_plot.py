@@ -1,8 +1,8 @@
 """Draw a preview: one row per joint, position | velocity [| torque] over time, as a matplotlib Figure.
 
-The input is plain data in display units (:class:`Preview`), built by :mod:`.preview`; this module only
-draws. matplotlib is imported inside :func:`render` (Agg canvas, no display, no pyplot state), so
-importing this module costs nothing.
+The input is plain data in display units (:class:`~servotween.controller.session.preview_data.Preview`),
+built by :func:`servotween.controller.session.preview.build_preview`; this module only draws. matplotlib is
+imported inside :func:`render` (Agg canvas, no display, no pyplot state), so importing this module costs nothing.
 
 What the figure shows, per row: the planned curve coloured by the interpolation method of each segment
 (grey where the joint holds, before its first or after its last key), its keys marked by ease (circle:
@@ -17,10 +17,11 @@ keys lie on it) drawn thin and dotted beneath the curve as played.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
 from typing import TYPE_CHECKING, Sequence
 
 import numpy as np
+
+from servotween.controller.session.preview_data import Key, Preview, Row, Segment
 
 if TYPE_CHECKING:
     from matplotlib.axes import Axes
@@ -66,134 +67,6 @@ for metres), not the rounding noise of its samples."""
 TORQUE_SPAN = 0.1
 """A torque axis spans at least this share of the actuator's range (−limit … limit): a joint that barely
 moves needs ~10⁻⁴ N·m from the others' motion, drawn near zero rather than filling its row."""
-
-
-@dataclass(frozen=True)
-class Key:
-    """A key of one joint: time (s), value (display units), ease type and curve (or None)."""
-
-    t: float
-    value: float
-    ease: str | None = None
-    curve: str | None = None
-
-
-@dataclass(frozen=True)
-class Segment:
-    """Key to key (s): the method label drawn in one colour."""
-
-    t0: float
-    t1: float
-    method: str
-
-
-@dataclass(frozen=True)
-class Mark:
-    """A violation on this row, display units.
-
-    Attributes:
-        kind: ``position``, ``velocity``, ``acceleration`` or ``torque``; acceleration is drawn on the
-            velocity axis.
-        time: when (s); value: the worst value (±inf for a jump at a key); text: one short line.
-        jump: True for a jump at a key (an infinite velocity or acceleration).
-        phase: ``easing in``, ``easing out`` or ``loop join`` for what playback adds, else None.
-        point: where the cross goes (time, value on its axis) when not at (time, value): on what playback
-            adds (the loop join runs after the last key) or, for acceleration, on the velocity curve.
-    """
-
-    kind: str
-    time: float
-    value: float
-    text: str
-    jump: bool = False
-    point: tuple[float, float] | None = None
-    phase: str | None = None
-
-
-@dataclass(frozen=True)
-class Played:
-    """What playback adds to a joint's curve (display units).
-
-    Attributes:
-        kind: ``easing in``, ``easing out`` (the clock slows at the first or last key: the joint follows
-            the curve's path, ``velocity`` is its velocity as played, at animation times ``t``) or
-            ``loop join`` (from the last key back to the first; ``t`` runs on after the last key).
-        t: times (s), shape (m,); position: shape (m,) or None (a warp keeps the curve's positions);
-        velocity: shape (m,).
-    """
-
-    kind: str
-    t: np.ndarray
-    position: np.ndarray | None
-    velocity: np.ndarray
-
-
-@dataclass(frozen=True)
-class Overlay:
-    """A recorded run on the animation's time line: times (m,), reference and measured positions (m,)."""
-
-    time: np.ndarray
-    reference: np.ndarray
-    measured: np.ndarray
-
-
-@dataclass(frozen=True)
-class Row:
-    """Everything drawn for one joint (display units; times in seconds on the animation's time line).
-
-    Attributes:
-        t: sample times, shape (m,), increasing (keys included, and a sample just before each key so
-            steps are drawn upright).
-        position, velocity: shape (m,).
-        limits: (lower, upper) position limits, ±inf for none, or None without a robot.
-        velocity_limit: the largest speed, or None.
-        torque_t, torque: sample times (k,) and the torque the joint needs, shape (k,), or None.
-        torque_limit: the actuator's largest |torque| (inf for none), or None.
-        played: what playback adds (slow-in, slow-out, loop join), drawn dotted.
-        keyed: the position as keyed, before modifiers and layers, shape (m,), or None (none, or a joint only
-            a layer animates).
-    """
-
-    joint: str
-    unit: str
-    t: np.ndarray
-    position: np.ndarray
-    velocity: np.ndarray
-    keys: Sequence[Key]
-    segments: Sequence[Segment]
-    limits: tuple[float, float] | None = None
-    velocity_limit: float | None = None
-    torque_t: np.ndarray | None = None
-    torque: np.ndarray | None = None
-    torque_limit: float | None = None
-    torque_unit: str = "N·m"
-    marks: Sequence[Mark] = ()
-    recorded: Overlay | None = None
-    played: Sequence[Played] = ()
-    keyed: np.ndarray | None = None
-
-
-@dataclass(frozen=True)
-class Preview:
-    """A whole figure: title, rows, and what the legend explains.
-
-    Attributes:
-        methods: method labels in the order their colours are given.
-        torque: draw the torque column.
-        recorded_label: legend text of the recorded run's reference line, or None without a run.
-        recorded_note: how the run was put on the animation's time line (shown in the legend).
-        alarm: the title in red (limits exceeded).
-        time_range: the x range (s), or None for matplotlib's.
-    """
-
-    title: str
-    rows: Sequence[Row]
-    methods: Sequence[str]
-    torque: bool = False
-    recorded_label: str | None = None
-    recorded_note: str = ""
-    alarm: bool = False
-    time_range: tuple[float, float] | None = None
 
 
 def figure_size(n_rows: int, torque: bool, legend_rows: int = 1) -> tuple[float, float]:
