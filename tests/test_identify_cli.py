@@ -11,7 +11,7 @@ import pytest
 import yaml
 
 from servotween.controller.document.bundled import bundled_path
-from servotween.controller.cli.identify import with_leads
+from servotween.controller.document.config_edit import with_leads
 from servotween.controller.cli.main import main
 from servotween.controller.document.config import LeadSettings, load_robot_config
 from servotween.controller.errors import UserError
@@ -76,6 +76,29 @@ def test_write_shows_the_diff_then_stores_it_and_play_uses_it(arm, capsys, tmp_p
     assert main(["play", DEMO, "--robot", str(arm), "--fast", "--telemetry", str(telemetry)]) == 0
     header, rows, _ = read_telemetry(telemetry)
     assert np.abs(rows[:, 2::3] - rows[:, 4::3]).max() <= 2.0
+
+
+def test_identifying_from_python_gives_the_leads_in_the_configs_units_and_a_stop_measures_nothing(tmp_path):
+    from servotween.controller.engine.runner import StopFlag
+    from servotween.controller.session.identify import identifying
+
+    robot = tmp_path / "arm.yaml"
+    robot.write_text(ARM.read_text().replace("  shoulder:\n", "  shoulder:\n    gains: {p: 1600}\n", 1))
+    with identifying(robot, fast=True) as probe:
+        assert [g is not None for g in probe.gains] == [j == "shoulder" for j in JOINTS]   # written when connected
+        found = probe.measure(5.0)
+    assert [s.name for s in found.specs] == list(JOINTS) and list(found.unit_names) == ["deg"] * 6
+    leads = found.leads()
+    for joint, fit in zip(JOINTS, found.fits):
+        assert leads[joint].time == fit.response.time
+        assert leads[joint].compliance == pytest.approx(fit.response.compliance * 180 / math.pi, rel=1e-12)
+    # P 1600 doubles the shoulder's stiffness of the factory P 800: its lag about halves.
+    assert leads["shoulder"].time == pytest.approx(leads["elbow"].time / 2, rel=0.15)
+    flag = StopFlag()
+    flag.request()
+    with identifying(robot, fast=True) as probe:
+        stopped = probe.measure(5.0, stop=flag)
+    assert stopped.fits is None and stopped.leads() == {} and stopped.stats.interrupted
 
 
 LEAD = LeadSettings(0.0571, 0.00216, 2.73)

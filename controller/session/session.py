@@ -75,6 +75,8 @@ class Session:
         joints: the driven joints' names, in command order.
         rate_hz: the control rate.
         messages: where the session's lines for people go.
+        gains: the servo gains the config's ``gains`` wrote when connecting: per joint (P, I, D), None where it
+            sets none; None when it sets some and the backend cannot change them (nothing written).
     """
 
     def __init__(self, config: RobotConfig, connection: Connection, messages: Messages):
@@ -95,7 +97,7 @@ class Session:
                 backend.open()
             self.specs: list[JointSpec] = list(backend.joints)       # final once the backend is open
             self.joints = [s.name for s in self.specs]
-            apply_gains(config, backend, messages.warn)              # before the lead, which models them
+            self.gains = apply_gains(config, backend, messages.warn)  # before the lead, which models them
         except BaseException:
             backend.close()
             raise
