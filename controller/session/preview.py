@@ -80,7 +80,7 @@ def build_preview(animation: str | Path | Animation, robot: str | Path | None = 
         return _build(animation, robot, telemetry, loops, file_robot)
 
 
-@dataclass
+@dataclass(frozen=True)
 class _Shown:
     """How the animation's joints are shown: the units, the title, and with a robot what it adds.
 
@@ -161,7 +161,7 @@ def _build(animation: str | Path | Animation, robot: str | Path | None, telemetr
 def _without_robot(anim: Animation, motion: Motion) -> _Shown:
     """The curves as written: the animation's units, no limits."""
     n = len(motion.joints)
-    title = f"{anim.name}: {_count(n, 'joint')}, {motion.duration:.2f} s ({anim.units}; no robot: no limits)"
+    title = f"{_title(anim, motion)} ({anim.units}; no robot: no limits)"
     return _Shown(np.ones(n), [anim.units] * n, title, marks={j: [] for j in motion.joints},
                   played={j: [] for j in motion.joints})
 
@@ -192,10 +192,14 @@ def _on_robot(anim: Animation, motion: Motion, robot: str | Path, loops: int) ->
               for c, (j, r) in enumerate(zip(joints, rows_of))}
     marks = {j: [_on_played(m, played[j]) for m in marks[j]] for j in joints}
     verdict = f"{_count(len(found), 'limit violation')}" if found else "within limits"
-    title = (f"{anim.name}: {_count(len(joints), 'joint')}, {motion.duration:.2f} s on {config.name} "
-             f"({config.units}): {verdict}")
+    title = f"{_title(anim, motion)} on {config.name} ({config.units}): {verdict}"
     return _Shown(factor, [unit_names[r] for r in rows_of], title, bool(found), robot_joints, scale, rows_of,
                   limits, twin, plan, marks, played)
+
+
+def _title(anim: Animation, motion: Motion) -> str:
+    """The title's start: the animation's name, joints and duration."""
+    return f"{anim.name}: {_count(len(motion.joints), 'joint')}, {motion.duration:.2f} s"
 
 
 def _time_range(motion: Motion, plan: PlaybackPlan | None, recording: Recording | None,
