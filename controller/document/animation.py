@@ -700,7 +700,7 @@ class _Keyframes:
             self.problem(i, lambda: [pf.number() for pf in self.key(i).mapping()["pose"].mapping().values()])
         return flat, types
 
-    def read_extras(self, keys: list[int]) -> dict[int, tuple[dict, dict, dict, dict[str, Field]]]:
+    def read_extras(self, keys: list[int]) -> dict[int, tuple[dict, dict, dict, dict[str, Field], Anticipate | None]]:
         """The ease, interpolation and tangent (and method fields) of the given keys, read Field by Field up
         to the first key that breaks a rule (an error in them is the first)."""
         last = self.joint_error[0] if self.joint_error is not None else self.n   # its extras come first
