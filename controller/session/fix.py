@@ -12,8 +12,9 @@ loop join, and a torque the actuator cannot give even at rest.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
+from typing import Mapping
 
 import numpy as np
 
@@ -21,7 +22,6 @@ from servotween.controller.document.animation import Animation, parse_animation_
 from servotween.controller.document.compile import compile_animation
 from servotween.controller.document.motion import Motion
 from servotween.controller.document.source import read_text
-from servotween.controller.document.timing import key_times, with_key_times
 from servotween.controller.document.principles.keyed import file_times
 from servotween.controller.document.writer import rewrite_anticipation, rewrite_eases, write_retimed, written_time
 from servotween.controller.engine.feasibility import Violation
@@ -64,6 +64,30 @@ class Retimed:
         pct = 100.0 * extra / self.before if self.before > 0 else 0.0
         return (f"{self.stretched} of {count(self.segments, 'segment')} slowed: {self.before:.3f} s -> "
                 f"{self.after:.3f} s (+{extra:.3f} s, +{pct:.0f} %)")
+
+
+def key_times(anim: Animation) -> np.ndarray:
+    """Every distinct key time of the keyframes and rotation channels, sorted, shape (k,), s: every key of every
+    track and rotation channel sits at one of them."""
+    times = [k.t for k in anim.keyframes] + [k.t for r in anim.rotations for k in r.keys]
+    return np.unique(np.asarray(times, dtype=float))
+
+
+def with_key_times(anim: Animation, times: Mapping[float, float]) -> Animation:
+    """``anim`` on another time line: each key time ``t`` replaced by ``times[t]`` (times not in the mapping
+    stay), the same poses, methods and eases played on a different schedule.
+
+    Raises:
+        ValueError: the new key times do not strictly increase.
+    """
+    old = key_times(anim)
+    new = np.array([times.get(float(t), float(t)) for t in old])
+    if np.any(np.diff(new) <= 0):
+        raise ValueError("new key times must strictly increase")
+    frames = tuple(replace(k, t=times.get(k.t, k.t)) for k in anim.keyframes)
+    rotations = tuple(replace(r, keys=tuple(replace(k, t=times.get(k.t, k.t)) for k in r.keys))
+                      for r in anim.rotations)
+    return replace(anim, keyframes=frames, rotations=rotations)
 
 
 def retime(found: CheckReport) -> Retimed:
