@@ -32,7 +32,7 @@ KEYS = """keyframes:
 """
 
 
-# -- the README's example and the model ----------------------------------------------------------------
+# -- the format's example and the model ----------------------------------------------------------------
 
 def test_spec_example_loads():
     anim = load_animation(DATA / "example_wave.yaml")
@@ -405,8 +405,8 @@ def test_unlisted_joint_keyed(tmp_path):
 
 
 def test_listed_joint_never_keyed_is_not_animated(tmp_path):
-    # The README's example lists joints that no key sets: they load, are left out of the output order,
-    # and are remembered with the line that lists them.
+    # The format's example (example_wave.yaml) lists joints that no key sets: they load, are left out of the
+    # output order, and are remembered with the line that lists them.
     path = tmp_path / "a.yaml"
     path.write_text("joints: [a, b, gripper]\n" + KEYS)
     anim = load_animation(path)

@@ -239,13 +239,26 @@ def test_video_flags_need_a_video(capsys):
 
 # -- the README's command table -----------------------------------------------------------------------------
 
-def _readme_commands() -> dict[str, str]:
-    """Command -> the usage cell of its row in the README's command table."""
+def _readme_table() -> str:
+    """The README's "Commands" section."""
     text = (ROOT / "README.md").read_text()
     table = text[text.index("## Commands"):]
-    table = table[:table.index("\n## ", 1)]
-    rows = re.findall(r"^\| `servotween ([\w-]+)([^`]*)` \|", table, re.MULTILINE)
+    return table[:table.index("\n## ", 1)]
+
+
+def _readme_commands() -> dict[str, str]:
+    """Command -> the usage cell of its row in the README's command table."""
+    rows = re.findall(r"^\| `servotween ([\w-]+)([^`]*)` \|", _readme_table(), re.MULTILINE)
     return {command: usage for command, usage in rows}
+
+
+def test_readme_command_table_is_short_and_links_the_details():
+    # Each row: the usage, one short sentence, and a link to the page with the details.
+    rows = re.findall(r"^\| `servotween ([\w-]+)[^`]*` \| (.+) \|$", _readme_table(), re.MULTILINE)
+    assert len(rows) >= len(_subcommands())
+    for command, does in rows:
+        assert len(does) <= 150, f"`servotween {command}`: {len(does)} characters"
+        assert "](docs/" in does or command == "--version", f"`servotween {command}` links no page"
 
 
 def test_readme_command_table_lists_every_command_and_flag():

@@ -26,9 +26,9 @@ HEAD = str(bundled_path("robots/head.yaml"))
 DEMO = str(bundled_path("animations/demo.yaml"))
 
 TRACKING_DEG = 2.0
-"""README terms: playing the examples in lock-step on the bundled robots with lag compensation (the default),
-every joint's measured position stays within 2° of its target in the same telemetry row (measured: at most
-1.17°, violation_demo's; the demo at most 0.44°). Without it (``--no-lead``) the simulated
+"""docs/playing.md's terms: playing the examples in lock-step on the bundled robots with lag compensation (the
+default), every joint's measured position stays within 2° of its target in the same telemetry row (measured: at
+most 1.17°, violation_demo's; the demo at most 0.44°). Without it (``--no-lead``) the simulated
 XM430 trails by its lag (about 60 ms of motion) plus gravity sag: 7.16° on the demo."""
 
 ARM_LIMITS = {j.name: j.limits for j in load_robot_config(ARM).joints}
