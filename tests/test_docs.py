@@ -133,10 +133,10 @@ def test_readme_starts_with_the_two_commands_ci_runs():
     assert tests == ".venv/bin/python -m pytest"
     ci = [shlex.split(line) for line in (ROOT / ".ci" / "run").read_text().splitlines()
           if line.strip() and not line.startswith("#")]
-    venv, install, _demo = (shlex.split(step) for step in install_and_demo.split("&&"))
+    venv, install, demo = (shlex.split(step) for step in install_and_demo.split("&&"))
     assert venv in ci
     assert any(step[:2] == install[:2] and install[2] in step for step in ci)    # the same install, + mypy ruff
-    assert shlex.split(tests) in ci
+    assert ci.index(demo) < ci.index(shlex.split(tests))                         # the demo plays, then the tests
     assert ["mypy"] == [step[0].rsplit("/", 1)[-1] for step in ci if step[0].endswith("mypy")]
     assert any(step[0].endswith("ruff") and step[1] == "check" for step in ci)
 

@@ -118,10 +118,15 @@ def _structure(lines: list[str], upto: int) -> tuple[list[_Node], _Line | None, 
     return stack, last, root, inside
 
 
+def _closes(node: _Node, opened: _Node) -> bool:
+    """Whether ``node`` closes the open node ``opened``: it is further left, or a key at an item's column."""
+    return opened.column > node.column or (opened.column == node.column and opened.kind == "item"
+                                           and node.kind == "key")
+
+
 def _place(stack: list[_Node], node: _Node) -> None:
     """Open ``node`` on the stack: close the deeper nodes, and its sibling at its column."""
-    while stack and (stack[-1].column > node.column
-                     or (stack[-1].column == node.column and stack[-1].kind == "item" and node.kind == "key")):
+    while stack and _closes(node, stack[-1]):
         stack.pop()
     if stack and stack[-1].column == node.column and stack[-1].kind == node.kind:
         stack.pop()
@@ -164,28 +169,16 @@ def _misplaced(here: _Line, stack: list[_Node], last: _Line | None, root: int | 
     None."""
     node = here.nodes[0]
     if node.kind == "key":
-        for i in range(len(stack) - 1, -1, -1):           # a key at the column of a list's '-'
-            item = stack[i]
-            if item.kind == "item" and item.column == node.column:
-                owner = stack[i - 1] if i else None
-                if owner is None or owner.kind != "key" or owner.column != node.column:
-                    return _key_at_item(node, item, stack)
-                break
+        at_item = _key_at_item_column(node, stack)
+        if at_item is not None:
+            return at_item
     opened = list(stack)
-    while opened and (opened[-1].column > node.column or (opened[-1].column == node.column
-                                                          and opened[-1].kind == "item" and node.kind == "key")):
+    while opened and _closes(node, opened[-1]):
         opened.pop()
     closed = len(opened) < len(stack)
     top = opened[-1] if opened else None
     if top is None:
-        if root is None or node.column == root:
-            return None
-        first = stack[0] if stack else None
-        if first is None:
-            return None
-        return (first.line, first.column, f"{first.shown} is indented {first.column - 1} spaces, but the keys at "
-                f"the top of the document start in column {node.column}, like {node.shown} on line {node.line}: "
-                f"unindent {first.shown} (and the lines that belong with it) to column {node.column}")
+        return _off_the_top(node, stack, root)
     if top.column == node.column:
         if top.kind == node.kind:
             return None                                   # a sibling
@@ -193,6 +186,33 @@ def _misplaced(here: _Line, stack: list[_Node], last: _Line | None, root: int | 
             return None                                   # a list as the value of the key above, at its column
     elif not closed and top.opens and last is not None and top is last.nodes[-1]:
         return None                                       # the first line of the value of the node above
+    return _off_column(here, node, stack, top)
+
+
+def _key_at_item_column(node: _Node, stack: list[_Node]) -> tuple[int, int, str] | None:
+    """A key at the column of an open list's ``-`` that no key of the same column owns: its message."""
+    for i in range(len(stack) - 1, -1, -1):
+        item = stack[i]
+        if item.kind == "item" and item.column == node.column:
+            owner = stack[i - 1] if i else None
+            if owner is None or owner.kind != "key" or owner.column != node.column:
+                return _key_at_item(node, item, stack)
+            return None
+    return None
+
+
+def _off_the_top(node: _Node, stack: list[_Node], root: int | None) -> tuple[int, int, str] | None:
+    """A node that closes every open one: the document's first key was indented, if it is not at ``root``."""
+    if root is None or node.column == root or not stack:
+        return None
+    first = stack[0]
+    return (first.line, first.column, f"{first.shown} is indented {first.column - 1} spaces, but the keys at "
+            f"the top of the document start in column {node.column}, like {node.shown} on line {node.line}: "
+            f"unindent {first.shown} (and the lines that belong with it) to column {node.column}")
+
+
+def _off_column(here: _Line, node: _Node, stack: list[_Node], top: _Node) -> tuple[int, int, str] | None:
+    """A node between the columns of the open nodes of its kind: line it up with the nearest one."""
     same = [n for n in stack if n.kind == node.kind and n.column != node.column]
     if not same:
         if node.kind == "item" and top.kind == "key":
