@@ -1,4 +1,4 @@
-"""An animation written out in another form (README, "Commands"): `servotween bake`, its sampled setpoints as
+"""An animation written out in another form (docs/animation.md, "Baking"): `servotween bake`, its sampled setpoints as
 CSV, and `servotween import`, a glTF scene's animation as an animation file."""
 
 from __future__ import annotations

@@ -1,7 +1,7 @@
 """The `servotween` command: parses arguments and wires a backend to the engine.
 
 Every subcommand lives in its own module as ``run(args) -> int``; this module only parses and maps
-errors to the documented exit codes (README, "Commands"; a traceback is a bug).
+errors to the documented exit codes (the README's command table; a traceback is a bug).
 """
 
 from __future__ import annotations

@@ -10,7 +10,7 @@ With ``--telemetry``: a recorded run's reference and measured positions on top.
 
 The data is :func:`servotween.controller.session.preview.build_preview`'s, the drawing :mod:`.preview_plot`'s.
 
-Choices (README):
+Choices (docs/preview.md):
 
 - the robot is ``--robot``, else the one the animation names (``robot:``), else none (unlike ``play`` and
   ``check``: the curves as written; ``--robot none``: none even when the file names one); without a robot

@@ -1,4 +1,4 @@
-"""The animation document (README, "Animation files"): parsed and validated into frozen dataclasses.
+"""The animation document (docs/animation.md): parsed and validated into frozen dataclasses.
 
 No curves are built here (that is :mod:`controller.motion`); this module only guarantees that what it
 returns is well-formed: times finite and strictly increasing, poses numeric, methods and options known,
@@ -6,7 +6,7 @@ every joint keyed, rotation channels disjoint from joint tracks. Every object ke
 ``column`` (1-based) where the user wrote it, so later stages can raise a :class:`UserError` at it.
 
 All values are in the file's ``units`` (``deg`` or ``rad``; slide joints are metres either way), times
-in seconds, tangents in units per second. Rules beyond the file format's outline (README, "Further rules"):
+in seconds, tangents in units per second. Rules beyond the file format's outline (docs/animation.md):
 
 - the default method, when the file sets none, is :data:`DEFAULT_METHOD` (``pchip``: never overshoots);
 - an ``ease`` written as a bare type (``ease: in_out``) uses :data:`DEFAULT_EASE_CURVE` (``min_jerk``);
@@ -516,7 +516,7 @@ def parse_animation(root: Field, source: Path, within: tuple[Path, ...] = ()) ->
                     raise joint_methods[joint][1].error(
                         f"joint {joint!r} is driven by rotation {rotation_of[joint].name!r}; "
                         "its interpolation is the rotation's")
-        # A listed joint that no key sets (the README's example has some) is not animated: it holds
+        # A listed joint that no key sets (the docs' example has some) is not animated: it holds
         # whatever pose the robot has, and `bake` leaves it out. Compilation notes it.
         unkeyed = tuple(j for j in listed if j not in first_seen and j not in rotation_of)
         order = [j for j in listed if j not in unkeyed]

@@ -1,8 +1,8 @@
-"""The robot config (README, "Robot configs"): parsed and validated into frozen dataclasses.
+"""The robot config (docs/robot-config.md): parsed and validated into frozen dataclasses.
 
 Every angle, velocity and acceleration is in the config's ``units`` (``deg`` or ``rad``; slide joints in
 metres), per second and per second². Paths inside the config (``sim.model``) are relative to the config
-file's directory and are returned resolved. Choices (README, "Robot configs"):
+file's directory and are returned resolved. Choices (docs/robot-config.md):
 
 - ``name`` defaults to the file's stem, ``backend`` to ``sim``, ``rate_hz`` to 100, ``units`` to ``deg``;
 - ``sim`` and ``dynamixel`` sections are optional and always present in the result with their defaults

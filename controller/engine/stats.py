@@ -1,6 +1,6 @@
 """Statistics of one playback run: tick timing and tracking error, and the summary printed at the end.
 
-Definitions (the README's terms):
+Definitions (as docs/playing.md uses them):
 
 - *lateness* of a tick: how long after its deadline the tick started (s; reported in ms);
 - a *late* tick started more than ``late_tolerance`` after its deadline (the runner's default is a fifth

@@ -1,6 +1,6 @@
 """From a robot config and an animation to what the engine needs: the joint check, units, limits, lead.
 
-Choices (README): limits are the config's, tightened by the backend's own range (the MJCF joint range, a
+Choices (docs/robot-config.md): limits are the config's, tightened by the backend's own range (the MJCF joint range, a
 servo's EEPROM limits, known once the backend is open); a joint without a velocity or acceleration limit gets
 :data:`DEFAULT_VELOCITY` / :data:`DEFAULT_ACCELERATION`.
 
@@ -120,7 +120,7 @@ def model_responses(twin: Twin, servos: ServoModel | None = None) -> list[Respon
     """The responses of a model's position servos, in the twin's joint order (SI): at the gains the simulated
     robot ``servos`` (an open backend, same joints) has now, else at the MJCF's own. A servo with an integral
     term (an I gain) keeps its compliance and gets ``integral`` = ki / kp: the lead then keeps the integral off
-    its own share of the goal (see :mod:`~servotween.controller.engine.lead`; the README measures the choice)."""
+    its own share of the goal (see :mod:`~servotween.controller.engine.lead`; docs/playing.md measures the choice)."""
     gains = servo_gains(servos, len(twin.joints))
     stiffness, damping, inertia = twin.servo_dynamics(gains[0] if gains is not None else None)
     integral = gains[1] if gains is not None else [0.0] * len(stiffness)

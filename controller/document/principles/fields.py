@@ -1,4 +1,4 @@
-"""The animation principles in the file (README, "The animation principles"): what they say, parsed and validated.
+"""The animation principles in the file (docs/principles.md): what they say, parsed and validated.
 
 ``anticipate`` on a key, ``timing``, ``modifiers`` and ``layers`` become the frozen dataclasses below, each
 keeping where it was written so later stages can name it. What they do is elsewhere: anticipation keys and

@@ -1,6 +1,6 @@
 """The keyed animation: the file's keys with anticipation keys inserted and ``timing`` applied.
 
-The first two steps of the principles, in their order (README, "The animation principles"), as a change of
+The first two steps of the principles, in their order (docs/principles.md), as a change of
 the document: what follows (interpolation, modifiers, layers) sees plain keys.
 
 - ``anticipate: {amount, time}`` on key i inserts one key, for every joint key i poses that has a later key
