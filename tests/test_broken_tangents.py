@@ -55,7 +55,7 @@ def test_a_broken_key_is_a_corner_in_velocity(tmp_path):
     motion = motion_of(tmp_path, FILE)
     before, after = np.nextafter(0.7, 0), np.nextafter(0.7, 1)
     assert motion.sample(before)[0] == pytest.approx(10) and motion.sample(after)[0] == pytest.approx(10)
-    assert motion.velocity(before)[0] == pytest.approx(20) and motion.velocity(after)[0] == pytest.approx(-5)
+    assert motion.sample(before, 1)[0] == pytest.approx(20) and motion.sample(after, 1)[0] == pytest.approx(-5)
 
 
 def test_on_a_segment_of_another_method_only_the_hermite_sides_count(tmp_path):
@@ -65,8 +65,8 @@ keyframes:
   - {t: 1, pose: {a: 10}, tangent: {a: [20, -5]}, interpolation: linear}
   - {t: 2, pose: {a: 0}}
 """)
-    assert motion.velocity(np.nextafter(1.0, 0))[0] == pytest.approx(20)      # the hermite segment arrives
-    assert motion.velocity(1.5)[0] == pytest.approx(-10)                       # the linear one leaves
+    assert motion.sample(np.nextafter(1.0, 0), 1)[0] == pytest.approx(20)      # the hermite segment arrives
+    assert motion.sample(1.5, 1)[0] == pytest.approx(-10)                       # the linear one leaves
 
 
 def test_a_held_end_notes_only_the_side_next_to_the_hold(tmp_path):

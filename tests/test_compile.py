@@ -42,11 +42,11 @@ def test_spec_example(tmp_path):
     motion = compile_animation(load_animation(DATA / "example_wave.yaml"))
     base = motion.joints.index("base")
     # pchip over base's keys (0, 1.5, 3) with the eased key at rest on both sides
-    assert motion.velocity(1.5)[base] == pytest.approx(0, abs=1e-12)
-    assert motion.velocity(1.5 - 1e-9)[base] == pytest.approx(0, abs=1e-6)
+    assert motion.sample(1.5, 1)[base] == pytest.approx(0, abs=1e-12)
+    assert motion.sample(1.5 - 1e-9, 1)[base] == pytest.approx(0, abs=1e-6)
     # holds before the first key and after the last one
     assert motion.sample(-1.0)[base] == 0 and motion.sample(10.0)[base] == pytest.approx(0, abs=1e-9)
-    assert motion.velocity(10.0)[base] == 0
+    assert motion.sample(10.0, 1)[base] == 0
     # the unkeyed joints of the joints list are noted, not animated
     assert "gripper" not in motion.joints
     assert any("'gripper' is listed but never keyed" in w for w in motion.warnings)
@@ -82,9 +82,9 @@ keyframes:
   - {t: 3, pose: {a: 0}}
   - {t: 4, pose: {a: 5}}
 """)
-    v = motion.velocity(np.linspace(1.01, 2.99, 50))[:, 0]
+    v = motion.sample(np.linspace(1.01, 2.99, 50), 1)[:, 0]
     np.testing.assert_allclose(v, -5.0)                      # linear from (1, 10) to (3, 0)
-    assert motion.velocity(0.5)[0] != pytest.approx(10.0)    # the first segment stays Catmull-Rom
+    assert motion.sample(0.5, 1)[0] != pytest.approx(10.0)    # the first segment stays Catmull-Rom
 
 
 def test_step_mixed_with_linear_holds_each_key(tmp_path):
@@ -117,11 +117,11 @@ keyframes:
   - {{t: 1.3, pose: {{a: 10}}, ease: {{type: in_out, curve: {curve}}}}}
   - {{t: 2, pose: {{a: 0}}}}
 """)
-    assert motion.velocity(1.3)[0] == pytest.approx(0, abs=1e-9)
-    assert motion.velocity(1.3 - 1e-7)[0] == pytest.approx(0, abs=1e-4)
+    assert motion.sample(1.3, 1)[0] == pytest.approx(0, abs=1e-9)
+    assert motion.sample(1.3 - 1e-7, 1)[0] == pytest.approx(0, abs=1e-4)
     assert motion.sample(1.3)[0] == pytest.approx(10)
     # the free ends keep the linear track's own slope
-    assert motion.velocity(1e-9)[0] == pytest.approx(10 / 1.3, rel=1e-6)
+    assert motion.sample(1e-9, 1)[0] == pytest.approx(10 / 1.3, rel=1e-6)
 
 
 def test_eased_pchip_stays_within_its_keys(tmp_path):
@@ -170,10 +170,10 @@ rotations:
     (drive,) = motion.rotations
     for t in (0.0, 1.2, 3.5):
         np.testing.assert_allclose(drive.curve.angular_velocity(np.array([t - 1e-9, t + 1e-9])), 0.0, atol=1e-6)
-        np.testing.assert_allclose(motion.velocity(t), 0.0, atol=1e-2)          # the joints too (differenced)
-    assert np.abs(motion.velocity(2.0)).max() > 10.0                           # the free key keeps moving
+        np.testing.assert_allclose(motion.sample(t, 1), 0.0, atol=1e-2)          # the joints too (differenced)
+    assert np.abs(motion.sample(2.0, 1)).max() > 10.0                           # the free key keeps moving
     plain = motion_of(tmp_path, text.replace(", ease: out", "").replace(", ease: in}", "}"), "plain.yaml")
-    assert np.abs(plain.velocity(0.0)).max() > 10.0 and np.abs(plain.velocity(3.5)).max() > 10.0
+    assert np.abs(plain.sample(0.0, 1)).max() > 10.0 and np.abs(plain.sample(3.5, 1)).max() > 10.0
     for t in (0.0, 1.2, 2.0, 3.5):                                             # the keys are still the keys
         np.testing.assert_allclose(motion.sample(t), plain.sample(t), atol=1e-9)
 

@@ -161,9 +161,9 @@ keyframes:
 """)
     # a spans the animation: pchip's own end slopes; b holds before its first key (1 s): it leaves it at rest
     a_own = PchipInterpolator([0, 1, 2, 3], [0, 10, 20, 40]).derivative()
-    assert motion.velocity(0.0)[0] == pytest.approx(a_own(0.0)) and motion.velocity(0.0)[0] > 0
-    assert motion.velocity(1.0)[1] == 0.0 and motion.velocity(0.5)[1] == 0.0
-    assert motion.velocity(3.0)[1] == pytest.approx(PchipInterpolator([1, 2, 3], [0, 10, 30]).derivative()(3.0))
+    assert motion.sample(0.0, 1)[0] == pytest.approx(a_own(0.0)) and motion.sample(0.0, 1)[0] > 0
+    assert motion.sample(1.0, 1)[1] == 0.0 and motion.sample(0.5, 1)[1] == 0.0
+    assert motion.sample(3.0, 1)[1] == pytest.approx(PchipInterpolator([1, 2, 3], [0, 10, 30]).derivative()(3.0))
 
 
 def test_a_rotation_channel_that_ends_early_arrives_at_rest(tmp_path):
@@ -180,7 +180,7 @@ rotations:
       - {t: 2, euler: [40, 10, 0]}
 """)
     yaw = motion.joints.index("neck_yaw")
-    assert abs(motion.velocity(1.999)[yaw]) < 1e-3 * abs(motion.velocity(1.0)[yaw])
+    assert abs(motion.sample(1.999, 1)[yaw]) < 1e-3 * abs(motion.sample(1.0, 1)[yaw])
     assert motion.sample(2.5)[yaw] == pytest.approx(40.0)
 
 
@@ -192,7 +192,7 @@ keyframes:
   - {t: 1, pose: {a: 10, b: 5}, tangent: {a: 4, b: 3}}
   - {t: 2, pose: {b: 0}}
 """)
-    assert motion.velocity(np.nextafter(1.0, 0))[0] == pytest.approx(0.0, abs=1e-9)
+    assert motion.sample(np.nextafter(1.0, 0), 1)[0] == pytest.approx(0.0, abs=1e-9)
     notes = [w for w in motion.warnings if "tangent" in w]
     assert len(notes) == 1 and notes[0].startswith(f"{tmp_path / 'a.yaml'}:5: joint 'a': tangent at t = 1 s "
                                                    "has no effect: the track holds after this key")
@@ -208,7 +208,7 @@ keyframes:
   - {t: 2, pose: {gripper: 10, base: 10}}
 """)
     assert motion.tracks.span == (0.0, 2.0)
-    assert motion.velocity(2.0)[1] == pytest.approx(5.0) and motion.sample(2.0)[0] == 10.0
+    assert motion.sample(2.0, 1)[1] == pytest.approx(5.0) and motion.sample(2.0)[0] == 10.0
     found = assess(anim, motion, load_robot_config(ARM))
     assert found.plan.ease_out is not None                   # base still moves at the last key: eased out
     (step,) = [v for v in found.violations if v.jump is not None]   # the gripper's step at its last key
@@ -258,7 +258,7 @@ def test_a_held_end_key_never_jumps_in_velocity_and_check_agrees(tmp_path_factor
         assert c.joint != "elbow" or c.time not in (track.times[0], track.times[-1])
     # The exact velocity extremum the check uses is what dense samples of the compiled curve reach.
     t = np.linspace(*motion.span, 20001)
-    sampled = np.abs(motion.velocity(t)[:, h]).max()
+    sampled = np.abs(motion.sample(t, 1)[:, h]).max()
     e = curve.derivative(1).extrema()
     exact = max(abs(e.min[0]), abs(e.max[0]))
     assert sampled <= exact * (1 + 1e-9) + 1e-9 and exact <= sampled * 1.01 + 1e-6

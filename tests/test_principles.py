@@ -57,7 +57,7 @@ def test_anticipate_is_the_key_it_inserts_written_by_hand(tmp_path, method):
     t = grid(m)
     assert np.array_equal(m.sample(t), h.sample(t))
     np.testing.assert_allclose(m.sample(0.9), [-15, 5, -10], atol=1e-12)
-    np.testing.assert_allclose(m.velocity(0.9), 0.0, atol=1e-9)          # the extreme, at rest
+    np.testing.assert_allclose(m.sample(0.9, 1), 0.0, atol=1e-9)          # the extreme, at rest
     if method == "pchip":                                              # never beyond its keys: the extreme
         shoulder = m.tracks.select([0]).extrema(0.5, 1.5)
         assert shoulder.min[0] == pytest.approx(-15) and shoulder.t_min[0] == pytest.approx(0.9)
@@ -116,7 +116,7 @@ def test_exaggerate_is_r_plus_factor_times_the_distance_from_r(tmp_path, about, 
     x = motion_of(tmp_path, base, "plain.yaml")
     t = grid(m)
     np.testing.assert_allclose(m.sample(t), np.array(r) + 1.7 * (x.sample(t) - np.array(r)), rtol=0, atol=1e-9)
-    np.testing.assert_allclose(m.acceleration(t), 1.7 * x.acceleration(t), rtol=0, atol=1e-7)
+    np.testing.assert_allclose(m.sample(t, 2), 1.7 * x.sample(t, 2), rtol=0, atol=1e-7)
 
 
 # ---------------------------------------------------------------------------------------------- overlap

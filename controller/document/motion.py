@@ -135,12 +135,6 @@ class Motion:
             out[:, list(r.columns)] = self._rotation(r, tt, nu) * self.angle_scale
         return out[0] if np.ndim(t) == 0 else out
 
-    def velocity(self, t) -> np.ndarray:
-        return self.sample(t, 1)
-
-    def acceleration(self, t) -> np.ndarray:
-        return self.sample(t, 2)
-
     @staticmethod
     def _rotation(r: RotationDrive, tt: np.ndarray, nu: int, h: float = 1e-4) -> np.ndarray:
         """Euler joint angles of a rotation channel (radians) or their derivatives.
