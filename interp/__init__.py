@@ -13,7 +13,7 @@ from .cubic_spline import BOUNDARIES, cubic_spline
 from .easing import CURVES as EASE_CURVES
 from .easing import apply_ease, ease_curve
 from .errors import InterpolationError
-from .euler import euler_alternate, euler_axes, euler_from_quat, euler_rates, quat_from_euler, unwrap
+from .euler import euler_alternate, euler_axes, euler_from_quat, euler_rates, nearest_to, quat_from_euler, unwrap
 from .hermite import HERMITE_BASIS, cubic_hermite, quintic_hermite
 from .methods import METHODS, Method, build, get_method
 from .polynomial import SOLVERS as POLYNOMIAL_SOLVERS
@@ -45,5 +45,5 @@ __all__ = [
     "quat_normalize", "quat_multiply", "quat_conjugate", "quat_inverse", "quat_exp", "quat_log",
     "quat_power", "quat_angle", "quat_rotate", "quat_shortest_path",
     "quat_to_matrix", "quat_from_matrix", "quat_to_rotvec", "quat_from_rotvec",
-    "quat_from_euler", "euler_from_quat", "euler_alternate", "euler_axes", "euler_rates", "unwrap",
+    "quat_from_euler", "euler_from_quat", "euler_alternate", "euler_axes", "euler_rates", "nearest_to", "unwrap",
 ]

@@ -127,6 +127,20 @@ def euler_alternate(angles, seq: str) -> np.ndarray:
     return np.stack([a[..., 0] + np.pi, second, a[..., 2] + np.pi], axis=-1)
 
 
+def nearest_to(angles, ref, seq: str | None = None) -> np.ndarray:
+    """``angles`` (shape (m, d), radians) moved by whole turns to the values nearest ``ref`` (same shape), row by
+    row; with an Euler ``seq`` (d = 3) also to the other triple of the same rotation (:func:`euler_alternate`)
+    where that one is nearer (by the sum of the angles' distances)."""
+    raw, ref = np.asarray(angles, dtype=float), np.asarray(ref, dtype=float)
+    best = raw + 2 * np.pi * np.round((ref - raw) / (2 * np.pi))
+    if seq is not None:
+        other = euler_alternate(raw, seq)
+        other = other + 2 * np.pi * np.round((ref - other) / (2 * np.pi))
+        closer = np.abs(other - ref).sum(axis=1) < np.abs(best - ref).sum(axis=1)
+        best[closer] = other[closer]
+    return best
+
+
 def _locked(a: np.ndarray, seq: str) -> np.ndarray:
     """Gimbal-lock mask (n,) of angle rows (n, 3): second angle within ~1e-7 rad of singular."""
     axes = _parse_seq(seq)[0]

@@ -536,3 +536,20 @@ def test_rotation_ease_arguments_are_checked():
         RotationCurve(t, q, arrive=np.array([False, True, False]), ease_curves="sin")
     with pytest.raises(InterpolationError, match=r"arrive flags must be a bool array of shape \(3,\)"):
         RotationCurve(t, q, arrive=np.array([True, False]))
+
+
+def test_nearest_to_moves_by_whole_turns_and_to_the_other_triple_where_that_is_nearer():
+    from servotween.interp import euler_alternate, nearest_to, quat_from_euler
+
+    rng = np.random.default_rng(7)
+    ref = rng.uniform(-6, 6, (200, 3))
+    raw = ref + rng.normal(0, 0.05, ref.shape) + 2 * np.pi * rng.integers(-3, 4, ref.shape)
+    moved = nearest_to(raw, ref)
+    turns = (moved - raw) / (2 * np.pi)
+    np.testing.assert_allclose(turns, np.round(turns), atol=1e-9)          # by whole turns
+    assert np.abs(moved - ref).max() <= np.pi                             # to the nearest
+    other = euler_alternate(raw, "ZYX")                   # the same rotations, written the other way
+    near = nearest_to(other, ref, "ZYX")
+    assert np.abs(near - ref).max() < 0.3                 # found back near the reference
+    q, q0 = quat_from_euler(near, "ZYX"), quat_from_euler(raw, "ZYX")
+    np.testing.assert_allclose(np.abs(np.sum(q * q0, axis=1)), 1.0, atol=1e-12)   # and still those rotations

@@ -13,7 +13,7 @@ from typing import TYPE_CHECKING, Sequence
 
 import numpy as np
 
-from servotween.interp.euler import euler_alternate, euler_from_quat
+from servotween.interp.euler import euler_from_quat, nearest_to
 from servotween.controller.terms import DEG
 
 if TYPE_CHECKING:
@@ -63,15 +63,7 @@ class RotationDrive:
         ref = np.empty_like(raw)
         for j in range(3):
             ref[:, j] = np.interp(tt, self.ref_t, self.ref_angles[:, j])
-        best: np.ndarray | None = None
-        for cand in (raw, euler_alternate(raw, self.seq)):
-            cand = cand + 2 * np.pi * np.round((ref - cand) / (2 * np.pi))
-            if best is None:
-                best = cand
-            else:
-                closer = np.abs(cand - ref).sum(axis=1) < np.abs(best - ref).sum(axis=1)
-                best[closer] = cand[closer]
-        assert best is not None
+        best = nearest_to(raw, ref, self.seq)
         return best[0] if np.ndim(t) == 0 else best
 
 

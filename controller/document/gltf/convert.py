@@ -33,7 +33,7 @@ from pathlib import Path
 import numpy as np
 
 from servotween.controller.errors import UserError
-from servotween.interp import (InterpolationError, euler_alternate, euler_from_quat, euler_rates, quat_conjugate,
+from servotween.interp import (InterpolationError, euler_from_quat, euler_rates, nearest_to, quat_conjugate,
                                quat_multiply, unwrap)
 
 from ..animation import (DEFAULT_METHOD, METHODS, Animation, Keyframe, MethodSpec, Rotation, RotationKey, Tangent,
@@ -245,16 +245,7 @@ def _nearest(raw: np.ndarray, grid: tuple[np.ndarray, np.ndarray], t: np.ndarray
     rotation) to the ones nearest the continuous ``grid`` at times t."""
     gt, ga = grid
     ref = np.column_stack([np.interp(t, gt, ga[:, j]) for j in range(ga.shape[1])])
-    best = None
-    for cand in ([raw] if seq is None else [raw, euler_alternate(raw, seq)]):
-        cand = cand + 2 * np.pi * np.round((ref - cand) / (2 * np.pi))
-        if best is None:
-            best = cand
-        else:
-            closer = np.abs(cand - ref).sum(axis=1) < np.abs(best - ref).sum(axis=1)
-            best[closer] = cand[closer]
-    assert best is not None
-    return best
+    return nearest_to(raw, ref, seq)
 
 
 def _euler_keys(sc: Scene, gmap: GltfMap, rm: RotationMap, ch: Channel) -> tuple[Keys, str, list[str]]:
