@@ -1,6 +1,7 @@
 """`servotween bake` and `servotween check` through the CLI: output format, exit codes, one-line errors."""
 
 from __future__ import annotations
+from _cli import one_line, run
 
 import csv
 import io
@@ -12,25 +13,10 @@ import numpy as np
 import pytest
 
 from servotween.controller.cli.bake import sample_times
-from servotween.controller.cli.main import main
 
 ROOT = Path(__file__).parents[1]
 ANIMATIONS = ROOT / "configs" / "animations"
 ARM = ROOT / "configs" / "robots" / "arm.yaml"
-
-
-def run(capsys, *argv) -> tuple[int, str, str]:
-    code = main([str(a) for a in argv])
-    out, err = capsys.readouterr()
-    return code, out, err
-
-
-def one_line_error(err: str, *fragments: str) -> None:
-    lines = err.strip().splitlines()
-    assert len(lines) == 1, err
-    assert "Traceback" not in err
-    for f in fragments:
-        assert f in lines[0]
 
 
 def test_bake_header_units_and_inclusive_end(capsys, tmp_path):
@@ -95,7 +81,7 @@ def test_bake_never_overwrites_without_force(capsys, tmp_path):
     out_file.write_text("keep me")
     code, _, err = run(capsys, "bake", ANIMATIONS / "demo.yaml", "-o", out_file)
     assert code == 2
-    one_line_error(err, str(out_file), "--force")
+    one_line(err, str(out_file), "--force")
     assert out_file.read_text() == "keep me"
     code, _, _ = run(capsys, "bake", ANIMATIONS / "demo.yaml", "-o", out_file, "--force")
     assert code == 0 and out_file.read_text().startswith("time,")
@@ -112,7 +98,7 @@ def test_check_bad_file_is_one_line_with_file_and_line(capsys, tmp_path):
     bad.write_text("keyframes:\n  - t: 0\n    pose: {a: 1}\n  - t: zero\n    pose: {a: 2}\n")
     code, _, err = run(capsys, "check", bad)
     assert code == 2
-    one_line_error(err, f"{bad}:4:", "keyframes[1].t")
+    one_line(err, f"{bad}:4:", "keyframes[1].t")
 
 
 def test_check_on_robot_reports_violations_with_exit_1(capsys):
@@ -147,14 +133,14 @@ def test_check_joint_missing_from_robot_is_bad_input(capsys, tmp_path):
     anim.write_text("keyframes:\n  - t: 0\n    pose: {tail: 1}\n")
     code, _, err = run(capsys, "check", anim, "--robot", ARM)
     assert code == 2
-    one_line_error(err, f"{anim}:3:12:", "'tail'")   # the pose entry that first sets it
+    one_line(err, f"{anim}:3:12:", "'tail'")   # the pose entry that first sets it
 
 
 @pytest.mark.parametrize("rate", ["-5", "inf", "nan", "0"])
 def test_bad_arguments_exit_2_without_traceback(capsys, rate):
     code, _, err = run(capsys, "bake", ANIMATIONS / "demo.yaml", "--rate", rate)
     assert code == 2
-    one_line_error(err, "--rate", "expected a finite number > 0")
+    one_line(err, "--rate", "expected a finite number > 0")
 
 
 def test_console_script_runs_as_a_module(tmp_path):

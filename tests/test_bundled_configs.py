@@ -4,6 +4,7 @@ else the file's robot:, else the arm for play and check); identify --write and l
 config alone and say how to take a copy; no message shows the installed path of a bundled file."""
 
 from __future__ import annotations
+from _cli import one_line, run
 
 import json
 import re
@@ -12,7 +13,6 @@ import pytest
 import yaml
 
 from servotween.controller.document.bundled import bundled_path, bundled_robots
-from servotween.controller.cli.main import main
 from servotween.controller.document.animation import load_animation
 from servotween.controller.document.bundled import roots
 from servotween.controller.document.config import load_robot_config
@@ -20,18 +20,6 @@ from servotween.controller.document.config import load_robot_config
 NOD = "keyframes:\n  - {t: 0, pose: {neck_pitch: 0}}\n  - {t: 1, pose: {neck_pitch: 10}, ease: in_out}\n"
 TYPO = "keyframes:\n  - {t: 0, pose: {base: 0}, ease: in_out}\n  - {t: 2, pose: {base: 1000}, ease: in_out}\n"
 """A 1000° typo for 100°: beyond the arm's base limit (±170°)."""
-
-
-def run(capsys, *argv) -> tuple[int, str, str]:
-    code = main([str(a) for a in argv])
-    out, err = capsys.readouterr()
-    return code, out, err
-
-
-def one_line(err: str) -> str:
-    lines = err.strip().splitlines()
-    assert len(lines) == 1 and "Traceback" not in err, err
-    return lines[0]
 
 
 def no_installed_path(text: str) -> None:

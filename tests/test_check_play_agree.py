@@ -15,9 +15,9 @@ import numpy as np
 import pytest
 
 from servotween.controller.document.bundled import bundled_path
-from servotween.controller.cli.main import main
 
 from _telemetry import read_telemetry
+from _cli import run
 
 ARM = str(bundled_path("robots/arm.yaml"))
 FAST = """# Too fast for the elbow (and the shoulder): beyond velocity, acceleration and torque, within position.
@@ -33,12 +33,6 @@ keyframes:
     pose: {shoulder: 0, elbow: 0, gripper: 0}
 """
 LIMITS = {"base": (170.0, 180.0, 900.0), "elbow": (130.0, 150.0, 750.0)}   # max, velocity, acceleration
-
-
-def run(capsys, *argv):
-    code = main([str(a) for a in argv])
-    out, err = capsys.readouterr()
-    return code, out, err
 
 
 def write(tmp_path, name, text):

@@ -2,6 +2,7 @@
 outputs went, and a README command table that lists every flag."""
 
 from __future__ import annotations
+from _cli import one_line, run
 
 import argparse
 import ctypes.util
@@ -23,18 +24,6 @@ ROOT = Path(__file__).resolve().parents[1]
 ANIMATIONS = ROOT / "configs" / "animations"
 PCHIP = str(bundled_path("animations/pchip.yaml"))
 PLAYABLE = str(bundled_path("animations/polynomial.yaml"))   # 3 s, within the arm's limits: play plays it
-
-
-def run(capsys, *argv) -> tuple[int, str, str]:
-    code = main([str(a) for a in argv])
-    out, err = capsys.readouterr()
-    return code, out, err
-
-
-def one_line(err: str) -> str:
-    lines = err.strip().splitlines()
-    assert len(lines) == 1 and "Traceback" not in err, err
-    return lines[0]
 
 
 GL_VARIABLES = ("MUJOCO_GL", "PYOPENGL_PLATFORM")

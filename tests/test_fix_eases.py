@@ -7,6 +7,7 @@ edit on that key (`ease: in_out`, or per joint `ease: {elbow: in}`), and `--fix`
 """
 
 from __future__ import annotations
+from _cli import run
 
 import json
 import re
@@ -16,7 +17,6 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from servotween.controller.document.bundled import bundled_path
-from servotween.controller.cli.main import main
 from servotween.controller.document.animation import Ease, load_animation, parse_animation_text
 from servotween.controller.document.writer import rewrite_eases
 
@@ -36,12 +36,6 @@ keyframes:
   - t: 4.5
     pose: {base: 0, elbow: 0, gripper: 30}
 """
-
-
-def run(capsys, *argv):
-    code = main([str(a) for a in argv])
-    out, err = capsys.readouterr()
-    return code, out, err
 
 
 def write(tmp_path, name, text):

@@ -17,7 +17,6 @@ from scipy.interpolate import CubicHermiteSpline, CubicSpline, PchipInterpolator
 
 from servotween.controller.document.bundled import bundled_path
 from servotween.controller.session.check import assess
-from servotween.controller.cli.main import main
 from servotween.controller.document import compile as compile_module
 from servotween.controller.document.animation import load_animation
 from servotween.controller.document.compile import compile_animation
@@ -25,6 +24,7 @@ from servotween.controller.document.config import load_robot_config
 from servotween.interp import METHODS, build
 
 from _telemetry import read_telemetry
+from _cli import run
 
 ARM = str(bundled_path("robots/arm.yaml"))
 
@@ -44,12 +44,6 @@ keyframes:
   - t: 4
     pose: {base: 0, elbow: 0}
 """
-
-
-def run(capsys, *argv):
-    code = main([str(a) for a in argv])
-    out, err = capsys.readouterr()
-    return code, out, err
 
 
 # ------------------------------------------------------------------------------------ the issue's wave

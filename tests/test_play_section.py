@@ -8,11 +8,11 @@ import numpy as np
 import pytest
 
 from servotween.controller.document.bundled import bundled_path
-from servotween.controller.cli.main import main
 from servotween.controller.document.animation import load_animation
 from servotween.controller.document.compile import compile_animation
 
 from _telemetry import read_telemetry
+from _cli import run
 
 TWO = ("keyframes:\n"
        "  - {t: 0, pose: {base: 0, shoulder: 0}, ease: out}\n"
@@ -20,12 +20,6 @@ TWO = ("keyframes:\n"
        "  - {t: 3, pose: {base: 100, shoulder: 30}}\n"
        "  - {t: 3.4, pose: {base: 160, shoulder: 30}, ease: in}\n")
 """Within the arm's limits up to t = 3 s, beyond them (base at 250 °/s) in the last 0.4 s."""
-
-
-def run(capsys, *argv) -> tuple[int, str, str]:
-    code = main([str(a) for a in argv])
-    out, err = capsys.readouterr()
-    return code, out, err
 
 
 @pytest.fixture

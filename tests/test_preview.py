@@ -6,6 +6,7 @@ as the telemetry file has them. Rendered at a low dpi to keep the file fast.
 """
 
 from __future__ import annotations
+from _cli import one_line, run
 
 import csv
 import math
@@ -67,20 +68,6 @@ def assert_labels_readable(fig) -> None:
             left_edge = axes[c - 1].get_window_extent(renderer).x1 if c else fig.bbox.x0
             assert label.x0 >= left_edge, (ax.get_ylabel(), label.x0, left_edge)
             assert all(label.x1 <= t.x0 for t in ticks), ax.get_ylabel()
-
-
-def run(capsys, *argv) -> tuple[int, str, str]:
-    code = main([str(a) for a in argv])
-    out, err = capsys.readouterr()
-    return code, out, err
-
-
-def one_line_error(err: str, *fragments: str) -> str:
-    got = err.strip().splitlines()
-    assert len(got) == 1 and "Traceback" not in err, err
-    for f in fragments:
-        assert f in got[0], (f, got[0])
-    return got[0]
 
 
 @pytest.mark.parametrize("name", EXAMPLES)
@@ -145,7 +132,7 @@ def test_cli_writes_the_png_once(tmp_path, capsys):
     assert f"{size[0]}×{size[1]} px" in text and "6 joints" in text and "within limits" in text
     before = out.read_bytes()
     code, _, err = run(capsys, "preview", ANIMATIONS / "demo.yaml", "-o", out)
-    one_line_error(err, str(out), "--force")
+    one_line(err, str(out), "--force")
     assert code == 2 and out.read_bytes() == before
     code, _, _ = run(capsys, "preview", ANIMATIONS / "demo.yaml", "-o", out, "--force", "--robot", "none")
     assert code == 0 and out.read_bytes() != before                  # redrawn without a robot: 2 columns
@@ -250,12 +237,12 @@ def test_bad_telemetry_is_a_one_line_error_at_its_line(demo_run, tmp_path, capsy
     code, _, err = run(capsys, "preview", anim, "-o", png, "--robot", arm, "--telemetry", bad)
     assert code == 2
     col = path.read_text().splitlines()[0].index("elbow.meas") + 1
-    one_line_error(err, f"{bad}:1:{col}:", "elbow.mes")
+    one_line(err, f"{bad}:1:{col}:", "elbow.mes")
 
     bad = _edit(path, tmp_path / "unknown.csv", header=lambda h: h.replace("elbow.meas", "knee.meas"))
     code, _, err = run(capsys, "preview", anim, "-o", png, "--robot", arm, "--telemetry", bad)
     assert code == 2
-    one_line_error(err, f"{bad}:1:{col}:", "unknown joint 'knee'")
+    one_line(err, f"{bad}:1:{col}:", "unknown joint 'knee'")
 
     bad = tmp_path / "dropped.csv"
     with open(path, newline="") as f, open(bad, "w", newline="") as g:
@@ -264,23 +251,23 @@ def test_bad_telemetry_is_a_one_line_error_at_its_line(demo_run, tmp_path, capsy
         csv.writer(g).writerows([[r[i] for i in keep] for r in rows])
     code, _, err = run(capsys, "preview", anim, "-o", png, "--robot", arm, "--telemetry", bad)
     assert code == 2
-    one_line_error(err, f"{bad}:1:", "no column 'gripper.meas'")
+    one_line(err, f"{bad}:1:", "no column 'gripper.meas'")
 
     bad = _edit(path, tmp_path / "nan.csv", row=(5, lambda r: r.replace(",", ",x", 3).replace(",x", ",", 2)))
     code, _, err = run(capsys, "preview", anim, "-o", png, "--robot", arm, "--telemetry", bad)
     assert code == 2
     line5 = bad.read_text().splitlines()[4]
-    one_line_error(err, f"{bad}:5:{line5.index(',x') + 2}:", "expected a number")
+    one_line(err, f"{bad}:5:{line5.index(',x') + 2}:", "expected a number")
 
     empty = tmp_path / "empty.csv"
     empty.write_text("")
     code, _, err = run(capsys, "preview", anim, "-o", png, "--robot", arm, "--telemetry", empty)
     assert code == 2
-    one_line_error(err, f"{empty}:1:", "empty file")
+    one_line(err, f"{empty}:1:", "empty file")
 
     code, _, err = run(capsys, "preview", anim, "-o", png, "--robot", "none", "--telemetry", path)
     assert code == 2
-    one_line_error(err, "--telemetry needs a robot")
+    one_line(err, "--telemetry needs a robot")
     assert not png.exists()                                          # nothing written on bad input
 
 
@@ -288,21 +275,21 @@ def test_bad_arguments_are_one_line_errors(tmp_path, capsys):
     anim = ANIMATIONS / "demo.yaml"
     code, _, err = run(capsys, "preview", anim, "-o", tmp_path / "p.jpg")
     assert code == 2
-    one_line_error(err, str(tmp_path / "p.jpg"), ".png")
+    one_line(err, str(tmp_path / "p.jpg"), ".png")
 
     code, _, err = run(capsys, "preview", anim, "-o", tmp_path / "nowhere" / "p.png")
     assert code == 2
-    one_line_error(err, "no such folder")
+    one_line(err, "no such folder")
 
     demo = bundled_path("animations/demo.yaml")                            # named as bundled, wherever installed
     code, _, err = run(capsys, "preview", demo, "-o", tmp_path / "p.png", "--robot", ROBOTS / "head.yaml")
     assert code == 2
     line = demo.read_text().splitlines().index("  - t: 0.0") + 2           # the first key's pose entry
-    one_line_error(err, f"demo.yaml (bundled):{line}:12:", "has no joint 'base'")
+    one_line(err, f"demo.yaml (bundled):{line}:12:", "has no joint 'base'")
 
     code, _, err = run(capsys, "preview", anim)
     assert code == 2
-    one_line_error(err, "preview:", "-o/--output")
+    one_line(err, "preview:", "-o/--output")
     assert not list(tmp_path.iterdir())
 
 

@@ -7,6 +7,7 @@ matter of timing (exit 1, no file).
 """
 
 from __future__ import annotations
+from _cli import run
 
 import json
 import re
@@ -17,7 +18,6 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from servotween.controller.document.bundled import bundled_path
-from servotween.controller.cli.main import main
 from servotween.controller.document.animation import load_animation
 from servotween.controller.document.writer import format_time, key_time_marks, rewrite_times
 
@@ -40,12 +40,6 @@ keyframes:
     pose: {elbow: 0}
     ease: in_out
 """
-
-
-def run(capsys, *argv):
-    code = main([str(a) for a in argv])
-    out, err = capsys.readouterr()
-    return code, out, err
 
 
 def changed_lines(before: str, after: str) -> list[tuple[str, str]]:
