@@ -133,6 +133,10 @@ def build_parser() -> argparse.ArgumentParser:
                    help="draw it played N times, as play --loop: the ease-out and the loop join (0: until stopped)")
     s.add_argument("--force", action="store_true", help="overwrite an existing output file")
 
+    s = sub.add_parser("studio", help="edit an animation in the browser, the robot following the playhead")
+    from .studio import add_arguments as studio_arguments
+    studio_arguments(s)
+
     s = sub.add_parser("identify", help="measure each joint's response for lag compensation (moves the robot)")
     s.add_argument("--robot", help="robot config file or bundled robot (default: arm)")
     s.add_argument("--port", help="the Dynamixel servos' serial port or pyserial URL (over the config's)")
@@ -203,6 +207,7 @@ def _playback_flags(s: argparse.ArgumentParser) -> None:
 
 _COMMANDS = {"demo": "play", "play": "play", "bake": "bake", "check": "check", "config": "config",
              "emulate": "emulate", "preview": "preview", "scan": "scan", "identify": "identify", "record": "record",
+             "studio": "studio",
              "import": "bake:run_import"}
 """Command -> the module (and its function, ``run`` unless named after a colon) that runs it."""
 

@@ -16,6 +16,8 @@ from collections import deque
 from dataclasses import dataclass
 from typing import TYPE_CHECKING, Callable
 
+import numpy as np
+
 from servotween.controller.document.config import MAX_SPEED
 from servotween.controller.engine.player import Phase, Player
 from servotween.controller.engine.runner import StopFlag
@@ -74,6 +76,9 @@ class Playback:
         self._error: BaseException | None = None
         self._status = self._read(0, 0, False)
         self._thread: threading.Thread | None = None
+        self.measured: np.ndarray | None = None
+        """The robot's measured positions at the last pass between ticks (shape (n,), SI, command order), None
+        before the first tick."""
 
     # ------------------------------------------------------------------ controls (any thread)
     def pause(self) -> None:
@@ -155,11 +160,14 @@ class Playback:
         return self._finished.is_set()
 
     # ------------------------------------------------------------------ the loop's side
-    def between_ticks(self, ticks: int, late: int) -> None:
-        """Apply the queued controls and note the status (the control loop's thread, between two ticks)."""
+    def between_ticks(self, ticks: int, late: int, measured: np.ndarray | None = None) -> None:
+        """Apply the queued controls and note the status and the last measured pose (the control loop's thread,
+        between two ticks)."""
         while self._commands:
             self._commands.popleft()(self._player)
         self._status = self._read(ticks, late, False)
+        if measured is not None:
+            self.measured = measured
 
     def finish(self, result: RunResult | None, error: BaseException | None = None) -> None:
         """The run has ended with ``result`` (or ``error``)."""

@@ -213,7 +213,7 @@ class Run:
         return RunResult(outcome, stats, self.log.columns(), stats.failure, session.video_frames())
 
     def _between_ticks(self, stats: RunStats) -> None:
-        self.playback.between_ticks(stats.ticks, stats.late_ticks)
+        self.playback.between_ticks(stats.ticks, stats.late_ticks, self.log.latest())
         if self.session.robot.stop_requested():          # a viewer window closed
             self.stop.request()
         if self._live is not None:

@@ -66,6 +66,12 @@ class TelemetryLog:
         self._faults[-1].append(faults)
         self._row += 1
 
+    def latest(self) -> np.ndarray | None:
+        """The last row's measured positions, shape (n,), SI (a copy), or None before the first row."""
+        if not self._blocks or self._row == 0:
+            return None
+        return self._blocks[-1][self._row - 1][4::3].copy()
+
     def close(self) -> None:
         """Nothing to release (the runner closes every sink)."""
 
