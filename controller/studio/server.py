@@ -101,6 +101,7 @@ class Studio:
         self._watch: DocumentWatch | None = None
         self._watched: Path | None = None
         self.port = 0
+        self.address: tuple = ()
         self.url = ""
 
     # ----------------------------------------------------------------------------------------- the model
@@ -176,7 +177,8 @@ class Studio:
         await runner.setup()
         site = web.TCPSite(runner, self.options.host, self.options.port)
         await site.start()
-        self.port = int(runner.addresses[0][1])
+        self.address = tuple(runner.addresses[0])
+        self.port = int(self.address[1])
         host = self.options.host if ":" not in self.options.host else f"[{self.options.host}]"
         self.url = f"http://{host}:{self.port}/?token={self.token}"
         loop = asyncio.get_running_loop()
@@ -343,9 +345,8 @@ class Studio:
                 return "live: off (the robot holds where it is)"
             if self.live is None:
                 self.live = Live(self._connect, c.anim, c.motion.span)
-            self.live.open()
-            self.live_on = True
             self.live.seek(_number(m.get("time"), c.motion.span[0]))
+            self.live_on = True
             return "live: on: the robot follows the playhead"
         if not self.live_on or self.live is None:
             return None
@@ -457,9 +458,8 @@ class Studio:
             await client.ws.close()
 
     def close(self) -> None:
-        """Stop watching, stop a live playback (the robot ramps to rest), release the robot and the view."""
-        for task in getattr(self, "_tasks", []):
-            task.cancel()
+        """Stop watching, stop a live playback (the robot ramps to rest), release the robot and the view (after
+        the server has stopped)."""
         if self._watch is not None:
             self._watch.stop()
         self._live_thread.submit(self._close_live).result()
@@ -520,17 +520,15 @@ def _static_text(name: str) -> str:
     return resources.files(__package__).joinpath(STATIC).joinpath(name).read_text(encoding="utf-8")
 
 
-def serve(studio: Studio, on_ready: Callable[[str], None], stop: asyncio.Event | None = None) -> None:
-    """Run the studio until ``stop`` is set (or Ctrl-C); ``on_ready`` is given the URL once it listens."""
+def serve(studio: Studio, on_ready: Callable[[str], None]) -> None:
+    """Run the studio until Ctrl-C (KeyboardInterrupt); ``on_ready`` is given the URL once it listens. Closes the
+    studio after."""
 
     async def main() -> None:
         runner = await studio.start()
         on_ready(studio.url)
         try:
-            if stop is None:
-                await asyncio.Event().wait()
-            else:
-                await stop.wait()
+            await asyncio.Event().wait()
         finally:
             await runner.cleanup()
 
@@ -539,3 +537,45 @@ def serve(studio: Studio, on_ready: Callable[[str], None], stop: asyncio.Event |
     finally:
         studio.close()
 
+
+class Served:
+    """The studio served from a thread of its own (for scripts, tests and benchmarks): :attr:`url` to open,
+    :meth:`close` to stop (a context manager)."""
+
+    def __init__(self, studio: Studio):
+        import threading
+
+        self.studio = studio
+        self._loop = asyncio.new_event_loop()
+        self._thread = threading.Thread(target=self._loop.run_forever, name="servotween-studio", daemon=True)
+        self._thread.start()
+        try:
+            self._runner = asyncio.run_coroutine_threadsafe(studio.start(), self._loop).result(30)
+        except BaseException:
+            self._loop.call_soon_threadsafe(self._loop.stop)
+            self._thread.join(10)
+            self._loop.close()
+            studio.close()
+            raise
+        self.url = studio.url
+
+    def __enter__(self) -> Served:
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.close()
+
+    def close(self) -> None:
+        if self._loop.is_closed():
+            return
+        asyncio.run_coroutine_threadsafe(self._runner.cleanup(), self._loop).result(10)
+
+        def stop() -> None:
+            for task in getattr(self.studio, "_tasks", []):
+                task.cancel()
+            self._loop.stop()
+
+        self._loop.call_soon_threadsafe(stop)
+        self._thread.join(10)
+        self._loop.close()
+        self.studio.close()

@@ -547,10 +547,11 @@
       box = null;
       $("band").hidden = true;
       if (b.where === "ruler") return;
-      if (!b.moved) {
+      if (!b.moved) {             // a click: the playhead moves there (nothing is redrawn under a double-click)
+        const had = selection.size;
         if (!b.shift) selection.clear();
-        setPlayhead(clampTime(timeAt(e.clientX - $("tracks").getBoundingClientRect().left)), true);
-        draw();
+        setPlayhead(clampTime(snap(timeAt(e.clientX - $("tracks").getBoundingClientRect().left))), true);
+        if (had !== selection.size) draw();
         return;
       }
       const x0 = Math.min(b.x0, e.clientX), x1 = Math.max(b.x0, e.clientX);
