@@ -8,7 +8,8 @@ import each other in a circle.
     controller.session                       interp, controller.document, controller.engine, the basics, the
                                              MJCF twin's type (sim.twin); its backend registry (.backends),
                                              the only module that makes robots, also sim and hardware
-    controller.cli, servotween (the top)     everything
+    controller.cli, controller.studio,       everything
+    servotween (the top)
     sim, hardware                            their own modules, the engine's contract (controller.engine.backend,
                                              .scheduler) and the basics: not each other
 
@@ -46,6 +47,7 @@ ALLOWED: list[tuple[str, tuple[str, ...]]] = [
     ("servotween.controller.session", SESSION + ("servotween.sim.twin",)),
     ("servotween.controller.cli", ("servotween.interp", "servotween.controller", "servotween.sim",
                                    "servotween.hardware")),
+    ("servotween.controller.studio", ("servotween.interp", "servotween.controller", "servotween.sim")),
     ("servotween.controller", ()),              # the package docstring imports nothing
     ("servotween.sim", ("servotween.sim",) + CONTRACT),
     ("servotween.hardware", ("servotween.hardware",) + CONTRACT),
