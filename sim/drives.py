@@ -194,24 +194,32 @@ def inverse_dynamics(m: mujoco.MjModel, rest: np.ndarray, drives: Sequence[Drive
         position, velocity, acceleration: shape (k, n), SI, one row per sample time.
     """
     d = mujoco.MjData(m)
-    d.qpos[:] = rest
     qpos = np.array([x.qpos for x in drives], dtype=int)
     dof = np.array([x.dof for x in drives], dtype=int)
     position = np.asarray(position, dtype=float)
-    out = np.empty_like(position)
+    k = position.shape[0]
+    # Whole states first (one numpy call each), then per sample three plain copies and the call: the loop is
+    # what the check waits for.
+    q = np.tile(np.asarray(rest, dtype=float), (k, 1))
+    q[:, qpos] = position
+    v = np.zeros((k, m.nv))
+    v[:, dof] = velocity
+    a = np.zeros((k, m.nv))
+    a[:, dof] = acceleration
+    force = np.empty((k, m.nv))
+    d_qpos, d_qvel, d_qacc, d_force = d.qpos, d.qvel, d.qacc, d.qfrc_inverse
+    inverse = mujoco.mj_inverse
     flags = m.opt.disableflags
     m.opt.disableflags = flags | LEFT_OUT
     try:
-        for k in range(out.shape[0]):
-            d.qpos[qpos] = position[k]
-            d.qvel[:] = 0.0
-            d.qvel[dof] = velocity[k]
-            d.qacc[:] = 0.0
-            d.qacc[dof] = acceleration[k]
-            mujoco.mj_inverse(m, d)
-            out[k] = d.qfrc_inverse[dof]
+        for i in range(k):
+            d_qpos[:] = q[i]
+            d_qvel[:] = v[i]
+            d_qacc[:] = a[i]
+            inverse(m, d)
+            force[i] = d_force
     finally:
         m.opt.disableflags = flags
-    return out
+    return force[:, dof]
 
 

@@ -312,8 +312,12 @@ class Animation:
 
     @property
     def file(self) -> str:
-        """The file as messages name it: the path as given, or ``demo.yaml (bundled)`` for a bundled example."""
-        return shown(self.source)
+        """The file as messages name it: the path as given, or ``demo.yaml (bundled)`` for a bundled example
+        (found once: every violation's line names it)."""
+        name = self.__dict__.get("_file")
+        if name is None:
+            name = self.__dict__["_file"] = shown(self.source)
+        return name
 
     @property
     def driven_joints(self) -> tuple[str, ...]:

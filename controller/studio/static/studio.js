@@ -23,13 +23,20 @@
   function connect() {
     sock = new WebSocket(`ws://${location.host}/ws?token=${encodeURIComponent(token)}`);
     sock.binaryType = "arraybuffer";
-    sock.onmessage = (ev) => (typeof ev.data === "string" ? onMessage(JSON.parse(ev.data)) : onFrame(ev.data));
+    sock.onmessage = (ev) => {
+      if (typeof ev.data !== "string") { onFrame(ev.data); return; }
+      const start = performance.now();
+      const m = JSON.parse(ev.data);
+      document.body.dataset.parseMs = (performance.now() - start).toFixed(2);
+      onMessage(m);
+    };
     sock.onclose = () => say("the studio has stopped: run servotween studio again and reload", true);
     sock.onopen = () => requestView();
   }
   function send(message) { if (sock && sock.readyState === 1) sock.send(JSON.stringify(message)); }
 
   function onMessage(m) {
+    const received = performance.now();
     if (m.state) { state = m.state; }
     if (m.type === "model") {
       const first = scene === null;
@@ -38,6 +45,7 @@
       pruneSelection();
       draw();
       if (m.id !== null && m.id === pendingId) {
+        document.body.dataset.drawMs = (performance.now() - received).toFixed(2);
         document.body.dataset.latency = (performance.now() - dragEndAt).toFixed(2);
         document.body.dataset.latencyId = String(m.id);
         pendingId = null;
@@ -87,7 +95,9 @@
   }
 
   // ------------------------------------------------------------------------------------------ geometry
-  function width() { return Math.max(200, $("tracks").clientWidth); }
+  let trackWidth = 1000;              // measured once per drawing: reading layout between DOM writes forces a reflow
+  function measure() { trackWidth = Math.max(200, $("tracks").clientWidth); }
+  function width() { return trackWidth; }
   function plotWidth() { return width() - LABEL; }
   function x(t) { return LABEL + ((t - view.t0) / (view.t1 - view.t0)) * plotWidth(); }
   function timeAt(px) { return view.t0 + ((px - LABEL) / plotWidth()) * (view.t1 - view.t0); }
@@ -140,6 +150,7 @@
 
   function draw() {
     if (!scene) return;
+    measure();
     drawRuler();
     drawDopesheet();
     drawGraph();
