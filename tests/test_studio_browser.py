@@ -39,9 +39,10 @@ def browser():
 
 
 @pytest.fixture
-def studio(tmp_path):
+def studio(tmp_path, monkeypatch):
     path = copy_of_demo(tmp_path)
-    with studio_on(path) as served:
+    monkeypatch.chdir(tmp_path)                 # opened as `servotween studio demo.yaml` would open it
+    with studio_on(Path(path.name)) as served:
         yield served, path
 
 
@@ -116,10 +117,20 @@ def test_the_page_loads_with_no_console_errors_and_no_request_elsewhere(page, st
     assert page.get_attribute("#playhead", "data-time") == "0"
     assert page.locator("[data-timeline]").count() == 1
     shot = ROOT / "docs" / "studio.png" if os.environ.get("SERVOTWEEN_SCREENSHOT") else None
-    if shot is not None:
-        page.locator("[data-graph] [data-joint=wrist_pitch][data-key='3']").click()
-        page.wait_for_timeout(300)
+    if shot is not None:                    # the gripper's key past its limit, its side panel open
+        page.locator("[data-graph] [data-joint=gripper][data-key='3']").click()
+        since = answered(page)
+        page.fill("[data-field=value]", "70")
+        page.press("[data-field=value]", "Enter")
+        wait_answered(page, since)
+        page.mouse.click(*_ruler_point(page, 0.42))
+        page.wait_for_timeout(500)
         page.screenshot(path=str(shot))
+
+
+def _ruler_point(page, share: float) -> tuple[float, float]:
+    box = page.locator("[data-timeline]").bounding_box()
+    return box["x"] + box["width"] * share, box["y"] + box["height"] / 2
 
 
 def test_dragging_a_key_and_ctrl_s_changes_exactly_that_value_in_the_file(page, studio):
@@ -149,7 +160,7 @@ def test_dragging_a_key_past_a_limit_marks_the_violation(page, studio):
     wait_answered(page, since)
     page.wait_for_selector("[data-violation=gripper]")
     title = page.locator("[data-violation=gripper] title").first.text_content()
-    assert re.search(r"demo\.yaml:\d+: joint 'gripper': position reaches [\d.]+ deg at t = .*beyond max 55 deg", title)
+    assert re.search(r"^demo\.yaml:\d+: joint 'gripper': position reaches [\d.]+ deg at t = .*beyond max 55 deg", title)
     assert page.locator("#violations li").count() >= 1
 
 

@@ -426,9 +426,9 @@ class Studio:
         if self.editor.template:
             self._watched = path.resolve()
             return
-        self._watch = DocumentWatch({"animation": (path, read_text)})
-        self._watch.start()
-        self._watched = path.resolve()
+        watch = DocumentWatch({"animation": (path, read_text)})
+        watch.start()
+        self._watch, self._watched = watch, path.resolve()
 
     async def _watching(self) -> None:
         await self._in(self._model_thread, self._rewatch)
@@ -460,6 +460,7 @@ class Studio:
     def close(self) -> None:
         """Stop watching, stop a live playback (the robot ramps to rest), release the robot and the view (after
         the server has stopped)."""
+        self._model_thread.shutdown(wait=True)              # no edit (nor a new watch) under way
         if self._watch is not None:
             self._watch.stop()
         self._live_thread.submit(self._close_live).result()

@@ -117,7 +117,7 @@
     const i = Math.round(((t - ts[0]) / (ts[n - 1] - ts[0] || 1)) * (n - 1));
     return Math.min(Math.max(i, 0), n - 1);
   }
-  function sampled(joint, t, what) {
+  function sampled(joint, t, what) {       // the curve's value at the grid sample nearest t
     const c = scene.curves.played[joint];
     return c ? c[what][sampleIndex(t)] : 0;
   }
@@ -313,11 +313,10 @@
     list.textContent = "";
     for (const v of scene.violations) {
       if (lanes[v.joint]) {
-        const cx = x(v.time);
-        const value = sampled(v.joint, v.time, velocity ? "v" : "p");
-        const cy = Math.min(Math.max(y(v.joint, value), lanes[v.joint].top + 6), lanes[v.joint].top + LANE - 6);
-        const mark = el("path", { d: `M${cx},${cy - 7}l7,12h-14z`, class: "violation", "data-violation": v.joint,
-                                  "data-kind": v.kind }, svg);
+        const cx = x(v.time), top = lanes[v.joint].top;        // at the lane's top edge: never over a key
+        el("line", { class: "violation-at", x1: cx, x2: cx, y1: top, y2: top + LANE }, svg);
+        const mark = el("path", { d: `M${cx - 7},${top + 1}h14l-7,12z`, class: "violation",
+                                  "data-violation": v.joint, "data-kind": v.kind }, svg);
         el("title", {}, mark, v.text);
       }
       const li = document.createElement("li");
