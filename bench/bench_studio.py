@@ -3,10 +3,10 @@ view's frame rate.
 
 A 6-joint, 30-key animation (every key posing every joint of the bundled arm, some of them beyond its limits,
 so there are violations to draw) is opened in the studio on the bundled arm; Debian's Chromium, driven by
-Playwright, drags a key ``--drags`` times (alternately up and down, in the graph editor, :data:`PAUSE` s apart). The page notes
-``performance.now()`` at mouseup and again once it has drawn the model that answers the edit (the server's
-in-place edit, load, compile, ``check``'s assess, the sampled curves, the socket, the page's drawing), in
-``data-latency``; the table gives p50 / p95 / max. Target: p95 <= 50 ms.
+Playwright, drags a key ``--drags`` times (alternately up and down, in the graph editor, :data:`PAUSE` s apart).
+The page notes ``performance.now()`` at mouseup and again once it has drawn the model that answers the edit (the
+server's in-place edit, load, compile, ``check``'s assess, the sampled curves, the socket, the page's drawing),
+in ``data-latency``; the table gives p50 / p95 / max. Target: p95 <= 50 ms.
 
 The robot view: the page plays the animation (its playhead advancing, the server rendering the pose at each
 time the page asks for, MuJoCo offscreen, JPEG) for ``--seconds``; frames received per second. Target: >= 15.
@@ -112,7 +112,8 @@ def drive(p, served: Served, drags: int, seconds: float) -> tuple[int, list[floa
         page.wait_for_function(f"Number(document.body.dataset.latencyId || 0) > {before}")
         page.wait_for_timeout(PAUSE * 1000)
         latencies.append(float(page.get_attribute("body", "data-latency")) / 1000.0)
-        drawing.append((float(page.get_attribute("body", "data-parse-ms")) + float(page.get_attribute("body", "data-draw-ms"))) / 1000.0)
+        parse, draw = (float(page.get_attribute("body", f"data-{k}-ms") or 0) for k in ("parse", "draw"))
+        drawing.append((parse + draw) / 1000.0)
     page.click("#fit")
     page.check("#loop")
     frames0 = int(page.get_attribute("[data-view=robot]", "data-frames") or 0)

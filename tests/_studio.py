@@ -17,10 +17,10 @@ from servotween.controller.studio.server import Options, Served, Studio
 DEMO = bundled_path("animations/demo.yaml")
 
 
-def studio_on(path: Path, robot: str = "arm", options: Options = Options(), fast: bool = False) -> Served:
+def studio_on(path: Path, robot: str = "arm", options: Options | None = None, fast: bool = False) -> Served:
     """The studio on ``path`` served from a thread (live mode on the simulated ``robot``)."""
     config = load_robot(robot)
-    return Served(Studio(path, config, lambda: connect(config, fast=fast), options))
+    return Served(Studio(path, config, lambda: connect(config, fast=fast), options or Options()))
 
 
 def copy_of_demo(folder: Path, name: str = "demo.yaml") -> Path:

@@ -156,3 +156,21 @@ def test_host_option_serves_there(tmp_path):
         assert served.url.startswith("http://127.0.0.2:")
         assert status(served.url) == 200
         assert status(served.url.replace("127.0.0.2", "127.0.0.1")) == 0
+
+
+@pytest.mark.parametrize("edits, expected", [
+    ("not a list", "expected a list of edits"),
+    ([{"op": "explode"}], "expected an edit with op one of"),
+    ([{"op": "value", "index": "1", "joint": "base", "value": 1}], "expected a keyframe index from 0 to 7"),
+    ([{"op": "delete", "index": 99, "joint": "base"}], "expected a keyframe index"),
+    ([{"op": "value", "index": 1, "joint": "gripper", "value": 1}], "expected a joint the keyframe poses"),
+    ([{"op": "value", "index": 1, "joint": "base", "value": "high"}], "expected a number for value"),
+    ([{"op": "anticipate", "index": 1, "anticipate": {"amount": "x", "time": 1}}], "expected a number for amount"),
+    ([{"op": "tangent", "index": 1, "joint": "base", "tangent": [1, "a"]}], "expected a number for tangent"),
+    ([{"op": "ease", "index": 1, "joint": "base", "ease": ["in"]}], "ease: expected a name, a mapping or null"),
+    ([{"op": "ease", "index": 1, "joint": "base", "ease": "sideways"}], "demo.yaml:"),
+])
+def test_a_malformed_edit_is_a_one_line_error(served, edits, expected):
+    got = asyncio.run(talk(served, [{"type": "edit", "id": 3, "edits": edits}], until="error"))
+    assert expected in got[-1]["error"] and "\n" not in got[-1]["error"]
+    assert not served.studio.editor.dirty

@@ -296,8 +296,7 @@ def apply_edits(text: str, name: str, anim: Animation, edits: list[Mapping[str, 
         if not isinstance(e, Mapping) or e.get("op") not in EDITS:
             raise UserError(f"expected an edit with op one of {', '.join(EDITS)}, got {e!r}")
     order = {"delete": 1, "add": 2}
-    batch = sorted(edits, key=lambda e: (order.get(e["op"], 0), -int(e.get("index", 0)) if e["op"] == "delete"
-                                          else 0))
+    batch = sorted(edits, key=lambda e: (order.get(e["op"], 0), -_index(e, anim) if e["op"] == "delete" else 0))
     added = []
     for e in batch:
         op = e["op"]
@@ -309,17 +308,17 @@ def apply_edits(text: str, name: str, anim: Animation, edits: list[Mapping[str, 
         if op == "time":
             text = edit.set_key_time(text, name, index, _time(e, anim, rate_hz))
         elif op == "anticipate":
-            text = edit.set_anticipate(text, name, index, e.get("anticipate"))
+            text = edit.set_anticipate(text, name, index, _anticipate(e.get("anticipate")))
         else:
             joint = _joint(e, anim.keyframes[index].pose)
             if op == "value":
                 text = edit.set_pose_value(text, name, index, joint, _number(e, "value"))
             elif op == "ease":
-                text = edit.set_ease(text, name, index, joint, e.get("ease"))
+                text = edit.set_ease(text, name, index, joint, _named(e, "ease", ("type", "curve")))
             elif op == "method":
-                text = edit.set_interpolation(text, name, index, joint, e.get("method"))
+                text = edit.set_interpolation(text, name, index, joint, _named(e, "method", None))
             elif op == "tangent":
-                text = edit.set_tangent(text, name, index, joint, e.get("tangent"))
+                text = edit.set_tangent(text, name, index, joint, _tangent(e.get("tangent")))
             else:
                 text = edit.delete_key(text, name, index, joint)
     return text, added
@@ -343,6 +342,35 @@ def _number(e: Mapping[str, Any], field: str) -> float:
     if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
         raise UserError(f"{e.get('op')}: expected a number for {field}, got {value!r}")
     return float(value)
+
+
+def _anticipate(value: Any) -> dict[str, float] | None:
+    if value is None:
+        return None
+    if not isinstance(value, Mapping) or set(value) != {"amount", "time"}:
+        raise UserError(f"anticipate: expected {{amount, time}} or null, got {value!r}")
+    return {k: _number(value, k) for k in ("amount", "time")}
+
+
+def _tangent(value: Any) -> float | list[float] | None:
+    if value is None:
+        return None
+    if isinstance(value, list) and len(value) == 2:
+        return [_number({"tangent": v}, "tangent") for v in value]
+    return _number({"tangent": value}, "tangent")
+
+
+def _named(e: Mapping[str, Any], field: str, keys: tuple[str, ...] | None) -> Any:
+    """An ease or a method as the page sends it: null, a name, or a mapping of names and numbers (an ease's
+    ``type`` and ``curve``; a method's ``method`` and options). What it names is the loader's to check."""
+    value = e.get(field)
+    plain = (str, int, float)
+    if value is None or isinstance(value, str):
+        return value
+    if isinstance(value, Mapping) and all(isinstance(k, str) and isinstance(v, plain) and not isinstance(v, bool)
+                                          for k, v in value.items()) and (keys is None or set(value) <= set(keys)):
+        return dict(value)
+    raise UserError(f"{field}: expected a name, a mapping or null, got {value!r}")
 
 
 def _index(e: Mapping[str, Any], anim: Animation) -> int:

@@ -345,6 +345,7 @@ class Studio:
                 return "live: off (the robot holds where it is)"
             if self.live is None:
                 self.live = Live(self._connect, c.anim, c.motion.span)
+            self.live.follow(c.anim, c.motion.span)            # edited while it was off
             self.live.seek(_number(m.get("time"), c.motion.span[0]))
             self.live_on = True
             return "live: on: the robot follows the playhead"
