@@ -21,7 +21,7 @@ README = ROOT / "README.md"
 DOCS = [README, ROOT / "CHANGELOG.md", *sorted((ROOT / "docs").glob("*.md"))]
 README_MAX_LINES = 250
 
-PENDING = {ROOT / "docs" / "studio.md"}
+PENDING: set[Path] = set()
 """Pages written on other branches at the same time as the README that links them: a link to one of them may
 point nowhere until it is merged (its headings are checked once it exists). Empty this set once it exists."""
 

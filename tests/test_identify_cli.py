@@ -11,7 +11,7 @@ import pytest
 import yaml
 
 from servotween.controller.document.bundled import bundled_path
-from servotween.controller.document.config_edit import with_leads
+from servotween.controller.document.edits.config import with_leads
 from servotween.controller.cli.main import main
 from servotween.controller.document.config import LeadSettings, load_robot_config
 from servotween.controller.errors import UserError

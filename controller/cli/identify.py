@@ -5,7 +5,7 @@ at most ``--amplitude`` (default 10°, 1 cm for slide joints) around where it st
 half its velocity and acceleration limits, at the config's ``gains`` (written first, as ``play`` writes them;
 the output says which). The result is printed as a table and as the ``joints:`` lines to add to the robot
 config; the config is never changed unless ``--write`` is given, and then the diff is printed first. Writing
-changes only each joint's ``lead`` (:func:`servotween.controller.document.config_edit.with_leads`).
+changes only each joint's ``lead`` (:func:`servotween.controller.document.edits.config.with_leads`).
 """
 
 from __future__ import annotations
@@ -18,7 +18,7 @@ from typing import Sequence
 
 from servotween.controller.document.bundled import bundled_robot_name
 from servotween.controller.document.config import copy_hint, describe_robot, load_robot_config, robot_of
-from servotween.controller.document.config_edit import snippet, with_leads
+from servotween.controller.document.edits.config import snippet, with_leads
 from servotween.controller.engine.backend import JointSpec
 from servotween.controller.engine.identify import DURATION
 from servotween.controller.engine.runner import StopFlag

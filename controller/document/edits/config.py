@@ -14,8 +14,8 @@ from typing import Mapping
 
 from servotween.controller.errors import UserError
 
-from .config import LeadSettings, parse_robot_config
-from .source import Field, Mark, load_document, parse_text, read_text
+from ..config import LeadSettings, parse_robot_config
+from ..source import Field, Mark, load_document, parse_text, read_text
 
 
 def flow(lead: LeadSettings) -> str:
