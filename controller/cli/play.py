@@ -15,6 +15,7 @@ import argparse
 import dataclasses
 import os
 import sys
+from typing import BinaryIO, cast
 
 from servotween.controller.document.animation import Animation
 from servotween.controller.document.gltf import read_animation
@@ -29,7 +30,7 @@ from servotween.controller.session.fix import what_plays_it
 from servotween.controller.session.messages import Messages
 from servotween.controller.session.playback import Playback
 from servotween.controller.session.run import Plan
-from servotween.controller.session.session import Infeasible, Session, connect, prepare
+from servotween.controller.session.session import Feasibility, Infeasible, Session, connect, prepare
 
 from .terminal import DisplayLines, Keys, collector_paused, frozen_heap, handle_keys, make_display, stop_on_signals
 
@@ -49,8 +50,9 @@ def run(args: argparse.Namespace) -> int:
     video = _video(args)
     lines = DisplayLines()
     messages = Messages(lines.info, lines.warn)
-    feasibility = {(True, True): "retime-clamp", (True, False): "retime", (False, True): "clamp"}.get(
-        (args.retime, args.clamp), "refuse")
+    chosen: dict[tuple[bool, bool], Feasibility] = {(True, True): "retime-clamp", (True, False): "retime",
+                                                    (False, True): "clamp"}
+    feasibility = chosen.get((args.retime, args.clamp), "refuse")
     section = (args.start, args.end) if (args.start, args.end) != (None, None) else None
     try:                                        # checked before anything is opened or written
         plan = prepare(anim, config, loops=args.loop, section=section, feasibility=feasibility, messages=messages)
@@ -102,7 +104,8 @@ def _play(args: argparse.Namespace, plan: Plan, session: Session, lines: Display
             handle_keys(keys.poll(), playback)
             display.update(playback.status)
 
-        telemetry = open_output(args.telemetry, args.force, "telemetry", binary=True) if args.telemetry else None
+        telemetry = cast(BinaryIO, open_output(args.telemetry, args.force, "telemetry", binary=True)) \
+            if args.telemetry else None
         try:
             result = session.play(plan, telemetry=telemetry, live=live, on_tick=on_tick)
         finally:

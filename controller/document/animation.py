@@ -501,7 +501,7 @@ def parse_animation(root: Field, source: Path, within: tuple[Path, ...] = ()) ->
     top = root.mapping(_TOP)
     name = top["name"].string() if "name" in top else source.stem
     robot = _parse_robot(top["robot"], source) if "robot" in top else None
-    units = top["units"].choice(UNITS, "units") if "units" in top else "deg"
+    units = cast(Units, top["units"].choice(UNITS, "units")) if "units" in top else "deg"
     default = parse_method(top["interpolation"]) if "interpolation" in top else MethodSpec(DEFAULT_METHOD,
                                                                                           _defaults(DEFAULT_METHOD))
     listed, joint_methods = _parse_joints(top["joints"]) if "joints" in top else (None, {})

@@ -166,7 +166,7 @@ class Motion:
         out.warnings = list(self.warnings)
         return out
 
-    def bind(self, robot_joints: Sequence[str], scale: Sequence[float], hold: np.ndarray) -> "BoundMotion":
+    def bind(self, robot_joints: Sequence[str], scale: Sequence[float] | np.ndarray, hold: np.ndarray) -> "BoundMotion":
         """Map onto a robot.
 
         Args:
@@ -196,6 +196,7 @@ class BoundMotion:
         self._hold = hold.copy()
         self._scale = scale[columns]
         tracks = motion.tracks
+        self._tracks: PPoly | None = None
         if tracks is not None:
             cols = columns[motion.track_columns]
             self._tracks = tracks.scaled(scale[cols])
@@ -252,6 +253,7 @@ class BoundMotion:
     def position(self, t: float, out: np.ndarray | None = None) -> np.ndarray:
         """Setpoints at time t (s), shape (r,), SI."""
         if self._all_tracks:
+            assert self._tracks is not None
             out = self._tracks.at(t, out)
             if self._shift is not None:
                 out += self._shift

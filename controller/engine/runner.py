@@ -99,7 +99,9 @@ class LeadLike(Protocol):
     """What the loop needs of a :class:`~.lead.Lead`."""
 
     horizon: int
-    window: int
+
+    @property
+    def window(self) -> int: ...
 
     def reset(self, position: np.ndarray) -> None: ...
     def skip(self, target: np.ndarray) -> None: ...

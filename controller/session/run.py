@@ -30,7 +30,7 @@ from servotween.controller.engine.safety import LimitEvent, SafetyFilter
 from servotween.controller.engine.stats import RunStats
 from servotween.controller.engine.telemetry import TelemetryWriter
 from servotween.controller.errors import EXIT_HARDWARE, EXIT_INTERRUPTED, EXIT_OK
-from servotween.controller.terms import to_si, unit_factors
+from servotween.controller.terms import TorquePolicy, to_si, unit_factors
 
 from .backends import Robot
 from .check import TIME_BASE, CheckReport
@@ -131,7 +131,7 @@ class Connected(Protocol):
     config: RobotConfig
     robot: Robot
     rate_hz: float
-    torque: str
+    torque: TorquePolicy
     messages: Messages
     config_watched: bool
 

@@ -23,7 +23,7 @@ import json
 import math
 import threading
 from pathlib import Path
-from typing import TYPE_CHECKING, BinaryIO, Callable, Literal, Mapping
+from typing import TYPE_CHECKING, BinaryIO, Callable, Literal, Mapping, cast
 
 from servotween.controller.document.animation import Animation, load_animation, parse_animation_text
 from servotween.controller.document.bundled import bundled_robot_name
@@ -89,7 +89,7 @@ class Session:
         self._busy = threading.Lock()
         self.robot: Robot = make_robot(config, connection, messages.warn, stamp=self._stamp)
         self._lead_twin = lead_twin(config, self.robot.kind)        # loaded before a bus is open
-        self._check_twin = None
+        self._check_twin: Twin | None = None
         self._checked_twin = False
         backend = self.robot.backend
         try:
@@ -454,5 +454,5 @@ def _telemetry_file(telemetry: str | Path | BinaryIO) -> BinaryIO:
     from servotween.controller.output import open_output
 
     if isinstance(telemetry, (str, Path)):
-        return open_output(telemetry, False, "telemetry", binary=True)
+        return cast(BinaryIO, open_output(telemetry, False, "telemetry", binary=True))
     return telemetry

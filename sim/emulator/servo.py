@@ -114,7 +114,7 @@ class Servo:
         self._velocity_k = self.spec.direction / t.velocity_unit
         items = next((i for i in (GAIN_ITEMS, SLOPE_ITEMS) if all(t.has(n) for n in i)), ())
         self._gain_items = items
-        self._factory = tuple(t.register(n).default or 0 for n in items)
+        self._factory: tuple[int, ...] = tuple(t.register(n).default or 0 for n in items)
         self.gains = FACTORY
         """The position controller's gains and the factory values, as :meth:`.Physics.set_gains` takes them."""
 
@@ -274,7 +274,8 @@ class Servo:
             if self._factory[0] <= 0:
                 return
             p, i, d = values
-            gains = ServoGains(p, i, d, self._factory)
+            p0, i0, d0 = self._factory
+            gains = ServoGains(p, i, d, (p0, i0, d0))
         else:
             slope = sum(_slope_step(v) for v in values) / 2.0
             reference = sum(_slope_step(v) for v in self._factory) / 2.0
