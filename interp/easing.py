@@ -33,6 +33,7 @@ import numpy as np
 from numpy.polynomial import polynomial as P
 
 from ._checks import real_array
+from .distinct import distinct
 from .errors import InterpolationError
 from .ppoly import PPoly
 
@@ -212,7 +213,7 @@ def ease_warp(u, arrive, leave, curve: str | Sequence[str | None] = DEFAULT_CURV
     arrive, leave = _flags(arrive, n, "arrive"), _flags(leave, n, "leave")
     code = np.where(leave[:-1] | arrive[1:], _segment_codes(arrive, leave, _curve_ids(curve, n)), -1)[segment]
     w, dw = u.astype(float, copy=True), np.ones(u.shape)
-    for q in np.unique(code[code >= 0]):
+    for q in distinct(code[code >= 0]):
         sel = np.flatnonzero(code == q)
         pieces = _shape(int(q))
         bounds = [ua for ua, _ in pieces[1:]]

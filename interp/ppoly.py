@@ -24,6 +24,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ._checks import real_array
+from .distinct import distinct
 from .errors import InterpolationError
 
 # The bulk evaluation's chunks: _CHUNK times per merge, _CHUNK values (times × channels) per Horner pass,
@@ -440,7 +441,7 @@ class PPoly:
         out = np.full((dc.shape[0], k - 1), np.nan)
         big = np.abs(dc) > 1e-14 * np.max(np.abs(dc), axis=1, keepdims=True)
         lead = np.where(big.any(axis=1), np.argmax(big, axis=1), k)
-        for first in np.unique(lead):
+        for first in distinct(lead):
             deg = k - 1 - first
             if deg < 1:
                 continue
@@ -484,7 +485,7 @@ def stack(curves: list[PPoly]) -> PPoly:
     """
     if not curves:
         raise InterpolationError("stack needs at least one curve")
-    x = np.unique(np.concatenate([p.x for p in curves]))
+    x = distinct(np.concatenate([p.x for p in curves]))
     if x.size < 2:
         raise InterpolationError("stacked curves span no time")
     k = max(p.degree for p in curves)

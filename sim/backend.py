@@ -211,7 +211,7 @@ class MujocoBackend:
         only while there are any (without, the physics steps exactly as without this term)."""
         was = self._integrating
         self._integrating = np.flatnonzero(self._powered & (self._integral.ki != 0))
-        for i in np.setdiff1d(was, self._integrating):     # stopped: its target is its goal again
+        for i in sorted(set(was.tolist()) - set(self._integrating.tolist())):   # stopped: its goal again
             self._ctrl_view[self._act_idx[i]] = self._gear[i] * self._goals[i]
         self._integrating_qpos = self._qpos_idx[self._integrating]
         self._integrating_act = self._act_idx[self._integrating]

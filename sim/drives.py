@@ -167,6 +167,15 @@ def effort_limits(m: mujoco.MjModel, drives: Sequence[Drive]) -> np.ndarray:
     return lim
 
 
+def friction_loss(m: mujoco.MjModel, drives: Sequence[Drive]) -> np.ndarray:
+    """The most Coulomb friction adds to each drive's effort in :func:`inverse_dynamics`, either way, shape (n,):
+    its joint's ``frictionloss`` (a box constraint on the joint's own force); inf for every drive when a tendon
+    has friction loss (its share at a joint depends on the pose)."""
+    if m.ntendon and np.any(m.tendon_frictionloss > 0):
+        return np.full(len(drives), np.inf)
+    return np.array([float(m.dof_frictionloss[d.dof]) for d in drives])
+
+
 LEFT_OUT = (mujoco.mjtDisableBit.mjDSBL_CONTACT | mujoco.mjtDisableBit.mjDSBL_EQUALITY
             | mujoco.mjtDisableBit.mjDSBL_LIMIT)
 """The constraints :func:`inverse_dynamics` disables (``MjModel.opt.disableflags``) for its pass: contacts,

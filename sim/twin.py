@@ -15,7 +15,7 @@ import numpy as np
 from servotween.controller.engine.backend import JointSpec
 from servotween.controller.terms import Units
 
-from .drives import effort_limits, inverse_dynamics, joint_spec, reset_pose, resolve_drives
+from .drives import effort_limits, friction_loss, inverse_dynamics, joint_spec, reset_pose, resolve_drives
 from .mjcf import load_model
 
 
@@ -123,6 +123,11 @@ class Twin:
     def effort_limits(self) -> np.ndarray:
         """Largest torque/force each joint's actuator exerts, shape (n,); inf where not force-limited."""
         return effort_limits(self.model, self._drives)
+
+    def friction(self) -> np.ndarray:
+        """The most Coulomb friction (friction loss) adds to each joint's :meth:`required_effort`, either way,
+        shape (n,), N·m or N; inf where it is not known (see :func:`~.drives.friction_loss`)."""
+        return friction_loss(self.model, self._drives)
 
 
 def _run_of(index: np.ndarray) -> slice | np.ndarray:

@@ -13,6 +13,7 @@ from typing import TYPE_CHECKING, Sequence
 
 import numpy as np
 
+from servotween.interp.distinct import distinct
 from servotween.interp.euler import euler_alternate, euler_from_quat
 from servotween.controller.terms import DEG
 
@@ -97,7 +98,7 @@ class Motion:
         self.tracks = tracks
         self.track_columns = np.asarray(track_columns, dtype=int)
         self.rotations = tuple(rotations)
-        self.key_times = np.unique(np.asarray(key_times, dtype=float))
+        self.key_times = distinct(np.asarray(key_times, dtype=float))
         if self.key_times.size:
             self.span = (float(self.key_times[0]), float(self.key_times[-1]))
         else:

@@ -12,13 +12,15 @@ from typing import Mapping
 
 import numpy as np
 
+from servotween.interp.distinct import distinct
+
 from .animation import Animation
 
 
 def key_times(anim: Animation) -> np.ndarray:
     """Every distinct key time of the keyframes and rotation channels, sorted, shape (k,), s."""
     times = [k.t for k in anim.keyframes] + [k.t for r in anim.rotations for k in r.keys]
-    return np.unique(np.asarray(times, dtype=float))
+    return distinct(np.asarray(times, dtype=float))
 
 
 def with_key_times(anim: Animation, times: Mapping[float, float]) -> Animation:

@@ -3,7 +3,10 @@
 Joint tracks are checked exactly: the extrema of a piecewise polynomial and of its derivatives are the
 segment ends and the real roots of the next derivative (``PPoly.extrema``), and a jump at a key (a step
 track's value, a linear track's slope) is an infinite velocity or acceleration. Rotation channels and
-torque are checked on samples (every :data:`SAMPLE_DT` seconds, at most :data:`MAX_SAMPLES`).
+torque are checked on samples (every :data:`SAMPLE_DT` seconds, at most :data:`MAX_SAMPLES`). The torque
+check computes the inverse dynamics on every :data:`COARSE`-th sample first and then on every sample between
+two of them where the torque could come near a limit (:func:`effort_samples`): its result is that of every
+sample.
 
 What playback adds to the motion is checked too (:func:`playback_violations`): the ease-in of a motion that
 starts moving, the ease-out of one that ends moving, and the loop join (see
@@ -31,11 +34,20 @@ from .transition import PlaybackPlan, Warp
 from servotween.controller.document.key_ease import Corner
 from servotween.controller.document.principles.layering import Stage
 from servotween.controller.document.motion import BoundMotion, Motion
+from servotween.interp.distinct import distinct
 
 SAMPLE_DT = 0.002
 """Sampling step (s) for rotation channels and the torque check..."""
 MAX_SAMPLES = 200_000
 """...at most this many samples (an animation longer than 400 s is sampled more coarsely)."""
+COARSE = 5
+"""The torque check's first pass takes every COARSE-th sample (10 ms); see :func:`effort_samples`."""
+CURVATURE_SAFETY = 4.0
+"""How many times the curvature the coarse samples show an interval between them is taken to bend by."""
+NEAR = 0.01
+"""An interval between coarse samples whose bound comes within this share of a limit is sampled in full..."""
+STRIDE = 0.05
+"""...and one over which a joint moves farther than this (rad or m; at most 0.026 rad at 150 °/s)."""
 
 QUANTITIES = ("position", "velocity", "acceleration", "torque")
 
@@ -49,11 +61,15 @@ class TorqueModel:
         required: ``(q, qd, qdd) -> effort``, arrays of shape (m, n): the torque or force each joint's actuator
             must give (the robot's inverse dynamics).
         limit: shape (n,), the largest |effort| per joint (inf for none).
+        friction: shape (n,), the most Coulomb friction (friction loss) adds to each joint's effort, either way:
+            the one part of the effort that is not smooth along a motion (it flips sign with a joint's
+            velocity); None if unknown (the torque check then computes every sample).
     """
 
     hold: np.ndarray
     required: Callable[[np.ndarray, np.ndarray, np.ndarray], np.ndarray]
     limit: np.ndarray
+    friction: np.ndarray | None = None
 
 
 @dataclass(frozen=True)
@@ -210,12 +226,78 @@ def torque_violations(motion: Motion, joints: Sequence[str], scale: np.ndarray, 
     qdd = np.zeros_like(q)
     for nu, arr in ((0, q), (1, qd), (2, qdd)):
         arr[:, cols] = motion.sample(t, nu) * scale[cols] * speed ** nu
-    effort = torque.required(q, qd, qdd)
+    breaks = [motion.key_times] + ([motion.tracks.x] if motion.tracks is not None else [])
+    breaks += [drive.curve.x for drive in motion.rotations]
+    friction = torque.friction[cols] if torque.friction is not None else np.full(cols.size, np.inf)
+    at, values = effort_samples(t, np.sort(np.concatenate(breaks)), q[:, cols],
+                                lambda i: torque.required(q[i], qd[i], qdd[i])[:, cols], torque.limit[cols], friction)
     out = []
-    for r in cols:
+    for c, r in enumerate(cols):
         lim = torque.limit[r]
-        out.extend(_sampled(joints[r], "torque", t, effort[:, r], -lim, lim))
+        out.extend(_sampled(joints[r], "torque", t[at], values[:, c], -lim, lim))
     return out
+
+
+def effort_samples(t: np.ndarray, breaks: np.ndarray, position: np.ndarray, effort: Callable[[np.ndarray], np.ndarray],
+                   limit: np.ndarray, friction: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The samples of a motion's effort the torque check needs: every one that can be a joint's worst beyond its
+    limit, so the worst value and its time come out as from every sample (an effort within its limits
+    everywhere is found so too).
+
+    First every :data:`COARSE`-th sample (and the last), then every sample between two of them (an interval)
+    where the effort could come near a limit: an interval that holds a break of the motion (a key, a curve's
+    breakpoint: the acceleration jumps there, and with it the effort), one over which a joint moves more than
+    :data:`STRIDE` (faster than a robot's velocity limits allow: the effort may then change faster than the
+    coarse samples can show), and one whose bound reaches within
+    :data:`NEAR` of a limit. The bound is the higher (lower) end of the interval, plus how far a smooth effort
+    bends between them, ``CURVATURE_SAFETY × κ·h²/8`` with κ the largest second difference of the coarse
+    samples at its ends and their neighbours, plus twice the joint's friction (which may flip between any two
+    samples). A joint without a limit asks for no samples; an unknown friction (inf) asks for all.
+
+    Args:
+        t: the sample times, shape (m,), increasing.
+        breaks: times where the motion's acceleration may jump, sorted.
+        position: the joints' positions at every sample, shape (m, n), SI.
+        effort: indices into ``t`` (k,) -> the effort at those samples, shape (k, n).
+        limit: shape (n,), the largest |effort| per joint (inf: none).
+        friction: shape (n,), see :attr:`TorqueModel.friction` (inf: unknown).
+
+    Returns:
+        the indices computed (k,), increasing, and the effort there, shape (k, n).
+    """
+    m = t.size
+    if m <= 4 * COARSE:
+        every = np.arange(m)
+        return every, effort(every)
+    coarse = np.arange(0, m, COARSE)
+    if coarse[-1] != m - 1:
+        coarse = np.append(coarse, m - 1)
+    ends = effort(coarse)
+    tc = t[coarse]
+    h = np.diff(tc)[:, None]
+    bend = np.zeros_like(ends)              # |second difference| at each coarse sample (the ends: the next one's)
+    bend[1:-1] = np.abs(2.0 * ((ends[2:] - ends[1:-1]) / h[1:] - (ends[1:-1] - ends[:-2]) / h[:-1])
+                        / (h[1:] + h[:-1]))
+    bend[0], bend[-1] = bend[1], bend[-2]
+    kappa = np.maximum(bend[:-1], bend[1:])                 # per interval: its ends and their neighbours
+    kappa[1:] = np.maximum(kappa[1:], bend[:-2])
+    kappa[:-1] = np.maximum(kappa[:-1], bend[2:])
+    slack = CURVATURE_SAFETY * kappa * h * h / 8.0 + 2.0 * friction + NEAR * limit
+    bounded = np.isfinite(limit)
+    near = ((np.maximum(ends[:-1], ends[1:]) + slack >= limit)
+            | (np.minimum(ends[:-1], ends[1:]) - slack <= -limit))[:, bounded].any(axis=1)
+    near |= np.searchsorted(breaks, tc[1:], side="right") > np.searchsorted(breaks, tc[:-1], side="left")
+    near |= np.abs(np.diff(position[coarse], axis=0)).max(axis=1, initial=0.0) > STRIDE
+    inside = np.zeros(m, dtype=bool)                        # the samples of the intervals to sample in full
+    interval = np.minimum(np.arange(m) // COARSE, near.size - 1)
+    inside[near[interval]] = True
+    inside[coarse] = False
+    more = np.flatnonzero(inside)
+    if not more.size:
+        return coarse, ends
+    at = np.concatenate([coarse, more])
+    order = np.argsort(at, kind="stable")
+    return at[order], np.concatenate([ends, effort(more)])[order]
 
 
 def playback_violations(motion: BoundMotion, plan: PlaybackPlan, joints: Sequence[str], limits: JointLimits,
@@ -358,7 +440,7 @@ def sample_times(span: tuple[float, float], avoid=()) -> np.ndarray:
     span's ends."""
     n = min(MAX_SAMPLES, max(2, int(np.ceil((span[1] - span[0]) / SAMPLE_DT)) + 1))
     t = np.linspace(span[0], span[1], n)
-    avoid = np.unique(np.asarray(avoid, dtype=float))
+    avoid = distinct(np.asarray(avoid, dtype=float))
     if not avoid.size:
         return t
     i = np.searchsorted(avoid, t)

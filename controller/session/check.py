@@ -212,7 +212,8 @@ def assess(anim: Animation, motion: Motion, config: RobotConfig, *, loops: int =
     scale = to_si([s.kind for s in specs], anim.units)
     limits = joint_limits(config, specs)
     hold = twin.start if twin is not None else np.zeros(len(specs))
-    torque = TorqueModel(hold, twin.required_effort, twin.effort_limits()) if twin is not None else None
+    torque = (TorqueModel(hold, twin.required_effort, twin.effort_limits(), twin.friction()) if twin is not None
+              else None)
     found = limit_violations(motion, names, scale, limits, speed=speed)
     if torque is not None:
         found += torque_violations(motion, names, scale, torque, speed=speed)
