@@ -60,7 +60,7 @@ class PPoly:
             the last segment's value at ``x[m]``.
     """
 
-    __slots__ = ("c", "x", "end", "_xl", "_seg", "_pw", "_deriv")
+    __slots__ = ("c", "x", "end", "_xl", "_hot", "_deriv")
 
     def __init__(self, c, x, end=None):
         c = real_array(c, "coefficients")
@@ -101,10 +101,9 @@ class PPoly:
                 end = end * h + c[j, -1, :]
         self.end = end
         self._xl = x.tolist()
-        # Per-segment contiguous (k + 1, D) blocks (built on the first one-time evaluation) and the power
-        # exponents, for the one-time path.
-        self._seg: np.ndarray | None = None
-        self._pw = np.arange(c.shape[0] - 1, -1, -1, dtype=float)
+        # The segment at() evaluated last and its coefficients as Python floats, highest power first: the first
+        # row (D floats) and the others: a control loop stays on a segment for many ticks.
+        self._hot: tuple[int, list[float], list[list[float]]] = (-1, [], [])
         self._deriv: dict[int, PPoly] = {}
 
     # ----------------------------------------------------------------------------------------- shape
@@ -217,15 +216,10 @@ class PPoly:
         bounds[1:-1] = np.searchsorted(t, inner, side="left")
         return np.repeat(np.arange(first, end + 1), np.subtract(bounds[1:], bounds[:-1])), end
 
-    def _blocks(self) -> np.ndarray:
-        """Coefficients per segment, contiguous, shape (m, k + 1, D), for the one-time path; built on first
-        use."""
-        if self._seg is None:
-            self._seg = np.ascontiguousarray(np.moveaxis(self.c, 1, 0))
-        return self._seg
-
     def at(self, t: float, out: np.ndarray | None = None) -> np.ndarray:
-        """Evaluate at one time: the control loop's case (no array of times is built).
+        """Evaluate at one time: the control loop's case (no array of times is built). The same values as
+        :meth:`__call__`, bit for bit (Horner's rule, in the same order, on Python floats: cheaper than numpy on a
+        handful of channels).
 
         Args:
             t: time (s).
@@ -235,28 +229,32 @@ class PPoly:
             shape (D,).
         """
         xl = self._xl
-        seg = self._seg if self._seg is not None else self._blocks()
         if xl[0] < t < xl[-1]:
             i = bisect.bisect_right(xl, t) - 1
+            hot = self._hot
+            if hot[0] != i:
+                rows = self.c[:, i, :].tolist()
+                self._hot = hot = (i, rows[0], rows[1:])
             dt = t - xl[i]
-        elif self._zero_outside and (t < xl[0] or t > xl[-1]):
+            y = hot[1]
+            for row in hot[2]:
+                y = [v * dt + c for v, c in zip(y, row)]
             if out is None:
-                return np.zeros(self.n_channels)
-            out[:] = 0.0
+                return np.array(y)
+            out[...] = y
             return out
+        if self._zero_outside and (t < xl[0] or t > xl[-1]):
+            value: float | np.ndarray = 0.0
         elif t <= xl[0]:
-            i, dt = 0, 0.0
+            value = self.c[-1, 0]
         elif t >= xl[-1]:
-            if out is None:
-                return self.end.copy()
-            out[:] = self.end
-            return out
+            value = self.end
         else:  # NaN
-            if out is None:
-                return np.full(self.n_channels, np.nan)
-            out[:] = np.nan
-            return out
-        return np.dot(dt ** self._pw, seg[i], out=out)
+            value = np.nan
+        if out is None:
+            return np.full(self.n_channels, value) if np.ndim(value) == 0 else np.array(value)
+        out[...] = value
+        return out
 
     # A position curve holds its end values outside the span; its derivatives are zero there.
     _zero_outside = False

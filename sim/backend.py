@@ -79,10 +79,8 @@ class MujocoBackend:
         self._dof_idx = np.array([d.dof for d in self._drives], dtype=int)
         self._act_idx = np.array([d.actuator for d in self._drives], dtype=int)
         self._gear = np.array([d.gear for d in self._drives])
-        # The tick's reads and writes: plain slices where the addresses are contiguous (they usually are).
-        self._qpos_at, self._dof_at, self._act_at = (_contiguous(i) for i in
-                                                     (self._qpos_idx, self._dof_idx, self._act_idx))
         self._unit_gear = bool(np.all(self._gear == 1.0))
+        self._shape = self._qpos_idx.shape
         # Live views of the state arrays, fetched once (each attribute read makes a new view).
         d = self.data
         self._qpos_view, self._qvel_view, self._frc_view, self._ctrl_view = d.qpos, d.qvel, d.qfrc_actuator, d.ctrl
@@ -154,18 +152,18 @@ class MujocoBackend:
     def read_state(self) -> RobotState:
         """Positions (qpos), velocities (qvel) and actuator torque/force (qfrc_actuator) of the driven joints,
         SI, at simulated time ``data.time``."""
-        dof = self._dof_at
-        return RobotState(time=self.data.time, position=self._qpos_view[self._qpos_at].copy(),
-                          velocity=self._qvel_view[dof].copy(), effort=self._frc_view[dof].copy())
+        dof = self._dof_idx                 # index arrays: each read is one gather (a slice would be a view, copied)
+        return RobotState(self.data.time, self._qpos_view[self._qpos_idx], self._qvel_view[dof], self._frc_view[dof])
 
     def write_goals(self, positions: np.ndarray) -> None:
         """Set the position actuators' targets, shape (n,), SI; the model's ctrlrange clamps them."""
         goals = np.asarray(positions, dtype=float)
-        # A NaN or ±inf anywhere makes the sum non-finite (joint angles cannot overflow it).
-        if goals.shape != self._qpos_idx.shape or not math.isfinite(goals.sum()):
+        # A NaN or ±inf anywhere makes the sum non-finite (joint angles cannot overflow it); summed as Python
+        # floats, a fifth of numpy's cost on a handful of joints.
+        if goals.shape != self._shape or not math.isfinite(sum(goals.tolist())):
             raise ValueError(f"goals must be {len(self._drives)} finite values, got {goals!r}")
-        self._ctrl_view[self._act_at] = goals if self._unit_gear else self._gear * goals
-        self._goals[:] = goals
+        self._ctrl_view[self._act_idx] = goals if self._unit_gear else self._gear * goals
+        self._goals[...] = goals
 
     def set_torque(self, enabled: bool, joints: Collection[int] | None = None) -> None:
         """On: the actuators' gains (the MJCF's, or those of :meth:`set_gains`), holding the last goal written.
@@ -273,9 +271,3 @@ class MujocoBackend:
         """True once the user closed the viewer window: the caller should stop playback smoothly."""
         return self.viewer is not None and self.viewer.closed
 
-
-def _contiguous(index: np.ndarray) -> slice | np.ndarray:
-    """``index`` as a slice when it is an increasing run of consecutive integers, else unchanged."""
-    if index.size and np.array_equal(index, np.arange(index[0], index[0] + index.size)):
-        return slice(int(index[0]), int(index[0]) + index.size)
-    return index

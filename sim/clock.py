@@ -24,10 +24,11 @@ class LockstepClock:
 
     def __init__(self, stepper: Stepper):
         self._stepper = stepper
+        self._data = stepper.data
 
     def now(self) -> float:
         """Simulated time (s)."""
-        return float(self._stepper.data.time)
+        return float(self._data.time)
 
     def sleep_until(self, deadline: float) -> None:
         """Step physics to the step nearest ``deadline`` (s); no steps if it is not ahead."""

@@ -39,17 +39,19 @@ class Stepper:
         self.frame_sinks: list[FrameSink] = []
         self.after_advance: list[Callable[[], None]] = []
         self.before_step: Callable[[], None] | None = None
-        self._warnings = data.warning.number        # a live view: no MjWarningStat wrapper built per tick
+        self._warnings = data.warning.number        # live views: no wrapper built per tick
         self._unstable = int(self._warnings[_BADQACC])
+        self._opt = model.opt
 
     @property
     def timestep(self) -> float:
         """Physics timestep (s)."""
-        return float(self.model.opt.timestep)
+        return float(self._opt.timestep)
 
     def steps_until(self, t: float) -> int:
         """Whole steps from ``data.time`` to the step nearest ``t`` (s); 0 if ``t`` is not ahead."""
-        return max(0, round((t - self.data.time) / self.model.opt.timestep))
+        n = round((t - self.data.time) / self._opt.timestep)
+        return n if n > 0 else 0
 
     def advance_to(self, t: float) -> None:
         """Step to the physics step nearest ``t`` (s): ``round((t - time) / timestep)`` steps, none if behind."""
@@ -75,12 +77,18 @@ class Stepper:
 
     def step(self, n: int) -> None:
         """Take ``n`` physics steps, feeding frame sinks on the way, then run the after-advance hooks."""
-        data = self.data
-        if not self.frame_sinks:                 # the control loop's case: one call for the whole tick
-            if n > 0:
-                self._steps(n)
+        if self.frame_sinks:
+            self._step_with_sinks(n)
+        elif n > 0:                              # the control loop's case: one call for the whole tick
+            self._steps(n)
+            if self._warnings[_BADQACC] != self._unstable:
                 self._check_stable()
-            n = 0
+        for hook in self.after_advance:
+            hook()
+
+    def _step_with_sinks(self, n: int) -> None:
+        """``n`` steps in chunks that end on the frame sinks' times, each sink fed the state at its time."""
+        data = self.data
         while n > 0:
             due = [s for s in self.frame_sinks if self.steps_until(s.next_time) == 0]
             for sink in due:
@@ -94,5 +102,3 @@ class Stepper:
         for sink in self.frame_sinks:
             if self.steps_until(sink.next_time) == 0:
                 sink.capture(data)
-        for hook in self.after_advance:
-            hook()

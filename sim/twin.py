@@ -48,8 +48,7 @@ class Twin:
         self._dof = np.array([d.dof for d in self._drives], dtype=np.intp)
         self._bias = np.empty(self.model.nv)
         self._holding = np.empty(len(self._drives))
-        # Plain slices where the addresses are contiguous (they usually are): cheaper than fancy indexing.
-        self._qpos_at = _run_of(self._qpos)
+        # The joints' share of the bias force as a view where their addresses are contiguous (they usually are).
         self._bias_at = self._bias[_run_of(self._dof)] if isinstance(_run_of(self._dof), slice) else None
         self._qpos_view = data.qpos                         # a live view, fetched once
 
@@ -81,7 +80,7 @@ class Twin:
         overwritten by the next call.
         """
         m, d = self.model, self._data
-        self._qpos_view[self._qpos_at] = position
+        self._qpos_view[self._qpos] = position
         mujoco.mj_kinematics(m, d)
         mujoco.mj_comPos(m, d)
         mujoco.mj_rne(m, d, 0, self._bias)              # qvel is 0: the bias force is gravity alone

@@ -183,10 +183,10 @@ class Lead:
         self._holding = holding if holding is not None and np.any(compliance > 0) else None
         self._rate = np.array([r.integral if r is not None else 0.0 for r in responses])
         self._integrating = (self._rate > 0).astype(float)     # 1 where a joint has an integral, else 0
+        self._integral = bool(self._rate.any())
         self._sum = np.zeros(n)          # ∫(command − target) dt of each joint with an integral (rad·s or m·s)
         self._correction = np.empty(n)
         self._added = np.empty(n)        # scratch: what the lead added over a tick, times dt
-        self._sag = np.empty(n)
         self.clamp = SafetyFilter(limits, np.zeros(n), min_dt=period)
         """The final filter on what is sent (its events say where the lead met a limit)."""
 
@@ -257,6 +257,7 @@ class Lead:
         self._matrix, self._compliance = matrix, compliance
         self._rate = np.array([r.integral if r is not None else 0.0 for r in responses])
         self._integrating = (self._rate > 0).astype(float)
+        self._integral = bool(self._rate.any())
         self._sum[list(restarted)] = 0.0
         self._sum[self._rate == 0] = 0.0
         self.responses = tuple(responses)
@@ -319,17 +320,15 @@ class Lead:
         """
         h = self._push(target)
         raw = self._raw
-        np.dot(self._matrix, self._windows[h], out=raw)
+        self._matrix.dot(self._windows[h], out=raw)
         self._target = goal = self._targets[h]
         held = None
         if self._holding is not None:
             held = self._holding(goal)
-            sag = self._sag
-            np.multiply(held, self._compliance, out=sag)
-            np.add(raw, sag, out=raw)
+            raw += held * self._compliance
         if self._blend is not None:
             self._blend_in(raw, h, held, self._blend)
-        if not self._rate.any():
+        if not self._integral:
             return self.clamp.apply(raw, dt)
         return self._integrate(raw, h, goal, dt)
 

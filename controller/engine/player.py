@@ -67,6 +67,7 @@ class Phase(Enum):
 
 _RAMP_SHARE = 0.5  # share of the acceleration limit a speed ramp may use
 _MIN_DU = 1e-12    # τ steps shorter than this do not update the velocity estimate
+_INF = math.inf
 PREPARE_AHEAD = 0.4
 """How far ahead (s of wall time, at the target speed) a prepared edit starts: the snapshot's age (the UI
 callback's interval), the planning and the wait for the next commit must fit in it."""
@@ -678,7 +679,7 @@ class Player:
         st = self.state
         if not st.started:
             raise RuntimeError("Player.step() before start()")
-        if not (dt >= 0 and dt != math.inf):
+        if not 0.0 <= dt < _INF:
             raise ValueError(f"tick length must be finite and >= 0, got {dt}")
         if st.done or dt == 0:
             return st.position

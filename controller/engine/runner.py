@@ -33,7 +33,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from typing import Callable, Mapping, Protocol
+from typing import Callable, Mapping, NamedTuple, Protocol
 
 import numpy as np
 
@@ -154,8 +154,7 @@ class LoopSettings:
         return 1.0 / float(self.rate_hz)
 
 
-@dataclass(frozen=True)
-class TickInput:
+class TickInput(NamedTuple):
     """What a tick starts from.
 
     Attributes:
@@ -170,8 +169,7 @@ class TickInput:
     lateness: float
 
 
-@dataclass(frozen=True)
-class TickOutput:
+class TickOutput(NamedTuple):
     """What a tick did.
 
     Attributes:
@@ -225,14 +223,15 @@ class Pipeline:
 
     def command(self, dt: float, period: float) -> tuple[np.ndarray, np.ndarray]:
         """Advance by ``dt`` s; returns (target, command), (n,) SI each (views: copy to keep them)."""
-        player, safety, lead, hold = self.player, self.safety, self.lead, self.hold
+        lead, hold = self.lead, self.hold
         if lead is None:
-            target = safety.apply(player.step(dt) if hold is None else hold, dt)
+            target = self.safety.apply(self.player.step(dt) if hold is None else hold, dt)
             return target, target
-        steps = max(1, round(dt / period))
-        if steps == 1:                              # the usual tick
-            cmd = lead.step(safety.apply(player.step(period) if hold is None else hold, period), dt)
+        if dt == period:                            # the usual tick (dt is a whole number of periods)
+            cmd = lead.step(self.safety.apply(self.player.step(period) if hold is None else hold, period), dt)
             return lead.target, cmd
+        player, safety = self.player, self.safety
+        steps = max(1, round(dt / period))
         # Overslept deadlines: each one's target enters the lead's window; those beyond it are covered by one
         # longer first step.
         n = min(steps, lead.window)
@@ -285,20 +284,20 @@ class Deadlines:
 
     def wait(self) -> TickInput:
         """Sleep until the next deadline; the tick's input."""
-        period = self.period
-        deadline = self.t0 + self.k * period
-        self.clock.sleep_until(deadline)
-        now = self.clock.now()
+        period, k, clock = self.period, self.k, self.clock
+        deadline = self.t0 + k * period
+        clock.sleep_until(deadline)
+        now = clock.now()
         lateness = now - deadline
-        dt = (self.k - self.k_last) * period if self.on_grid else now - self.previous
-        self.k_last = self.k
+        dt = (k - self.k_last) * period if self.on_grid else now - self.previous
+        self.k_last = k
         self.skipped = 0
         if lateness >= period:                      # overslept whole periods: skip them, never bunch
             k_next = int((now - self.t0) / period) + 1
-            self.skipped = max(0, k_next - self.k - 1)
-            self.k = max(self.k + 1, k_next)
+            self.skipped = max(0, k_next - k - 1)
+            self.k = max(k + 1, k_next)
         else:
-            self.k += 1
+            self.k = k + 1
         self.previous = now
         return TickInput(now - self.t0, dt, lateness)
 
@@ -374,32 +373,34 @@ def _loop(backend: Backend, pipeline: Pipeline, settings: LoopSettings, flag: St
     """Ticks on absolute deadlines until the pipeline has settled or the flag aborts."""
     period = settings.period
     deadlines = Deadlines(backend.clock, period, on_grid=pipeline.lead is not None)
-    stats, telemetry, on_tick = sinks.stats, sinks.telemetry, sinks.on_tick
+    stats, telemetry, on_tick, monitor = sinks.stats, sinks.telemetry, sinks.on_tick, sinks.monitor
     names = stats.joints
+    wait, record, player = deadlines.wait, stats.record, pipeline.player
+    write = telemetry.write if telemetry is not None else None
     stopping = False
     next_ui = -math.inf                             # on the backend's clock: the first tick calls on_tick
     settle: int | None = None                       # ticks left for the command to come to rest
     while True:
-        if pipeline.player.done or pipeline.hold is not None:    # the filter still brakes onto the last pose
+        if player.done or pipeline.hold is not None:    # the filter still brakes onto the last pose
             if pipeline.settled:
                 break
             settle = SETTLE_TICKS if settle is None else settle - 1
             if settle < 0:
                 break
-        inp = deadlines.wait()
+        inp = wait()
         if deadlines.skipped:
             stats.skip(deadlines.skipped)
         if flag.requested:
             if flag.aborted:
                 break
             if not stopping:
-                pipeline.player.stop()
+                player.stop()
                 stopping = True
-        out = tick(backend, pipeline, sinks.monitor, names, inp, period)
+        out = tick(backend, pipeline, monitor, names, inp, period)
         if out.command is not None:
-            stats.record(inp.time, inp.lateness, out.target, out.state.position)
-            if telemetry is not None:
-                telemetry.write(inp.time, inp.lateness, out.target, out.command, out.state.position, out.faults)
+            record(inp.time, inp.lateness, out.target, out.state.position)
+            if write is not None:
+                write(inp.time, inp.lateness, out.target, out.command, out.state.position, out.faults)
         if out.action != "warn":
             if out.action == "abort":
                 flag.abort()

@@ -50,6 +50,7 @@ EventKind = Literal["position", "velocity", "acceleration", "nan"]
 _TOL = 1e-9   # relative slack before a desired value counts as beyond a limit (an event)
 _ACCEPT = 1e-12  # relative slack accepted on the velocity window, so boundary-feasible input passes exactly
 _ROOM = 1.0 - 1e-9  # the fast path's margin on the braking room, far above rounding
+_INF = math.inf
 
 
 @dataclass(frozen=True)
@@ -213,7 +214,7 @@ class SafetyFilter:
             the command, shape (n,), SI — a view of an internal buffer, overwritten by the next call
             (copy it to keep it).
         """
-        if not dt > 0 or dt == math.inf:
+        if not 0.0 < dt < _INF:
             raise ValueError(f"tick length must be finite and > 0, got {dt}")
         if dt < self._dt_seen:
             self._dt_seen = dt
@@ -221,8 +222,9 @@ class SafetyFilter:
         dl = desired.tolist()
         if self._on_course(dl, dt, inv_dt):       # the usual tick: the command is the desired
             self._tick += 1
-            self._out[:] = desired
-            return self._out
+            out = self._out
+            out[...] = desired
+            return out
         h = self._min_dt if self._min_dt is not None else self._dt_seen
         inv_mid = 2.0 / (dt + (self._dt_prev or dt))  # second differences of the desired, for events
         self._dt_prev = dt
@@ -257,9 +259,12 @@ class SafetyFilter:
         vel = []
         for d, p, v, (lo, up, lo_far, up_far, vmax, adt, half_inv_a) in zip(dl, P, V, self._fast):
             vn = (d - p) * inv_dt
-            if not (lo <= d <= up and -vmax <= vn <= vmax and -adt <= vn - v <= adt):
+            if not (-vmax <= vn <= vmax and -adt <= vn - v <= adt):
                 return False
-            if not lo_far <= p <= up_far:   # near a limit: can it still brake for the one it moves toward?
+            # Farther than ``far`` from both limits a step within ±velocity stays inside them.
+            if not lo_far <= p <= up_far:   # near a limit: inside it, and can it still brake for the one ahead?
+                if not lo <= d <= up:
+                    return False
                 u, room = (vn, up - p) if vn > 0.0 else (-vn, p - lo)
                 if u * (dt + u * half_inv_a) > room * _ROOM:
                     return False

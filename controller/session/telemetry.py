@@ -35,11 +35,11 @@ class TelemetryLog:
 
     def __init__(self, joints: Sequence[JointSpec], units: Units, max_rows: int = MAX_ROWS):
         self.names = tuple(j.name for j in joints)
-        scale, _ = unit_factors([j.kind for j in joints], units)
-        n = len(self.names)
-        self._scale = np.concatenate([[1.0, 1e3], np.repeat(scale, 3)])
-        self._width = 2 + 3 * n
-        self._blocks: list[np.ndarray] = []
+        self._scale, _ = unit_factors([j.kind for j in joints], units)
+        self._n = len(self.names)
+        # Per block: time, lateness (BLOCK,) and target, command, measurement (BLOCK, n): a row is five
+        # writes of whole rows (no strided ones).
+        self._blocks: list[tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]] = []
         self._faults: list[list[str]] = []
         self._row = BLOCK                          # the next row in the last block (full: start one)
         self._max_blocks = max(1, -(-max_rows // BLOCK))
@@ -49,22 +49,25 @@ class TelemetryLog:
     def write(self, time: float, lateness: float, target: np.ndarray, cmd: np.ndarray, meas: np.ndarray,
               faults: str = "") -> None:
         """One tick's row: time since start (s), lateness (s), target, command and measurement (n,) SI."""
-        if self._row == BLOCK:
+        r = self._row
+        if r == BLOCK:
             if len(self._blocks) == self._max_blocks:
                 self._blocks.pop(0)
                 self._faults.pop(0)
                 self.dropped += BLOCK
-            self._blocks.append(np.empty((BLOCK, self._width)))
+            n = self._n
+            self._blocks.append((np.empty(BLOCK), np.empty(BLOCK), np.empty((BLOCK, n)), np.empty((BLOCK, n)),
+                                 np.empty((BLOCK, n))))
             self._faults.append([])
-            self._row = 0
-        row = self._blocks[-1][self._row]
-        row[0] = time
-        row[1] = lateness
-        row[2::3] = target
-        row[3::3] = cmd
-        row[4::3] = meas
+            r = 0
+        times, late, targets, cmds, meass = self._blocks[-1]
+        times[r] = time
+        late[r] = lateness
+        targets[r] = target
+        cmds[r] = cmd
+        meass[r] = meas
         self._faults[-1].append(faults)
-        self._row += 1
+        self._row = r + 1
 
     def close(self) -> None:
         """Nothing to release (the runner closes every sink)."""
@@ -76,14 +79,16 @@ class TelemetryLog:
 
     def columns(self) -> dict[str, np.ndarray]:
         """The rows kept as columns: name -> array of shape (rows,), config units (``faults``: strings)."""
-        if not self._blocks:
-            data = np.empty((0, self._width))
-        else:
-            data = np.concatenate(self._blocks[:-1] + [self._blocks[-1][: self._row]]) * self._scale
-        out = {"time": data[:, 0], "late_ms": data[:, 1]}
+        kept = [tuple(a[:self._row] for a in b) if k == len(self._blocks) - 1 else b
+                for k, b in enumerate(self._blocks)]
+        n = self._n
+        times, late, targets, cmds, meass = ([np.concatenate([b[i] for b in kept]) for i in range(5)] if kept else
+                                             [np.empty(0), np.empty(0)] + [np.empty((0, n))] * 3)
+        out = {"time": times, "late_ms": late * 1e3}
+        scaled = [part * self._scale for part in (targets, cmds, meass)]
         for i, name in enumerate(self.names):
-            for k, part in enumerate(("target", "cmd", "meas")):
-                out[f"{name}.{part}"] = data[:, 2 + 3 * i + k]
+            for part, values in zip(("target", "cmd", "meas"), scaled):
+                out[f"{name}.{part}"] = values[:, i]
         out["faults"] = np.array([f for block in self._faults for f in block], dtype=object)
         return out
 
