@@ -40,14 +40,14 @@ SAMPLE_DT = 0.002
 """Sampling step (s) for rotation channels and the torque check..."""
 MAX_SAMPLES = 200_000
 """...at most this many samples (an animation longer than 400 s is sampled more coarsely)."""
-COARSE = 5
-"""The torque check's first pass takes every COARSE-th sample (10 ms); see :func:`effort_samples`."""
+COARSE = 10
+"""The torque check's first pass takes every COARSE-th sample (20 ms); see :func:`effort_samples`."""
 CURVATURE_SAFETY = 4.0
 """How many times the curvature the coarse samples show an interval between them is taken to bend by."""
 NEAR = 0.01
 """An interval between coarse samples whose bound comes within this share of a limit is sampled in full..."""
-STRIDE = 0.05
-"""...and one over which a joint moves farther than this (rad or m; at most 0.026 rad at 150 °/s)."""
+STRIDE = 0.1
+"""...and one over which a joint moves farther than this (rad or m; 0.052 rad at 150 °/s)."""
 
 QUANTITIES = ("position", "velocity", "acceleration", "torque")
 
