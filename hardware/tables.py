@@ -18,7 +18,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass, field, replace
 from types import MappingProxyType
-from typing import Iterable, Mapping
+from typing import Callable, Iterable, Iterator, Mapping
 
 RPM = 2.0 * math.pi / 60.0
 """One revolution per minute in rad/s."""
@@ -305,45 +305,72 @@ _XL330 = XSeries(0, velocity_limit=0, p_gain=400, current_limit=1750, temperatur
                  min_voltage=35, shutdown=53, indirect=X330_INDIRECT)
 """What the XL330s' tables share."""
 
-_MODELS = [
-    replace(_X, name="XL330-M288", number=1200,
-            registers=_x_series(replace(_XL330, number=1200, velocity_limit=445, velocity_i=1600, velocity_p=180)),
-            current_unit=0.001, stall_torque=0.52, fast_sync_read_firmware=46, hardware_errors=XL330_HARDWARE_ERRORS),
-    replace(_X, name="XL330-M077", number=1190,
-            registers=_x_series(replace(_XL330, number=1190, velocity_limit=1620, i_gain=400, velocity_i=400,
-                                        velocity_p=40)),
-            current_unit=0.001, stall_torque=0.215, fast_sync_read_firmware=46, hardware_errors=XL330_HARDWARE_ERRORS),
-    replace(_X, name="XL430-W250", number=1060,
-            registers=_x_series(XSeries(1060, velocity_limit=265, p_gain=640, d_gain=4000, current_limit=None,
-                                        temperature_limit=72, max_voltage=140, min_voltage=60, velocity_i=1000)),
-            current_unit=None, load_unit=0.001, stall_torque=1.5),
-    replace(_X, name="XM430-W350", number=1020,
-            registers=_x_series(XSeries(1020, velocity_limit=350, p_gain=800, current_limit=1193,
-                                        acceleration_limit=True)),
-            stall_torque=4.1),
-    replace(_X, name="XM540-W270", number=1120,
-            registers=_x_series(XSeries(1120, velocity_limit=128, p_gain=800, current_limit=2047)),
-            stall_torque=10.6),
-    replace(_X, name="XH430-W350", number=1000,
-            registers=_x_series(XSeries(1000, velocity_limit=130, p_gain=900, current_limit=648)),
-            stall_torque=3.4),
-    replace(_X, name="MX-28", number=30,
-            registers=_x_series(XSeries(30, velocity_limit=380, p_gain=850, current_limit=None,
-                                        acceleration_limit=True, backup_ready=False)),
-            current_unit=None, load_unit=0.001, stall_torque=2.5, fast_sync_read_firmware=None),
-    replace(_X, name="MX-64", number=311,
-            registers=_x_series(XSeries(311, velocity_limit=435, p_gain=850, current_limit=1941,
-                                        acceleration_limit=True, backup_ready=False)),
-            current_unit=0.00336, stall_torque=6.0, fast_sync_read_firmware=None),
-    ModelTable(name="AX-12A", number=12, protocol=1, registers=_ax_series(12), span=math.radians(300.0), centre=512,
-               min_tick=0, max_tick=1023, velocity_unit=0.111 * RPM, current_unit=None, load_unit=0.001,
-               stall_torque=1.5, fast_sync_read_firmware=None, hardware_errors=AX_ERRORS, baud_rates=AX_BAUD_RATES),
-]
+_BUILD: dict[str, Callable[[], ModelTable]] = {
+    "XL330-M288": lambda: replace(_X, name="XL330-M288", number=1200,
+        registers=_x_series(replace(_XL330, number=1200, velocity_limit=445, velocity_i=1600, velocity_p=180)),
+        current_unit=0.001, stall_torque=0.52, fast_sync_read_firmware=46, hardware_errors=XL330_HARDWARE_ERRORS),
+    "XL330-M077": lambda: replace(_X, name="XL330-M077", number=1190,
+        registers=_x_series(replace(_XL330, number=1190, velocity_limit=1620, i_gain=400, velocity_i=400,
+                                    velocity_p=40)),
+        current_unit=0.001, stall_torque=0.215, fast_sync_read_firmware=46, hardware_errors=XL330_HARDWARE_ERRORS),
+    "XL430-W250": lambda: replace(_X, name="XL430-W250", number=1060,
+        registers=_x_series(XSeries(1060, velocity_limit=265, p_gain=640, d_gain=4000, current_limit=None,
+                                    temperature_limit=72, max_voltage=140, min_voltage=60, velocity_i=1000)),
+        current_unit=None, load_unit=0.001, stall_torque=1.5),
+    "XM430-W350": lambda: replace(_X, name="XM430-W350", number=1020,
+        registers=_x_series(XSeries(1020, velocity_limit=350, p_gain=800, current_limit=1193,
+                                    acceleration_limit=True)),
+        stall_torque=4.1),
+    "XM540-W270": lambda: replace(_X, name="XM540-W270", number=1120,
+        registers=_x_series(XSeries(1120, velocity_limit=128, p_gain=800, current_limit=2047)),
+        stall_torque=10.6),
+    "XH430-W350": lambda: replace(_X, name="XH430-W350", number=1000,
+        registers=_x_series(XSeries(1000, velocity_limit=130, p_gain=900, current_limit=648)),
+        stall_torque=3.4),
+    "MX-28": lambda: replace(_X, name="MX-28", number=30,
+        registers=_x_series(XSeries(30, velocity_limit=380, p_gain=850, current_limit=None,
+                                    acceleration_limit=True, backup_ready=False)),
+        current_unit=None, load_unit=0.001, stall_torque=2.5, fast_sync_read_firmware=None),
+    "MX-64": lambda: replace(_X, name="MX-64", number=311,
+        registers=_x_series(XSeries(311, velocity_limit=435, p_gain=850, current_limit=1941,
+                                    acceleration_limit=True, backup_ready=False)),
+        current_unit=0.00336, stall_torque=6.0, fast_sync_read_firmware=None),
+    "AX-12A": lambda: ModelTable(name="AX-12A", number=12, protocol=1, registers=_ax_series(12),
+        span=math.radians(300.0), centre=512, min_tick=0, max_tick=1023, velocity_unit=0.111 * RPM,
+        current_unit=None, load_unit=0.001, stall_torque=1.5, fast_sync_read_firmware=None,
+        hardware_errors=AX_ERRORS, baud_rates=AX_BAUD_RATES),
+}
+"""Every supported model's table, by name, as a function that builds it."""
 
-MODELS: Mapping[str, ModelTable] = MappingProxyType({m.name: m for m in _MODELS})
+
+class _Models(Mapping[str, ModelTable]):
+    """The supported models by name, each model's table built when it is first asked for: building all of them,
+    some two thousand registers, is a hundredth of a second of every command's start (a simulated robot needs
+    one model's factory gains)."""
+
+    def __init__(self, build: Mapping[str, Callable[[], ModelTable]]):
+        self._build = build
+        self._built: dict[str, ModelTable] = {}
+
+    def __getitem__(self, name: str) -> ModelTable:
+        table = self._built.get(name)
+        if table is None:
+            table = self._built[name] = self._build[name]()
+        return table
+
+    def __contains__(self, name: object) -> bool:
+        return name in self._build
+
+    def __iter__(self) -> Iterator[str]:
+        return iter(self._build)
+
+    def __len__(self) -> int:
+        return len(self._build)
+
+
+MODELS: Mapping[str, ModelTable] = _Models(_BUILD)
 """Every supported model by name."""
 _ALIASES = {"MX-28(2.0)": "MX-28", "MX-64(2.0)": "MX-64", "AX-12": "AX-12A", "AX-12+": "AX-12A"}
-_BY_NUMBER = {(m.protocol, m.number): m for m in _MODELS}
 
 
 def model(name: str) -> ModelTable:
@@ -364,7 +391,7 @@ def model(name: str) -> ModelTable:
 
 def model_by_number(number: int, protocol: int = 2) -> ModelTable | None:
     """The model whose Model Number is ``number`` on ``protocol``, or None."""
-    return _BY_NUMBER.get((protocol, number))
+    return next((m for m in MODELS.values() if (m.protocol, m.number) == (protocol, number)), None)
 
 
 # -- conversions -----------------------------------------------------------------------------------------

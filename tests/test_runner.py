@@ -12,6 +12,7 @@ import pytest
 from servotween.controller.cli.terminal import stop_on_signals
 from servotween.controller.engine.backend import BackendError
 from servotween.controller.engine.runner import Deadlines, LoopSettings, StopFlag, run
+from servotween.controller.engine.stats import RunStats
 
 from _fakes import FakeBackend, FakeClock, pipeline
 
@@ -278,3 +279,13 @@ def test_stats_tracking_error_over_many_ticks_read_while_running():
     assert np.array_equal(stats.max_error, err.max(axis=0) * [2.0, 1.0])
     np.testing.assert_allclose(stats.rms_error, np.sqrt((err ** 2).mean(axis=0)) * [2.0, 1.0], rtol=1e-12)
     assert stats.ticks == 1000 and stats.lateness_ms.shape == (1000,)
+
+
+def test_lateness_percentiles_are_numpys():
+    rng = np.random.default_rng(5)
+    for n in (1, 2, 7, 100, 1001):
+        stats = RunStats(["a"], 100.0, np.ones(1), ["deg"], 0.002, capacity=16)
+        for late in rng.exponential(1e-4, size=n) - 2e-5:
+            stats.record(0.0, float(late), np.zeros(1), np.zeros(1))
+        for q in (0, 1, 25, 50, 62.5, 99, 99.9, 100):
+            assert stats.lateness_percentile(q) == np.percentile(stats.lateness_ms, q)

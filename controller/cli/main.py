@@ -11,6 +11,7 @@ import importlib
 import math
 import os
 import sys
+from typing import Callable
 
 from servotween.controller.document.config import MAX_RATE_HZ, MAX_SPEED
 from servotween.controller.terms import TORQUE_POLICIES
@@ -67,15 +68,25 @@ class _Version(argparse.Action):
         parser.exit()
 
 
-def build_parser() -> argparse.ArgumentParser:
+def build_parser(command: str | None = None) -> argparse.ArgumentParser:
+    """The command line. ``command``: only that subcommand's arguments are defined (the one about to run: every
+    subcommand is still known by name and help, and defining the others' arguments, some of them from modules
+    of their own, is a hundredth of a second of each command's start); None: every subcommand's."""
     p = _Parser(prog="servotween", description="Play keyframed animations on servo robots.")
     p.add_argument("--version", action=_Version, help="show the installed version and exit")
     sub = p.add_subparsers(dest="command", required=True, parser_class=_Parser)
+    for name, (help_text, arguments) in _SUBCOMMANDS.items():
+        s = sub.add_parser(name, help=help_text)
+        if command is None or command == name:
+            arguments(s)
+    return p
 
-    s = sub.add_parser("demo", help="play a bundled animation on the bundled simulated arm")
+
+def _demo(s: argparse.ArgumentParser) -> None:
     _playback_flags(s)
 
-    s = sub.add_parser("play", help="play an animation")
+
+def _play(s: argparse.ArgumentParser) -> None:
     s.add_argument("animation")
     _scene_flags(s)
     s.add_argument("--robot", help="robot config file, or a bundled robot: arm (default), head")
@@ -83,14 +94,16 @@ def build_parser() -> argparse.ArgumentParser:
                    "dynamixel.port; with a simulated robot's config, drives its real twin)")
     _playback_flags(s)
 
-    s = sub.add_parser("bake", help="write the sampled setpoints as CSV")
+
+def _bake(s: argparse.ArgumentParser) -> None:
     s.add_argument("animation")
     _scene_flags(s)
     s.add_argument("--rate", type=_positive_float, default=100.0, help="samples per second (default 100)")
     s.add_argument("-o", "--output", help="CSV file (default: standard output)")
     s.add_argument("--force", action="store_true", help="overwrite an existing output file")
 
-    s = sub.add_parser("check", help="validate an animation (and its feasibility on a robot)")
+
+def _check(s: argparse.ArgumentParser) -> None:
     s.add_argument("animation")
     _scene_flags(s)
     s.add_argument("--robot", help="robot config file or bundled robot (arm, head) to check limits against "
@@ -104,30 +117,40 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("-o", "--output", metavar="FILE", help="where --fix writes the retimed animation")
     s.add_argument("--force", action="store_true", help="overwrite an existing output file")
 
-    s = sub.add_parser("config", help="list the bundled robots, or write an editable copy of one")
-    from .config import add_arguments as config_arguments
-    config_arguments(s)
 
-    s = sub.add_parser("import", help="convert a glTF animation (Blender's export) into an animation file")
+def _config(s: argparse.ArgumentParser) -> None:
+    from .config import add_arguments
+
+    add_arguments(s)
+
+
+def _import(s: argparse.ArgumentParser) -> None:
     s.add_argument("scene", metavar="SCENE.gltf|.glb")
     s.add_argument("--map", required=True, metavar="MAP.yaml", help="which node (and axis) drives each joint")
     s.add_argument("-o", "--output", metavar="ANIM.yaml", help="the animation file (default: standard output)")
     s.add_argument("--animation", dest="clip", metavar="NAME", help="the glTF animation (default: the first)")
     s.add_argument("--force", action="store_true", help="overwrite an existing output file")
 
-    s = sub.add_parser("record", help="teach mode: poses given to a compliant robot become keyframes")
-    from .record import add_arguments as record_arguments
-    record_arguments(s, _positive_float)
 
-    s = sub.add_parser("scan", help="list the Dynamixel servos that answer on a port")
-    from .scan import add_arguments as scan_arguments
-    scan_arguments(s)
+def _record(s: argparse.ArgumentParser) -> None:
+    from .record import add_arguments
 
-    s = sub.add_parser("emulate", help="emulate a robot's Dynamixel bus on a pseudo-terminal")
-    from .emulate import add_arguments
+    add_arguments(s, _positive_float)
+
+
+def _scan(s: argparse.ArgumentParser) -> None:
+    from .scan import add_arguments
+
     add_arguments(s)
 
-    s = sub.add_parser("preview", help="draw position, velocity (and limits, torque) per joint as a PNG")
+
+def _emulate(s: argparse.ArgumentParser) -> None:
+    from .emulate import add_arguments
+
+    add_arguments(s)
+
+
+def _preview(s: argparse.ArgumentParser) -> None:
     s.add_argument("animation")
     _scene_flags(s)
     s.add_argument("-o", "--output", required=True, metavar="FILE.png", help="the PNG to write")
@@ -138,7 +161,8 @@ def build_parser() -> argparse.ArgumentParser:
                    help="draw it played N times, as play --loop: the ease-out and the loop join (0: until stopped)")
     s.add_argument("--force", action="store_true", help="overwrite an existing output file")
 
-    s = sub.add_parser("identify", help="measure each joint's response for lag compensation (moves the robot)")
+
+def _identify(s: argparse.ArgumentParser) -> None:
     s.add_argument("--robot", help="robot config file or bundled robot (default: arm)")
     s.add_argument("--port", help="the Dynamixel servos' serial port or pyserial URL (over the config's)")
     s.add_argument("--amplitude", type=lambda x: _positive_float(x, 45.0), default=10.0, metavar="DEG",
@@ -148,7 +172,21 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("--write", action="store_true",
                    help="store the result in the robot config (after printing the diff)")
 
-    return p
+
+_SUBCOMMANDS: dict[str, tuple[str, Callable[[argparse.ArgumentParser], None]]] = {
+    "demo": ("play a bundled animation on the bundled simulated arm", _demo),
+    "play": ("play an animation", _play),
+    "bake": ("write the sampled setpoints as CSV", _bake),
+    "check": ("validate an animation (and its feasibility on a robot)", _check),
+    "config": ("list the bundled robots, or write an editable copy of one", _config),
+    "import": ("convert a glTF animation (Blender's export) into an animation file", _import),
+    "record": ("teach mode: poses given to a compliant robot become keyframes", _record),
+    "scan": ("list the Dynamixel servos that answer on a port", _scan),
+    "emulate": ("emulate a robot's Dynamixel bus on a pseudo-terminal", _emulate),
+    "preview": ("draw position, velocity (and limits, torque) per joint as a PNG", _preview),
+    "identify": ("measure each joint's response for lag compensation (moves the robot)", _identify),
+}
+"""Every subcommand: its help line and what defines its arguments, in the order ``--help`` lists them."""
 
 
 def _size(text: str) -> tuple[int, int]:
@@ -215,7 +253,7 @@ _COMMANDS = {"demo": "play", "play": "play", "bake": "bake", "check": "check", "
 def main(argv: list[str] | None = None) -> int:
     """Entry point of the console script; returns the process exit code."""
     argv = sys.argv[1:] if argv is None else argv
-    parser = build_parser()
+    parser = build_parser(argv[0] if argv and argv[0] in _SUBCOMMANDS else None)
     if not argv:        # like a missing required argument in argparse: usage on stderr, exit 2
         parser.print_help(sys.stderr)
         return EXIT_BAD_INPUT

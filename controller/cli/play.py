@@ -26,7 +26,6 @@ from servotween.controller.errors import EXIT_VIOLATIONS, UserError
 from servotween.controller.output import claim_output, open_output
 from servotween.controller.session.backends import Video
 from servotween.controller.session.check import CheckReport
-from servotween.controller.session.fix import retime
 from servotween.controller.session.messages import Messages
 from servotween.controller.session.playback import Playback
 from servotween.controller.session.run import Plan
@@ -168,6 +167,8 @@ def _flags(found: CheckReport, tried_retime: bool) -> str:
     """Which flags would play it."""
     clamp = "--clamp plays it through the safety filter, which keeps every command within the limits"
     if all(v.retimable for v in found.violations) and not tried_retime:
+        from servotween.controller.session.fix import retime    # only for a refused playback
+
         result = retime(found)
         if result.failure is None:
             return f"--retime plays it slowed where needed ({result.describe()}); {clamp}"

@@ -75,7 +75,7 @@ class RunStats:
             self.late_ticks += 1
         self.duration = time
         k = self._pending
-        np.subtract(target, meas, out=self._rows[k])
+        np.subtract(target, meas, self._rows[k])
         self._pending = k + 1
         if k + 1 == _FOLD:
             self._fold()
@@ -99,8 +99,17 @@ class RunStats:
         return self._lateness[: self.ticks] * 1e3
 
     def lateness_percentile(self, q: float) -> float:
-        """The q-th percentile (0–100) of the executed ticks' lateness, ms (0 before any tick)."""
-        return float(np.percentile(self.lateness_ms, q)) if self.ticks else 0.0
+        """The q-th percentile (0–100) of the executed ticks' lateness, ms (0 before any tick): numpy's default
+        (linear) percentile, from the sorted values (``np.percentile`` imports ``numpy.ma`` on first use, a
+        hundredth of a second of a command's run)."""
+        if not self.ticks:
+            return 0.0
+        values = np.sort(self.lateness_ms)
+        at = (values.size - 1) * (q / 100.0)       # between the values at i and i + 1, a fraction f of the way
+        i = min(int(at), values.size - 1)
+        f = at - i
+        lo, hi = float(values[i]), float(values[min(i + 1, values.size - 1)])
+        return hi - (hi - lo) * (1.0 - f) if f >= 0.5 else lo + (hi - lo) * f
 
     @property
     def late_fraction(self) -> float:

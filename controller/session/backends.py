@@ -102,12 +102,15 @@ Say = Callable[[str], None]
 def _sim(config: RobotConfig, connection: Connection, say: Say, stamp: Callable[[float], str] | None) -> Robot:
     from servotween.sim.backend import MujocoBackend
     from servotween.sim.mjcf import resolve_model
-    from servotween.sim.video import VideoSettings
 
     assert config.sim.model is not None             # a sim config always has a model (builtin by default)
     video = connection.video
-    settings = (VideoSettings(video.path, size=video.size, camera=video.camera, force=True,
-                              stamp=stamp if video.stamp else None) if video is not None else None)
+    settings = None
+    if video is not None:
+        from servotween.sim.video import VideoSettings
+
+        settings = VideoSettings(video.path, size=video.size, camera=video.camera, force=True,
+                                 stamp=stamp if video.stamp else None)
     backend = MujocoBackend(resolve_model(config.sim.model, config.source.parent),
                             joints=[(j.name, j.mujoco) for j in config.joints], initial=config.sim.initial,
                             initial_units=config.units, realtime=not connection.fast, viewer=connection.viewer,

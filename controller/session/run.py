@@ -12,7 +12,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 from pathlib import Path
-from typing import BinaryIO, Callable, Protocol
+from typing import TYPE_CHECKING, BinaryIO, Callable, Protocol
 
 import numpy as np
 
@@ -37,7 +37,9 @@ from .check import TIME_BASE, CheckReport
 from .messages import Messages
 from .playback import Playback
 from .telemetry import TelemetryLog, Tee
-from .tuning import Check, LiveSession, Tuned, start_live
+
+if TYPE_CHECKING:
+    from .tuning import Check, LiveSession
 
 UI_INTERVAL = 0.02
 """How often (s of wall time, at most) the loop does its between-tick work: a handle's control takes effect
@@ -191,6 +193,8 @@ class Run:
         session, plan, extras = self.session, self.plan, self.extras
         config = session.config
         if extras.live:
+            from .tuning import Tuned, start_live     # the watcher and its edits: only when tuning live
+
             self._live = start_live(extras.watched, Tuned(self.player, self.safety, session.backend, tuple(self.specs),
                                                        self.hold, self.lead, session.robot.kind == "dynamixel"),
                                     config, extras.check or _as_is, session.messages,
@@ -199,10 +203,10 @@ class Run:
         expected = min(int(session.rate_hz * (plan.motion.duration / plan.speed + 2.0) * loops) + 16, 1 << 20)
         settings = LoopSettings(session.rate_hz, torque=session.torque, units=config.units, expected_ticks=expected,
                                 faults=config.playback.faults, ui_interval=UI_INTERVAL)
-        sinks = (self.log, self._csv) if self._csv is not None else (self.log,)
+        telemetry = Tee(self.log, self._csv) if self._csv is not None else self.log
         try:
             stats = run_loop(session.backend, Pipeline(self.player, self.safety, self.lead), settings,
-                             stop=self.stop, telemetry=Tee(*sinks), on_tick=self._between_ticks,
+                             stop=self.stop, telemetry=telemetry, on_tick=self._between_ticks,
                              on_fault=lambda r: self._pending.append(f"servotween: warning: {r.describe()}"))
             self._between_ticks(stats)
         finally:

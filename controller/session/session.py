@@ -39,13 +39,14 @@ from servotween.controller.terms import TorquePolicy, unit_factors
 
 from .backends import Connection, Robot, Video, apply_gains, config_errors, make_robot, make_twin
 from .check import CheckReport, assess, section_of
-from .fix import Retimed, retime
 from .messages import Messages
 from .playback import Playback
 from .robot import check_joints, joint_limits, lead_twin, make_lead
 
 if TYPE_CHECKING:
     from servotween.sim.twin import Twin
+
+    from .fix import Retimed
 from .run import Extras, Plan, Run, RunResult
 
 Feasibility = Literal["refuse", "retime", "clamp", "retime-clamp"]
@@ -289,6 +290,8 @@ class Session:
             if found.ok or plan.feasibility == "clamp":
                 return found.anim, found.motion
             if plan.feasibility in ("retime", "retime-clamp") and any(v.retimable for v in found.violations):
+                from .fix import retime     # only when an edit needs retiming
+
                 result = retime(found)
                 if result.failure is None and (result.report.ok or plan.feasibility == "retime-clamp"):
                     return result.anim, result.motion
@@ -397,6 +400,8 @@ def _feasible(found: CheckReport, feasibility: Feasibility, messages: Messages) 
     current, attempt = found, None
     path = found.anim.file
     if feasibility in ("retime", "retime-clamp") and any(v.retimable for v in found.violations):
+        from .fix import retime         # only for a playback beyond the limits
+
         attempt = retime(found)
         if attempt.failure is None:
             current = attempt.report
