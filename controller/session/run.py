@@ -132,11 +132,13 @@ class Connected(Protocol):
 
     config: RobotConfig
     robot: Robot
-    limits: JointLimits
     rate_hz: float
     torque: str
     messages: Messages
     config_watched: bool
+
+    @property
+    def limits(self) -> JointLimits: ...
 
     @property
     def backend(self) -> Backend: ...
