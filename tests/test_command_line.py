@@ -256,3 +256,16 @@ def test_readme_command_table_lists_every_command_and_flag():
         missing = [f for f in flags if not re.search(rf"(?<![\w-]){re.escape(f)}(?![\w-])", rows[command])]
         assert not missing, f"README row of `servotween {command}` lacks {missing}"
     assert "--version" in (ROOT / "README.md").read_text()
+
+
+@pytest.mark.parametrize("command", list(_subcommands()))
+def test_the_parser_for_one_command_defines_that_command_as_the_whole_parser_does(command):
+    # main() builds only the arguments of the command it runs: the same arguments, the same help.
+    whole = _subcommands()[command]
+    parser = build_parser(command)
+    action = next(a for a in parser._actions if isinstance(a, argparse._SubParsersAction))
+    assert list(action.choices) == list(_subcommands())
+    alone = action.choices[command]
+    assert alone.format_help() == whole.format_help()
+    others = [s for name, s in action.choices.items() if name != command]
+    assert all([a.dest for a in s._actions] == ["help"] for s in others)

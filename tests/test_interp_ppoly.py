@@ -308,3 +308,20 @@ def test_one_pair_out_of_order_anywhere_is_found():
         np.testing.assert_allclose(p(t), _oracle(p, t), rtol=1e-12, atol=1e-12)
         t[k] = -0.5                                                        # a time before the span
         np.testing.assert_allclose(p(t), _oracle(p, t), rtol=1e-12, atol=1e-12)
+
+
+def test_one_time_evaluation_is_the_array_evaluation_bit_for_bit():
+    # at() (the control loop's one time per tick, on Python floats) and __call__ (numpy over arrays of times) are
+    # one Horner's rule: the same values, to the last bit, on segments, at breakpoints, outside, derivatives too.
+    rng = np.random.default_rng(11)
+    for _ in range(100):
+        m, d, k = int(rng.integers(1, 6)), int(rng.integers(1, 7)), int(rng.integers(0, 6))
+        x = np.cumsum(rng.uniform(0.1, 2.0, m + 1))
+        p = PPoly(rng.normal(size=(k + 1, m, d)), x)
+        t = np.concatenate([rng.uniform(x[0] - 1, x[-1] + 1, 40), x])
+        for curve in (p, p.derivative(1), p.derivative(2)):
+            out = np.empty(d)
+            for ti in t:
+                expected = curve(np.array([ti]))[0]
+                assert np.array_equal(curve.at(float(ti)), expected)
+                assert np.array_equal(curve.at(float(ti), out), expected)
