@@ -46,7 +46,7 @@ CURVATURE_SAFETY = 4.0
 """How many times the curvature the coarse samples show an interval between them is taken to bend by."""
 NEAR = 0.01
 """An interval between coarse samples whose bound comes within this share of a limit is sampled in full..."""
-STRIDE = 0.1
+COARSE_MOVE = 0.1
 """...and one over which a joint moves farther than this (rad or m; 0.052 rad at 150 °/s)."""
 
 QUANTITIES = ("position", "velocity", "acceleration", "torque")
@@ -247,12 +247,12 @@ def effort_samples(t: np.ndarray, breaks: np.ndarray, position: np.ndarray, effo
     First every :data:`COARSE`-th sample (and the last), then every sample between two of them (an interval)
     where the effort could come near a limit: an interval that holds a break of the motion (a key, a curve's
     breakpoint: the acceleration jumps there, and with it the effort), one over which a joint moves more than
-    :data:`STRIDE` (faster than a robot's velocity limits allow: the effort may then change faster than the
-    coarse samples can show), and one whose bound reaches within
-    :data:`NEAR` of a limit. The bound is the higher (lower) end of the interval, plus how far a smooth effort
-    bends between them, ``CURVATURE_SAFETY × κ·h²/8`` with κ the largest second difference of the coarse
-    samples at its ends and their neighbours, plus twice the joint's friction (which may flip between any two
-    samples). A joint without a limit asks for no samples; an unknown friction (inf) asks for all.
+    :data:`COARSE_MOVE` (faster than a robot's velocity limits allow: the effort may then change faster than the
+    coarse samples can show), and one whose bound reaches within :data:`NEAR` of a limit. The bound is the
+    higher (lower) end of the interval, plus how far a smooth effort bends between them,
+    ``CURVATURE_SAFETY × κ·h²/8`` with κ the largest second difference of the coarse samples at its ends and
+    their neighbours, plus twice the joint's friction (which may flip between any two samples). A joint
+    without a limit asks for no samples; an unknown friction (inf) asks for all.
 
     Args:
         t: the sample times, shape (m,), increasing.
@@ -287,7 +287,7 @@ def effort_samples(t: np.ndarray, breaks: np.ndarray, position: np.ndarray, effo
     near = ((np.maximum(ends[:-1], ends[1:]) + slack >= limit)
             | (np.minimum(ends[:-1], ends[1:]) - slack <= -limit))[:, bounded].any(axis=1)
     near |= np.searchsorted(breaks, tc[1:], side="right") > np.searchsorted(breaks, tc[:-1], side="left")
-    near |= np.abs(np.diff(position[coarse], axis=0)).max(axis=1, initial=0.0) > STRIDE
+    near |= np.abs(np.diff(position[coarse], axis=0)).max(axis=1, initial=0.0) > COARSE_MOVE
     inside = np.zeros(m, dtype=bool)                        # the samples of the intervals to sample in full
     interval = np.minimum(np.arange(m) // COARSE, near.size - 1)
     inside[near[interval]] = True
