@@ -42,8 +42,8 @@ if TYPE_CHECKING:
     from .tuning import Check, LiveSession
 
 UI_INTERVAL = 0.02
-"""How often (s of wall time, at most) the loop does its between-tick work: a handle's control takes effect
-within this."""
+"""How often (s of the robot's clock: a lock-step simulation's time) the loop does its between-tick work: a handle's
+control takes effect within this."""
 
 
 @dataclass(frozen=True)
