@@ -26,7 +26,6 @@ from servotween.controller.engine.stats import print_summary
 from servotween.controller.errors import EXIT_VIOLATIONS, UserError
 from servotween.controller.output import claim_output, open_output
 from servotween.controller.session.backends import Video
-from servotween.controller.session.fix import what_plays_it
 from servotween.controller.session.messages import Messages
 from servotween.controller.session.playback import Playback
 from servotween.controller.session.run import Plan
@@ -135,6 +134,8 @@ def _refused(refused: Infeasible, tried_retime: bool) -> None:
     for line in found.lines():
         print(line, file=sys.stderr)
     print(f"{path}: {found.summary()}", file=sys.stderr)
+    from servotween.controller.session.fix import what_plays_it     # only for a refused playback
+
     print(f"servotween: {path}: not played: {what_plays_it(found, tried_retime)}", file=sys.stderr)
 
 

@@ -25,6 +25,7 @@ from servotween.controller.document.source import read_text
 from servotween.controller.document.principles.keyed import file_times
 from servotween.controller.document.writer import rewrite_anticipation, rewrite_eases, write_retimed, written_time
 from servotween.controller.engine.feasibility import Violation
+from servotween.interp.distinct import distinct
 from servotween.controller.engine.retime import MAX_ROUNDS, MAX_STRETCH, segment_needs, stretched
 
 from .check import TIME_BASE, CheckReport, assess, count
@@ -70,7 +71,7 @@ def key_times(anim: Animation) -> np.ndarray:
     """Every distinct key time of the keyframes and rotation channels, sorted, shape (k,), s: every key of every
     track and rotation channel sits at one of them."""
     times = [k.t for k in anim.keyframes] + [k.t for r in anim.rotations for k in r.keys]
-    return np.unique(np.asarray(times, dtype=float))
+    return distinct(np.asarray(times, dtype=float))
 
 
 def with_key_times(anim: Animation, times: Mapping[float, float]) -> Animation:
