@@ -22,7 +22,6 @@ import atexit
 import math
 import os
 import select
-import sys
 import threading
 import time
 from typing import Callable, Sequence
@@ -44,8 +43,11 @@ handled (a host flooding the bus with writes, or an emulator that was not schedu
 TIMING_SAMPLES = 1 << 20
 """At most this many replies (and packets) are kept for :meth:`Emulator.timing` between two reports."""
 SWITCH_INTERVAL_S = 0.0002
-"""Python's thread switch interval while an emulator thread runs in the host's process: a host thread that
-busy-polls its port (the SDK does) would otherwise hold the interpreter for up to 5 ms at a time."""
+"""A thread switch interval (s) for a process that runs an emulator thread beside its host: a host thread that
+busy-polls its port (the SDK does) holds the interpreter for up to Python's default 5 ms at a time, which delays
+every reply by as much. The emulator does not set it (it is the process's setting, not the emulator's): a
+caller that wants prompt replies calls ``sys.setswitchinterval(SWITCH_INTERVAL_S)`` itself (the test suite
+does)."""
 STALE_S = 0.02
 """A partial packet left unfinished this long is dropped (a servo's inter-byte timeout, generously)."""
 SPIN_S = 0.0003
@@ -193,8 +195,6 @@ class Emulator:
     def start(self) -> "Emulator":
         """Serve in a background thread; returns self."""
         if self._thread is None:
-            self._switch = sys.getswitchinterval()
-            sys.setswitchinterval(min(self._switch, SWITCH_INTERVAL_S))
             self._t0 = time.perf_counter()
             self._thread = threading.Thread(target=self.serve_forever, name="dynamixel-emulator", daemon=True)
             self._thread.start()
@@ -207,8 +207,6 @@ class Emulator:
         atexit.unregister(self.stop)
         if self._thread is not None and self._thread is not threading.current_thread():
             self._thread.join(timeout=5)
-        if self._thread is not None:
-            sys.setswitchinterval(self._switch)
         self._thread = None
         for e in self._endpoints:
             e.close()
