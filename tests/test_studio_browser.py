@@ -238,3 +238,24 @@ def test_the_side_panel_sets_a_keys_ease(page, studio):
     assert served.studio.editor.anim.keyframes[3].ease["gripper"].type == "in_out"
     assert "    ease: {gripper: in_out}" in served.studio.editor.text
 
+
+
+def test_the_side_panel_sets_a_methods_options(page, studio):
+    served, path = studio
+    page.click("[data-graph] [data-joint=elbow][data-key='1']")
+    since = answered(page)
+    page.select_option("[data-field=method]", "kochanek_bartels")
+    wait_answered(page, since)
+    assert served.studio.editor.anim.keyframes[1].interpolation["elbow"].name == "kochanek_bartels"
+    since = answered(page)
+    page.fill("[data-field=method-tension]", "0.5")
+    page.press("[data-field=method-tension]", "Enter")
+    wait_answered(page, since)
+    spec = served.studio.editor.anim.keyframes[1].interpolation["elbow"]
+    assert (spec.name, dict(spec.options)) == ("kochanek_bartels", {"tension": 0.5, "continuity": 0.0, "bias": 0.0})
+    assert "{method: kochanek_bartels, tension: 0.5}" in served.studio.editor.text
+    page.fill("[data-field=method-bias]", "5")               # outside [-1, 1]: refused with the loader's message
+    page.press("[data-field=method-bias]", "Enter")
+    page.wait_for_selector("#message.error")
+    assert "bias" in page.inner_text("#message")
+    assert "tension: 0.5}" in served.studio.editor.text and "bias" not in served.studio.editor.text

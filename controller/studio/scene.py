@@ -38,6 +38,10 @@ MAX_SAMPLES = 1200
 EASE_TYPES = ("in", "out", "in_out")
 LOCAL_METHODS = tuple(m for m in METHODS if m not in WHOLE_TRACK_METHODS)
 """The methods a key may set for the segment that starts at it."""
+METHOD_OPTIONS = {name: {o: spec.default for o, spec in METHODS[name].items() if not spec.choices}
+                  for name in LOCAL_METHODS if any(not spec.choices for spec in METHODS[name].values())}
+"""Per local method with numeric options (``cardinal``'s tension; ``kochanek_bartels``'s tension, continuity,
+bias, each in [-1, 1]): each option's default, for the side panel's fields."""
 
 
 @dataclass(frozen=True)
@@ -115,7 +119,7 @@ def scene(checked: Checked, config: RobotConfig) -> dict[str, Any]:
         "joints": joints, "keys": keys, "violations": violations, "summary": report.summary(),
         "curves": {"t": _rounded(times, 5), "played": played, "keyed": keyed},
         "principles": bool(motion.stages), "timing": anim.timing is not None,
-        "methods": list(LOCAL_METHODS), "eases": list(EASE_TYPES),
+        "methods": list(LOCAL_METHODS), "method_options": METHOD_OPTIONS, "eases": list(EASE_TYPES),
         "ease_curves": list(EASE_CURVES),
     }
 

@@ -396,7 +396,26 @@
     const own = typeof info.method === "string" ? info.method : info.method ? info.method.method : "";
     const m = field("method from here", choice([["", `track's (${own})`], ...scene.methods.map((n) => [n, n])], name));
     m.dataset.field = "method";
-    m.onchange = () => edit({ op: "method", method: m.value || null });
+    const options = scene.method_options[name] || {};
+    const optionFields = Object.entries(options).map(([option, fallback]) => {
+      const given = typeof method === "object" && method && method[option] !== undefined ? method[option] : fallback;
+      const input = field(option, number(given, "0.1"));
+      input.min = -1; input.max = 1;
+      input.dataset.field = `method-${option}`;
+      return [option, input];
+    });
+    const sendMethod = () => {
+      if (m.value !== name || optionFields.length === 0) { edit({ op: "method", method: m.value || null }); return; }
+      const chosen = { method: name };
+      for (const [option, input] of optionFields) {
+        const v = Number(input.value);
+        if (input.value === "" || !Number.isFinite(v)) { say(`${option}: a number from -1 to 1`, true); return; }
+        if (v !== options[option]) chosen[option] = v;      // the file keeps only what differs from the default
+      }
+      edit({ op: "method", method: Object.keys(chosen).length > 1 ? chosen : name });
+    };
+    m.onchange = sendMethod;
+    for (const [, input] of optionFields) input.onchange = sendMethod;
     const tangent = key.tangent[joint];
     const tan = document.createElement("input");
     tan.placeholder = "slope, or in, out";
