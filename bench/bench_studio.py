@@ -76,7 +76,7 @@ def server_latency(served: Served, edits: int) -> list[float]:
             async with http.ws_connect(url, origin=origin, max_msg_size=0) as ws:
                 await ws.receive()                                   # the first model
                 for k in range(edits):
-                    value = 10.0 + (k % 2) * 5
+                    value = 10.0 + (k % 2) * 5 + 0.01 * k          # a value the key has not had before
                     start = time.perf_counter()
                     await ws.send_str(json.dumps({"type": "edit", "id": 1000 + k, "edits": [
                         {"op": "value", "index": 12, "joint": "elbow", "value": value}]}))
@@ -107,7 +107,9 @@ def drive(p, served: Served, drags: int, seconds: float) -> tuple[int, list[floa
         before = int(page.get_attribute("body", "data-latency-id") or 0)
         page.mouse.move(x, y)
         page.mouse.down()
-        page.mouse.move(x, y + (12 if k % 2 == 0 else -12), steps=3)
+        # down and up by turns, a pixel further each time: every drag gives the key a value it has not had (as a
+        # person's drags do), so no check after a drag only finds what an earlier one computed
+        page.mouse.move(x, y + (12 + k if k % 2 == 0 else -(12 + k)), steps=3)
         page.mouse.up()
         page.wait_for_function(f"Number(document.body.dataset.latencyId || 0) > {before}")
         page.wait_for_timeout(PAUSE * 1000)

@@ -16,6 +16,7 @@ from servotween.controller.engine.backend import JointSpec
 from servotween.controller.terms import Units
 
 from .drives import effort_limits, friction_loss, inverse_dynamics, joint_spec, reset_pose, resolve_drives
+from .memo import EffortMemo
 from .mjcf import load_model
 
 
@@ -51,6 +52,7 @@ class Twin:
         # The joints' share of the bias force as a view where their addresses are contiguous (they usually are).
         self._bias_at = self._bias[_run_of(self._dof)] if isinstance(_run_of(self._dof), slice) else None
         self._qpos_view = data.qpos                         # a live view, fetched once
+        self._memo: EffortMemo | None = None
 
     @property
     def joints(self) -> Sequence[JointSpec]:
@@ -70,6 +72,19 @@ class Twin:
         object, a second arm, the robot's own links), its equality constraints and joint ranges are left out:
         see :func:`~servotween.sim.drives.inverse_dynamics` for what and why.
         """
+        if self._memo is not None:
+            return self._memo(position, velocity, acceleration)
+        return self._inverse(position, velocity, acceleration)
+
+    def remember(self) -> EffortMemo:
+        """From now on, keep the efforts :meth:`required_effort` computes and compute only states not seen
+        before (an editor re-checking an animation after each edit: most samples are unchanged). Returns the
+        memo (its ``computed`` counts the rows computed)."""
+        if self._memo is None:
+            self._memo = EffortMemo(self._inverse, len(self._drives))
+        return self._memo
+
+    def _inverse(self, position: np.ndarray, velocity: np.ndarray, acceleration: np.ndarray) -> np.ndarray:
         return inverse_dynamics(self.model, self._rest, self._drives, position, velocity, acceleration)
 
     def holding_effort(self, position: np.ndarray) -> np.ndarray:

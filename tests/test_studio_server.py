@@ -174,3 +174,28 @@ def test_a_malformed_edit_is_a_one_line_error(served, edits, expected):
     got = asyncio.run(talk(served, [{"type": "edit", "id": 3, "edits": edits}], until="error"))
     assert expected in got[-1]["error"] and "\n" not in got[-1]["error"]
     assert not served.studio.editor.dirty
+
+
+def test_the_re_check_after_each_edit_finds_what_a_fresh_check_finds(tmp_path):
+    """The studio's twin remembers efforts between edits: its violations after a run of edits (torque ones
+    included) are those of `check` on the same text with a twin of its own."""
+    from servotween.controller.document.animation import parse_animation_text
+    from servotween.controller.session.backends import make_twin
+    from servotween.controller.session.session import load_robot
+    from servotween.controller.studio.scene import check
+
+    path = tmp_path / "heavy.yaml"
+    path.write_text("name: heavy\nunits: deg\nkeyframes:\n  - t: 0\n    pose: {shoulder: 0, elbow: 0}\n"
+                    "  - t: 0.3\n    pose: {shoulder: 60, elbow: -60}\n  - t: 0.6\n    pose: {shoulder: 0, elbow: 0}\n"
+                    "  - t: 1.5\n    pose: {shoulder: 30, elbow: 10}\n")
+    with studio_on(path) as s:
+        editor = s.studio.editor
+        for k, value in enumerate((80.0, 85.0, 20.0, 90.0)):
+            editor.apply([{"op": "value", "index": 1 + k % 2, "joint": "shoulder", "value": value}])
+        config = load_robot("arm")
+        fresh = check(parse_animation_text(editor.text, path), config, make_twin(config)).report
+        got = editor.loaded.report
+        assert s.studio.twin is not None and 0 < s.studio.twin.remember().computed
+        assert [(v.joint, v.kind, v.time, v.value) for v in got.violations] == \
+            [(v.joint, v.kind, v.time, v.value) for v in fresh.violations]
+        assert any(v.kind == "torque" for v in fresh.violations)

@@ -37,7 +37,7 @@ import json.decoder
 import json.scanner
 import re
 from array import array
-from functools import partial
+from functools import lru_cache, partial
 from pathlib import Path
 from typing import Any
 
@@ -107,9 +107,15 @@ def parse_text(text: str, name: str, as_json: bool | None = None) -> Any:
         UserError: syntax errors (with position and YAML's/JSON's problem on one line), duplicate keys,
             unsupported tags, recursive aliases, an empty document, more than one document.
     """
-    if _is_json(name, as_json):
-        return _parse_json(text, name, marked=True)
-    return _parse_yaml(text, name, marked=True)
+    return _marked(text, name, _is_json(name, as_json))
+
+
+@lru_cache(maxsize=2)
+def _marked(text: str, name: str, as_json: bool) -> Any:
+    """:func:`parse_text`'s reading, the last two kept: an editor reads the text it just wrote once to verify
+    the edit and again for the positions of its messages, and the next edit starts from that text. The
+    values are shared, so nothing may change them (nothing does: readers copy what they change)."""
+    return _parse_json(text, name, marked=True) if as_json else _parse_yaml(text, name, marked=True)
 
 
 def _is_json(name: str, as_json: bool | None) -> bool:

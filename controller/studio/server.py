@@ -87,6 +87,8 @@ class Studio:
                  options: Options = Options()):
         self.config, self.options = config, options
         self.twin = make_twin(config)
+        if self.twin is not None:
+            self.twin.remember()            # each edit re-checks: only the samples it changed are computed again
         self.editor: Editor[Checked] = Editor(path, config.rate_hz, self._check)
         self.token = secrets.token_urlsafe(24)
         self._connect = connect
