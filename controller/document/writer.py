@@ -215,8 +215,9 @@ def _value_end(text: str, start: int, key_start: int, mark: Mark) -> tuple[int, 
     return match.end(), False
 
 
-def _flow_end(text: str, start: int, mark: Mark) -> int:
-    """The end (one past the closing bracket) of the flow collection that opens at ``start``."""
+def _flow_end(text: str, start: int, mark: Mark, what: str = "rewrite this ease") -> int:
+    """The end (one past the closing bracket) of the flow collection that opens at ``start``; a UserError at
+    ``mark`` saying "cannot ``what`` in place" when a comment is written inside it or it does not close."""
     depth, i = 0, start
     while i < len(text):
         c = text[i]
@@ -225,7 +226,8 @@ def _flow_end(text: str, start: int, mark: Mark) -> int:
             i = match.end() if match is not None else i + 1
             continue
         if c == "#" and text[i - 1] in " \t":
-            raise mark.error("cannot rewrite this ease in place (a comment is written inside it)")
+            raise mark.error(f"cannot {what} in place (a comment is written inside it); write it on one line "
+                             "without the comment and retry")
         if c in "{[":
             depth += 1
         elif c in "}]":
@@ -233,7 +235,7 @@ def _flow_end(text: str, start: int, mark: Mark) -> int:
             if depth == 0:
                 return i + 1
         i += 1
-    raise mark.error("cannot rewrite this ease in place (its brackets do not close)")
+    raise mark.error(f"cannot {what} in place (its brackets do not close)")
 
 
 def _line_end(text: str, i: int) -> int:

@@ -28,7 +28,7 @@ from typing import Any, Mapping, Sequence
 from servotween.controller.errors import UserError
 
 from ..source import Mark, MarkedDict, MarkedList, parse_text
-from ..writer import _edited, _line_end, _line_starts, _next_line, format_time
+from ..writer import _edited, _flow_end, _line_end, _line_starts, _next_line, format_time
 
 Path = tuple
 """Where a value is in a document: mapping keys and list indices from the root."""
@@ -401,7 +401,7 @@ class _Doc:
             return start, self._block_end(start, column, isinstance(child, MarkedList))
         c = text[start:start + 1]
         if c in ("{", "["):
-            return start, self._flow_end(start, mark)
+            return start, _flow_end(self.text, start, mark, "edit this value")
         if c in ("'", '"'):
             match = _QUOTED.match(text, start)
             if match is None:
@@ -443,26 +443,6 @@ class _Doc:
                 break
             i = _next_line(text, stop)
         return end
-
-    def _flow_end(self, start: int, mark: Mark) -> int:
-        text, depth, i = self.text, 0, start
-        while i < len(text):
-            c = text[i]
-            if c in "'\"":
-                match = _QUOTED.match(text, i)
-                i = match.end() if match is not None else i + 1
-                continue
-            if c == "#" and text[i - 1] in " \t":
-                raise mark.error("cannot edit this value in place (a comment is written inside it); write it on "
-                                 "one line without the comment and retry")
-            if c in "{[":
-                depth += 1
-            elif c in "}]":
-                depth -= 1
-                if depth == 0:
-                    return i + 1
-            i += 1
-        raise mark.error("cannot edit this value in place (its brackets do not close)")
 
     def verified(self, new: str, root: Any, path: Path, value: Any, mark: Mark, added: bool = False,
                  removed: bool = False) -> str:
