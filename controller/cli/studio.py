@@ -48,6 +48,8 @@ def run(args: argparse.Namespace) -> int:
     from servotween.controller.session.session import connect
     from servotween.controller.studio.server import Options, Studio, serve
 
+    from .terminal import interrupted_by_signals
+
     def say(line: str) -> None:
         print(line, file=sys.stderr, flush=True)
 
@@ -63,7 +65,8 @@ def run(args: argparse.Namespace) -> int:
         say("servotween: open that URL in a browser; Ctrl-C stops the studio")
 
     try:
-        serve(studio, ready)
+        with interrupted_by_signals():              # Ctrl-C, kill -INT or -TERM: the robot comes to rest first
+            serve(studio, ready)
     except KeyboardInterrupt:
         pass
     except OSError as e:

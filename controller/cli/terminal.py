@@ -316,6 +316,23 @@ def stop_on_signals(flag: StopFlag, signals: tuple[signal.Signals, ...] = (signa
 
 
 @contextmanager
+def interrupted_by_signals(signals: tuple[signal.Signals, ...] = (signal.SIGINT, signal.SIGTERM)
+                           ) -> Iterator[None]:
+    """While active, each of ``signals`` raises KeyboardInterrupt in the main thread, as Ctrl-C does: also a
+    SIGINT the process inherited ignored (a program started in a script's background does, and Python leaves it
+    so) and a SIGTERM, which would otherwise end the process without its cleanup. Restored on exit."""
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    previous = {s: signal.signal(s, signal.default_int_handler) for s in signals}
+    try:
+        yield
+    finally:
+        for s, h in previous.items():
+            signal.signal(s, h)
+
+
+@contextmanager
 def frozen_heap() -> Iterator[None]:
     """Freeze the objects alive now out of the garbage collector's reach until the block ends."""
     gc.freeze()
