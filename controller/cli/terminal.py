@@ -9,6 +9,8 @@
   ``+``/``-`` multiply/divide the speed by 1.25, ``q`` stops smoothly as Ctrl-C does; for ``record``,
   :class:`CaptureKeys` (Enter captures, q ends) and, when stdin is not a terminal, :class:`CaptureLines`.
 - :func:`stop_on_signals`: Ctrl-C and SIGTERM; the first asks for a smooth stop, the next one aborts.
+  :func:`interrupted_by_signals` (the studio): SIGINT (also inherited ignored) and SIGTERM raise
+  KeyboardInterrupt, so the server's own cleanup runs.
 - :func:`frozen_heap`: ``play`` and ``identify`` run their loop with what was allocated before it
   (the motion, the models, the modules) moved out of the garbage collector's generations, so a collection
   during the loop only walks what the loop itself allocates (``gc.freeze``; undone when the loop ends).
