@@ -107,11 +107,19 @@ def parse_text(text: str, name: str, as_json: bool | None = None) -> Any:
         UserError: syntax errors (with position and YAML's/JSON's problem on one line), duplicate keys,
             unsupported tags, recursive aliases, an empty document, more than one document.
     """
-    return _marked(text, name, _is_json(name, as_json))
+    as_json = _is_json(name, as_json)
+    if len(text) <= KEPT_CHARS:
+        return _kept(text, name, as_json)
+    return _parse_json(text, name, marked=True) if as_json else _parse_yaml(text, name, marked=True)
+
+
+KEPT_CHARS = 1 << 20
+"""Texts up to this many characters have their marked reading kept (:func:`_kept`); a longer one (a recorded
+animation) is read again when asked, so that its reading is not held in memory after its document is gone."""
 
 
 @lru_cache(maxsize=2)
-def _marked(text: str, name: str, as_json: bool) -> Any:
+def _kept(text: str, name: str, as_json: bool) -> Any:
     """:func:`parse_text`'s reading, the last two kept: an editor reads the text it just wrote once to verify
     the edit and again for the positions of its messages, and the next edit starts from that text. The
     values are shared, so nothing may change them (nothing does: readers copy what they change)."""

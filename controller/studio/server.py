@@ -574,12 +574,14 @@ class Served:
             return
         asyncio.run_coroutine_threadsafe(self._runner.cleanup(), self._loop).result(10)
 
-        def stop() -> None:
-            for task in getattr(self.studio, "_tasks", []):
+        async def finish() -> None:                 # cancelled, and run until they have taken it
+            tasks = list(getattr(self.studio, "_tasks", []))
+            for task in tasks:
                 task.cancel()
-            self._loop.stop()
+            await asyncio.gather(*tasks, return_exceptions=True)
 
-        self._loop.call_soon_threadsafe(stop)
+        asyncio.run_coroutine_threadsafe(finish(), self._loop).result(10)
+        self._loop.call_soon_threadsafe(self._loop.stop)
         self._thread.join(10)
         self._loop.close()
         self.studio.close()
