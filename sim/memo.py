@@ -12,7 +12,7 @@ from typing import Callable
 import numpy as np
 
 MEMO_ROWS = 100_000
-"""Rows kept at most (about 20 MB at 6 joints, their keys included: a few hundred edits of a 10 s animation); a
+"""Rows kept at most (about 30 MB at 6 joints, their keys included: a few hundred edits of a 10 s animation); a
 full memo starts again empty."""
 
 
@@ -36,16 +36,15 @@ class EffortMemo:
 
     def __call__(self, position: np.ndarray, velocity: np.ndarray, acceleration: np.ndarray) -> np.ndarray:
         """Efforts, shape (k, n), equal to ``required``'s own for the same rows."""
-        state = np.ascontiguousarray(np.hstack([np.asarray(position, dtype=float).reshape(len(position), -1),
-                                                np.asarray(velocity, dtype=float).reshape(len(position), -1),
-                                                np.asarray(acceleration, dtype=float).reshape(len(position), -1)]))
+        q, qd, qdd = (np.asarray(a, dtype=float) for a in (position, velocity, acceleration))
+        state = np.ascontiguousarray(np.hstack([q, qd, qdd]))
         keys = state.view(np.dtype((np.void, state.shape[1] * state.itemsize))).ravel().tolist()
         index = self._index
         at = np.fromiter((index.get(k, -1) for k in keys), dtype=np.intp, count=len(keys))
         missing = np.flatnonzero(at < 0)
         if not missing.size:
             return self._store[at]
-        computed = np.asarray(self._required(position[missing], velocity[missing], acceleration[missing]))
+        computed = np.asarray(self._required(q[missing], qd[missing], qdd[missing]))
         self.computed += missing.size
         out = np.empty((len(keys), computed.shape[1]))
         hits = np.flatnonzero(at >= 0)
