@@ -7,6 +7,7 @@ errors to the documented exit codes (the README's command table; a traceback is 
 from __future__ import annotations
 
 import argparse
+import gc
 import importlib
 import math
 import os
@@ -299,5 +300,20 @@ def main(argv: list[str] | None = None) -> int:
         raise
 
 
+def console() -> int:
+    """The ``servotween`` console script and ``python -m servotween.controller.cli``: :func:`main`, for a
+    process that ends with the command.
+
+    Before the interpreter exits, the objects the command made (the modules it imported above all) are moved out
+    of the garbage collector's reach (:func:`gc.freeze`): the exit then leaves them to the operating system
+    instead of collecting them one by one, about 40 ms of a ``play`` that takes one second. Every file the
+    command wrote is closed by then, and ``atexit`` handlers still run. :func:`main` itself, as tests and
+    scripts call it in their own process, leaves the collector alone.
+    """
+    code = main()
+    gc.freeze()
+    return code
+
+
 if __name__ == "__main__":
-    sys.exit(main())
+    sys.exit(console())

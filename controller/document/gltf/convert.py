@@ -32,12 +32,10 @@ from pathlib import Path
 
 import numpy as np
 
-from servotween.controller.errors import UserError
 from servotween.interp import (InterpolationError, euler_from_quat, euler_rates, nearest_to, quat_conjugate,
                                quat_multiply, unwrap)
 
-from ..animation import (DEFAULT_METHOD, METHODS, Animation, Keyframe, MethodSpec, Rotation, RotationKey, Tangent,
-                         load_animation)
+from ..animation import DEFAULT_METHOD, METHODS, Animation, Keyframe, MethodSpec, Rotation, RotationKey, Tangent
 from .container import Channel, Clip, Scene
 from .curves import Keys, cubic_rate, fit_hermite, sample
 from .mapping import GltfMap, JointMap, RotationMap, load_map
@@ -48,7 +46,6 @@ GRID = 256
 """Points per segment along which an angle of a CUBICSPLINE rotation is followed to keep it continuous."""
 GRID_STEP = math.radians(10)
 """Largest turn (rad) of the rotation between two of those points (more are added where it turns faster)."""
-GLTF_SUFFIXES = (".gltf", ".glb")
 _METHOD = {"STEP": "step", "LINEAR": "linear", "CUBICSPLINE": "hermite"}
 
 
@@ -61,23 +58,6 @@ class GltfImport:
     clip: str
     report: tuple[str, ...]
     notes: tuple[str, ...]
-
-
-def read_animation(path: str | Path, map_path: str | Path | None = None, clip: str | None = None) -> Animation:
-    """An animation file, or a glTF scene through its map (``map_path``; ``clip``: which glTF animation).
-
-    Raises:
-        UserError: a glTF without a map, a map or ``clip`` for an animation file, or what loading finds.
-    """
-    if Path(path).suffix.lower() in GLTF_SUFFIXES:
-        if map_path is None:
-            raise UserError("a glTF scene needs --map MAP.yaml, which names the node (and axis) that drives "
-                            "each joint; see docs/blender.md", str(path))
-        return load_gltf_animation(path, map_path, clip)
-    for flag, given in (("--map", map_path), ("--animation", clip)):
-        if given is not None:
-            raise UserError(f"{flag} is for a glTF scene (.gltf or .glb); this is an animation file", str(path))
-    return load_animation(path)
 
 
 def load_gltf_animation(scene: str | Path, map_path: str | Path, animation: str | None = None) -> Animation:
