@@ -35,7 +35,8 @@ from servotween.controller.session.session import connect
 from servotween.controller.session.teach import InputSource, Sampling, keyframes, teach
 from servotween.controller.terms import unit_factors
 
-from .terminal import CaptureKeys, CaptureLines, Keys, stop_on_signals
+from .capture import CaptureKeys, CaptureLines
+from .terminal import Keys, stop_on_signals
 
 
 def add_arguments(s: argparse.ArgumentParser, positive: Callable[[str], float]) -> None:

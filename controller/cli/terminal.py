@@ -6,8 +6,8 @@
 - :class:`PlainDisplay` (stdout is a pipe or file): quiet lines — one when playback starts, one per
   completed loop.
 - :class:`Keys` (stdin is a terminal): media-player keys read without blocking — space pauses/resumes,
-  ``+``/``-`` multiply/divide the speed by 1.25, ``q`` stops smoothly as Ctrl-C does; for ``record``,
-  :class:`CaptureKeys` (Enter captures, q ends) and, when stdin is not a terminal, :class:`CaptureLines`.
+  ``+``/``-`` multiply/divide the speed by 1.25, ``q`` stops smoothly as Ctrl-C does (``record``'s capture
+  keys are :mod:`.capture`'s).
 - :func:`stop_on_signals`: Ctrl-C and SIGTERM; the first asks for a smooth stop, the next one aborts.
   :func:`interrupted_by_signals` (the studio): SIGINT (also inherited ignored) and SIGTERM raise
   KeyboardInterrupt, so the server's own cleanup runs.
@@ -24,7 +24,6 @@ from __future__ import annotations
 
 import gc
 import os
-import queue
 import select
 import signal
 import sys
@@ -35,7 +34,6 @@ from typing import IO, Any, Iterator, Protocol
 
 from servotween.controller.engine.runner import StopFlag
 from servotween.controller.session.playback import PlaybackStatus
-from servotween.controller.session.teach import CAPTURE, QUIT
 
 SPEED_STEP = 1.25
 SPEED_RANGE = (0.1, 10.0)
@@ -118,45 +116,6 @@ def handle_keys(keys: str, playback: _Controls) -> None:
             playback.set_speed(max(lo, playback.target_speed / SPEED_STEP))
         elif key in "qQ":
             playback.stop()
-
-
-class CaptureKeys:
-    """``record``'s input from a terminal in cbreak mode: Enter captures, q ends."""
-
-    def __init__(self, keys: Keys):
-        self._keys = keys
-
-    def poll(self, t: float) -> list[str]:
-        out = []
-        for key in self._keys.poll():
-            if key in "\r\n":
-                out.append(CAPTURE)
-            elif key in "qQ":
-                out.append(QUIT)
-        return out
-
-
-class CaptureLines:
-    """``record``'s input from lines (standard input that is not a terminal): an empty line (or any other)
-    captures, ``q`` or the end of input ends; read in a thread."""
-
-    def __init__(self, stream=None):
-        self._q: queue.Queue[str] = queue.Queue()
-        stream = sys.stdin if stream is None else stream
-        threading.Thread(target=self._read, args=(stream,), daemon=True).start()
-
-    def _read(self, stream) -> None:
-        for line in stream:
-            self._q.put(QUIT if line.strip().lower() == "q" else CAPTURE)
-        self._q.put(QUIT)
-
-    def poll(self, t: float) -> list[str]:
-        out = []
-        while True:
-            try:
-                out.append(self._q.get_nowait())
-            except queue.Empty:
-                return out
 
 
 class Display(Protocol):

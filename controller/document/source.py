@@ -49,7 +49,6 @@ from servotween.controller.errors import UserError
 from .bundled import shown
 from .field import (Document, Field, KeyPositions, Lines, Located, Where, describe, is_name, nowhere, placed,
                     suggest, unknown)
-from .indentation import indentation_hint
 from .marks import Mark, MarkedDict, MarkedList, Positions, line_column, line_starts, pack, packed_positions
 
 __all__ = ["Document", "Field", "KeyPositions", "Lines", "Located", "Mark", "MarkedDict", "MarkedList", "Where",
@@ -205,6 +204,8 @@ def _parse_yaml(text: str, name: str, marked: bool) -> Any:
 
 def _yaml_error(text: str, name: str, e: yaml.MarkedYAMLError) -> UserError:
     """PyYAML's error as one line at its position (an indentation mistake in words, when it is one)."""
+    from .indentation import indentation_hint     # only for a document that does not parse
+
     mark = e.problem_mark or e.context_mark
     hint = None if mark is None or isinstance(e, yaml.constructor.ConstructorError) else \
         indentation_hint(text, mark.line + 1)
