@@ -101,9 +101,9 @@ class PPoly:
                 end = end * h + c[j, -1, :]
         self.end = end
         self._xl = x.tolist()
-        # The segment at() evaluated last and its coefficients as Python floats, highest power first: the first
-        # row (D floats) and the others: a control loop stays on a segment for many ticks.
-        self._hot: tuple[int, list[float], list[list[float]]] = (-1, [], [])
+        # The segment at() evaluated last and its coefficients as Python floats, per channel (D of them): the
+        # highest power's and the others', highest first. A control loop stays on a segment for many ticks.
+        self._hot: tuple[int, list[tuple[float, list[float]]]] = (-1, [])
         self._deriv: dict[int, PPoly] = {}
 
     # ----------------------------------------------------------------------------------------- shape
@@ -232,13 +232,14 @@ class PPoly:
         if xl[0] < t < xl[-1]:
             i = bisect.bisect_right(xl, t) - 1
             hot = self._hot
-            if hot[0] != i:
-                rows = self.c[:, i, :].tolist()
-                self._hot = hot = (i, rows[0], rows[1:])
+            if hot[0] != i:             # the segment's coefficients per channel: (highest, the others)
+                self._hot = hot = (i, [(c[0], c[1:]) for c in self.c[:, i, :].T.tolist()])
             dt = t - xl[i]
-            y = hot[1]
-            for row in hot[2]:
-                y = [v * dt + c for v, c in zip(y, row)]
+            y = []
+            for v, lower in hot[1]:
+                for c in lower:
+                    v = v * dt + c
+                y.append(v)
             if out is None:
                 return np.array(y)
             out[...] = y
