@@ -6,6 +6,7 @@ from _cli import one_line, run
 
 import argparse
 import ctypes.util
+import gc
 import importlib.metadata
 import os
 import re
@@ -54,6 +55,28 @@ def test_bare_command_prints_usage_with_the_commands_on_stderr_and_exits_2(capsy
     assert err.startswith("usage: servotween")
     for command in ("demo", "play", "bake", "check"):
         assert re.search(rf"^\s+{command}\s+\w", err, re.MULTILINE), err      # listed with its help
+
+
+def test_the_console_entry_exits_with_the_commands_code_and_its_files_complete(tmp_path):
+    """``python -m servotween.controller.cli`` (the console script's entry, which freezes the collector's objects
+    before the interpreter exits): the exit code is the command's, and what it wrote is whole."""
+    out = tmp_path / "run.csv"
+    done = cli("play", PLAYABLE, "--fast", "--telemetry", out)
+    assert done.returncode == 0, done.stderr
+    rows = out.read_text().splitlines()
+    assert done.stdout.rstrip().endswith(f"telemetry: {out} ({len(rows) - 1} rows)")
+    assert len(rows) > 300 and rows[-1].count(",") == rows[0].count(",")
+    refused = cli("play", tmp_path / "missing.yaml", "--fast")
+    assert refused.returncode == 2 and "no such file" in refused.stderr
+    entry = re.search(r'^servotween = "(.+)"$', (ROOT / "pyproject.toml").read_text(), re.MULTILINE)
+    assert entry is not None and entry.group(1) == "servotween.controller.cli.main:console"
+
+
+def test_main_called_from_python_leaves_the_collector_alone(capsys):
+    assert gc.get_freeze_count() == 0
+    code, _, err = run(capsys, "play", PLAYABLE, "--fast")
+    assert code == 0, err
+    assert gc.get_freeze_count() == 0 and gc.isenabled()
 
 
 # -- --robot NAME --------------------------------------------------------------------------------------
