@@ -8,7 +8,7 @@ FILE`` writes an editable copy.
 
 from __future__ import annotations
 
-from importlib import resources
+import importlib.util
 from pathlib import Path
 
 DEMO_ANIMATION = "animations/demo.yaml"
@@ -25,11 +25,13 @@ def roots() -> list[Path]:
     source tree this module lives in (an editable checkout)."""
     found = []
     try:
-        installed = resources.files("servotween.configs")
-        if isinstance(installed, Path):        # a package on the file system (not inside a zip)
-            found.append(installed)
+        spec = importlib.util.find_spec("servotween.configs")      # where it is, without importing it
     except ModuleNotFoundError:
-        pass
+        spec = None
+    if spec is not None and spec.origin is not None:
+        installed = Path(spec.origin).parent
+        if installed.is_dir():                 # a package on the file system (not inside a zip)
+            found.append(installed)
     found.append(Path(__file__).resolve().parents[2] / "configs")
     return found
 
