@@ -11,24 +11,32 @@ in ``data-latency``; the table gives p50 / p95 / max. Target: p95 <= 50 ms.
 The robot view: the page plays the animation (its playhead advancing, the server rendering the pose at each
 time the page asks for, MuJoCo offscreen, JPEG) for ``--seconds``; frames received per second. Target: >= 15.
 
+The studio runs in its own process, as a user runs it (``servotween studio FILE``); ``--in-process`` serves it
+from a thread of this one instead (beside Playwright's client and the socket client below).
+
 Also printed: the server's share of the latency (the same edit, answered over the socket without a browser),
 and the machine's load average while it ran.
 
-Usage: python bench/bench_studio.py [--drags 40] [--seconds 5]
+Usage: python bench/bench_studio.py [--drags 40] [--seconds 5] [--in-process]
 """
 
 from __future__ import annotations
 
 import argparse
 import asyncio
+import contextlib
 import json
 import os
 import shutil
+import signal
 import statistics
+import subprocess
 import sys
 import tempfile
 import time
 from pathlib import Path
+from types import SimpleNamespace
+from typing import Iterator
 
 import numpy as np
 
@@ -63,7 +71,28 @@ def percentile(values: list[float], q: float) -> float:
     return float(np.percentile(values, q))
 
 
-def server_latency(served: Served, edits: int) -> list[float]:
+@contextlib.contextmanager
+def studio_process(path: Path) -> Iterator[SimpleNamespace]:
+    """``servotween studio PATH`` in its own process (the bundled arm); yields an object with its ``url``."""
+    proc = subprocess.Popen([sys.executable, "-m", "servotween.controller.cli", "studio", str(path)],
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    try:
+        assert proc.stdout is not None
+        for line in proc.stdout:
+            if line.startswith("studio: "):
+                yield SimpleNamespace(url=line.split(" ", 1)[1].strip())
+                break
+        else:
+            raise SystemExit(f"bench_studio: the studio did not start: {proc.stderr.read() if proc.stderr else ''}")
+    finally:
+        proc.send_signal(signal.SIGINT)
+        try:
+            proc.wait(20)
+        except subprocess.TimeoutExpired:
+            proc.kill()
+
+
+def server_latency(served: Served | SimpleNamespace, edits: int) -> list[float]:
     """Seconds from sending an edit over the socket to its model arriving (no browser)."""
     import aiohttp
 
@@ -90,7 +119,8 @@ def server_latency(served: Served, edits: int) -> list[float]:
     return asyncio.run(run())
 
 
-def drive(p, served: Served, drags: int, seconds: float) -> tuple[int, list[float], list[float], float]:
+def drive(p, served: Served | SimpleNamespace, drags: int, seconds: float
+          ) -> tuple[int, list[float], list[float], float]:
     """Drag the key in the browser, then play: (violation marks, latencies in s, robot view frames per second)."""
     browser = p.chromium.launch(executable_path=CHROMIUM, headless=True,
                                 args=["--no-sandbox", "--disable-gpu", "--disable-background-networking",
@@ -98,6 +128,9 @@ def drive(p, served: Served, drags: int, seconds: float) -> tuple[int, list[floa
     page = browser.new_page(viewport={"width": 1500, "height": 1000}, bypass_csp=True)
     page.goto(served.url)
     page.wait_for_selector("[data-graph] [data-joint=elbow][data-key='12']")
+    # the page is up once its robot view shows (the server makes its renderer on the first view asked for,
+    # 0.1-0.2 s of work): a person's first drag comes later than that
+    page.wait_for_function("Number(document.querySelector('[data-view=robot]').dataset.frames || 0) >= 1")
     violations = page.locator("[data-violation]").count()
     latencies: list[float] = []
     drawing: list[float] = []
@@ -133,6 +166,8 @@ def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--drags", type=int, default=40)
     parser.add_argument("--seconds", type=float, default=5.0)
+    parser.add_argument("--in-process", action="store_true",
+                        help="serve the studio from a thread of this process instead of its own process")
     args = parser.parse_args()
     if not shutil.which(CHROMIUM):
         print(f"bench_studio: no Chromium at {CHROMIUM} (apt-get install chromium)", file=sys.stderr)
@@ -145,7 +180,9 @@ def main() -> int:
     animation(path)
     config = load_robot("arm")
     load_before = os.getloadavg()
-    with Served(Studio(path, config, lambda: connect(config))) as served:
+    serving = (Served(Studio(path, config, lambda: connect(config))) if args.in_process
+               else studio_process(path))
+    with serving as served:
         with sync_playwright() as p:
             violations, latencies, drawing, fps = drive(p, served, args.drags, args.seconds)
         server = server_latency(served, max(10, args.drags // 2))
@@ -155,7 +192,8 @@ def main() -> int:
     sv = [x * 1e3 for x in server]
     dr = [x * 1e3 for x in drawing]
     print(f"animation: 6 joints, 30 keys, 7.25 s, {violations} violation marks; {args.drags} drags; robot view "
-          f"{args.seconds:g} s of playing")
+          f"{args.seconds:g} s of playing; the studio "
+          f"{'in a thread of this process' if args.in_process else 'in its own process'}")
     print(f"load average (1 min) before {load_before[0]:.2f}, after {load_after[0]:.2f} on {os.cpu_count()} cores")
     print_rows([
         ("mouseup -> redrawn curves and violations, p50", f"{statistics.median(ms):.1f} ms", ""),

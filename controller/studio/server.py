@@ -281,7 +281,13 @@ class Studio:
         answer = m.get("id") if isinstance(m.get("id"), int) else None
         before = self.editor.text
 
-        def run() -> dict[str, Any] | None:
+        def run() -> tuple[dict[str, Any] | None, str | None]:
+            """The edit, then (its notice, and the model's JSON text when the text changed: serialised here,
+            off the event loop)."""
+            notice = change()
+            return notice, (json.dumps(self.model(answer)) if self.editor.text != before else None)
+
+        def change() -> dict[str, Any] | None:
             e = self.editor
             if kind == "edit":
                 e.apply(m.get("edits"))                                   # type: ignore[arg-type]
@@ -300,13 +306,12 @@ class Studio:
             return None
 
         try:
-            notice = await self._in(self._model_thread, run)
+            notice, model = await self._in(self._model_thread, run)
         except UserError as e:
             await client.ws.send_json({"type": "error", "id": answer, "error": str(e), "state": self.state()})
             return
-        if self.editor.text != before:
-            model = await self._in(self._model_thread, self.model, answer)
-            await self._broadcast(model)
+        if model is not None:
+            await self._send(model)
             for other in self.clients:
                 other.refresh()
             await self._follow()
@@ -316,7 +321,10 @@ class Studio:
             await client.ws.send_json(notice)
 
     async def _broadcast(self, message: dict[str, Any]) -> None:
-        data = json.dumps(message)
+        await self._send(json.dumps(message))
+
+    async def _send(self, data: str) -> None:
+        """A message's JSON text to every page."""
         for client in list(self.clients):
             if not client.ws.closed:
                 await client.ws.send_str(data)
