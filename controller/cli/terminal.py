@@ -30,7 +30,7 @@ import sys
 import threading
 import time
 from contextlib import contextmanager
-from typing import IO, Any, Iterator, Protocol
+from typing import IO, Any, Callable, Iterator, Protocol
 
 from servotween.controller.engine.runner import StopFlag
 from servotween.controller.session.playback import PlaybackStatus
@@ -253,39 +253,37 @@ class PlainDisplay:
         self._file.flush()
 
 
+_SIGNALS = (signal.SIGINT, signal.SIGTERM)
+
+
 @contextmanager
-def stop_on_signals(flag: StopFlag, signals: tuple[signal.Signals, ...] = (signal.SIGINT, signal.SIGTERM)
-                    ) -> Iterator[None]:
+def stop_on_signals(flag: StopFlag, signals: tuple[signal.Signals, ...] = _SIGNALS) -> Iterator[None]:
     """While active, the first of ``signals`` requests a smooth stop and the next one aborts.
 
     The previous handlers are restored on exit. Outside the main thread (where Python cannot install
     handlers) this does nothing.
     """
-    if threading.current_thread() is not threading.main_thread():
+    with _handling(signals, lambda signum, frame: flag.escalate()):
         yield
-        return
-
-    def handler(signum, frame):
-        flag.escalate()
-
-    previous = {s: signal.signal(s, handler) for s in signals}
-    try:
-        yield
-    finally:
-        for s, h in previous.items():
-            signal.signal(s, h)
 
 
 @contextmanager
-def interrupted_by_signals(signals: tuple[signal.Signals, ...] = (signal.SIGINT, signal.SIGTERM)
-                           ) -> Iterator[None]:
+def interrupted_by_signals(signals: tuple[signal.Signals, ...] = _SIGNALS) -> Iterator[None]:
     """While active, each of ``signals`` raises KeyboardInterrupt in the main thread, as Ctrl-C does: also a
     SIGINT the process inherited ignored (a program started in a script's background does, and Python leaves it
     so) and a SIGTERM, which would otherwise end the process without its cleanup. Restored on exit."""
+    with _handling(signals, signal.default_int_handler):
+        yield
+
+
+@contextmanager
+def _handling(signals: tuple[signal.Signals, ...], handler: Callable[[int, Any], Any]) -> Iterator[None]:
+    """``handler`` for each of ``signals`` while active, the previous ones restored after; nothing outside the
+    main thread (where Python cannot install handlers)."""
     if threading.current_thread() is not threading.main_thread():
         yield
         return
-    previous = {s: signal.signal(s, signal.default_int_handler) for s in signals}
+    previous = {s: signal.signal(s, handler) for s in signals}
     try:
         yield
     finally:
