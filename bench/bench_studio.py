@@ -15,7 +15,8 @@ The studio runs in its own process, as a user runs it (``servotween studio FILE`
 from a thread of this one instead (beside Playwright's client and the socket client below).
 
 Also printed: the server's share of the latency (the same edit, answered over the socket without a browser),
-and the machine's load average while it ran.
+the studio's own work per edit in this process (the edit with its check, and the model that answers it), and
+the machine's load average while it ran.
 
 Usage: python bench/bench_studio.py [--drags 40] [--seconds 5] [--in-process]
 """
@@ -119,6 +120,26 @@ def server_latency(served: Served | SimpleNamespace, edits: int) -> list[float]:
     return asyncio.run(run())
 
 
+def server_work(path: Path, edits: int) -> tuple[list[float], list[float]]:
+    """The studio's own work per edit in this process, no socket (a fresh studio on ``path``, each edit a value
+    the key has not had): seconds of the edit with its check (write, verify, load, compile, check's assess) and
+    of the model that answers it (the scene and its JSON)."""
+    config = load_robot("arm")
+    studio = Studio(path, config, lambda: connect(config))
+    edit, model = [], []
+    for k in range(edits + 3):                          # the first three warm up, not counted
+        start = time.perf_counter()
+        studio.editor.apply([{"op": "value", "index": 12, "joint": "elbow", "value": 20.0 + (k % 2) * 5 + 0.01 * k}])
+        middle = time.perf_counter()
+        json.dumps(studio.model(k))
+        end = time.perf_counter()
+        if k >= 3:
+            edit.append(middle - start)
+            model.append(end - middle)
+    studio.close()
+    return edit, model
+
+
 def drive(p, served: Served | SimpleNamespace, drags: int, seconds: float
           ) -> tuple[int, list[float], list[float], float]:
     """Drag the key in the browser, then play: (violation marks, latencies in s, robot view frames per second)."""
@@ -187,6 +208,7 @@ def main() -> int:
             violations, latencies, drawing, fps = drive(p, served, args.drags, args.seconds)
         server = server_latency(served, max(10, args.drags // 2))
     load_after = os.getloadavg()
+    work_edit, work_model = server_work(path, max(10, args.drags // 2))
     shutil.rmtree(folder, ignore_errors=True)
     ms = [x * 1e3 for x in latencies]
     sv = [x * 1e3 for x in server]
@@ -202,6 +224,11 @@ def main() -> int:
         ("  of which the server (socket round trip), p50", f"{statistics.median(sv):.1f} ms", ""),
         ("  of which the server (socket round trip), p95", f"{percentile(sv, 95):.1f} ms", ""),
         ("  of which the page (parse and draw), p50", f"{statistics.median(dr):.1f} ms", ""),
+        ("the studio's own work per edit, p50 / p95 (no socket):", "", ""),
+        ("  the edit and its check", f"{statistics.median(work_edit) * 1e3:.1f} / "
+                                     f"{percentile(work_edit, 95) * 1e3:.1f} ms", ""),
+        ("  the model that answers it (scene, JSON)", f"{statistics.median(work_model) * 1e3:.1f} / "
+                                                     f"{percentile(work_model, 95) * 1e3:.1f} ms", ""),
         ("robot view while playing", f"{fps:.1f} frames/s", ">= 15"),
     ], value_width=16)
     return 0
